@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.25)
+project(stagecap VERSION 0.1.0 LANGUAGES C CXX
+  DESCRIPTION "Real-time markerless multi-camera motion capture")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Everything the README promises lives in build/bin.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+
+option(STAGECAP_BUILD_TESTS "Build the Catch2 tests" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# --- Dependencies: all from Debian 12 packages (scripts/setup.sh installs them).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+include(cmake/stagecap_helpers.cmake)
+
+# Where developer/CI data lives; tests that need it skip when it is absent.
+set(STAGECAP_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data"
+  CACHE PATH "Developer/CI data (../shared/data); optional")
+
+
+if(STAGECAP_BUILD_TESTS)
+  find_package(Catch2 2 REQUIRED)
+  include(CTest)
+  include(Catch)
+  enable_testing()
+  add_subdirectory(tests/support)
+endif()
+
+add_subdirectory(libs)
+add_subdirectory(tools)
+add_subdirectory(services)
+if(STAGECAP_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# stagecap setup: installs every dependency from Debian's packages, then
+# configures and builds (Release, Ninja, ccache when present) into build/.
+#
+#   scripts/setup.sh            install + configure + build
+#   scripts/setup.sh --no-build install only
+#   scripts/setup.sh --no-install configure + build only
+#
+# Idempotent: packages already installed are skipped by apt; an existing
+# build tree is reused. Works as root and through sudo.
+set -euo pipefail
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+do_install=1
+do_build=1
+build_type="${STAGECAP_BUILD_TYPE:-Release}"
+build_dir="${STAGECAP_BUILD_DIR:-$here/build}"
+for arg in "$@"; do
+  case "$arg" in
+    --no-build) do_build=0 ;;
+    --no-install) do_install=0 ;;
+    *) echo "setup.sh: unknown option '$arg'" >&2; exit 2 ;;
+  esac
+done
+
+# Debian 12 packages. Keep sorted; every library stagecap links is here.
+packages=(
+  assimp-testmodels      # CMU BVH clips used by the default scenarios
+  build-essential
+  catch2                 # v2: catch2/catch.hpp, Catch2::Catch2WithMain
+  ccache
+  cmake
+  cppzmq-dev             # CMake target cppzmq
+  libaravis-dev          # aravis-0.8 (needs libusb-1.0-0-dev for pkg-config)
+  libceres-dev
+  libcli11-dev
+  libeigen3-dev
+  libfmt-dev
+  libopencv-dev
+  libprotobuf-dev
+  libspdlog-dev          # compiled spdlog on external fmt
+  libtbb-dev             # oneTBB 2021
+  libtomlplusplus-dev
+  libusb-1.0-0-dev
+  libv4l-dev
+  libyaml-cpp-dev        # CMake target yaml-cpp
+  libzmq3-dev
+  ninja-build
+  nlohmann-json3-dev     # JSON: pose files (jsonl), OpenPose keypoints
+  pkg-config
+  protobuf-compiler
+  python3-numpy
+)
+
+if [[ $do_install -eq 1 ]]; then
+  missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [[ ${#missing[@]} -gt 0 ]]; then
+    sudo_cmd=()
+    if [[ $(id -u) -ne 0 ]]; then
+      command -v sudo >/dev/null || { echo "setup.sh: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+      sudo_cmd=(sudo)
+    fi
+    echo "setup.sh: installing ${missing[*]}"
+    "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get update -q
+    "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+  else
+    echo "setup.sh: all Debian packages present"
+  fi
+fi
+
+if [[ $do_build -eq 1 ]]; then
+  launcher=()
+  if command -v ccache >/dev/null; then
+    launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+  fi
+  cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE="$build_type" "${launcher[@]}"
+  # 2 cores: do not oversubscribe memory with heavy template code.
+  cmake --build "$build_dir" -j "${STAGECAP_JOBS:-$(nproc)}"
+fi

@@ -1,0 +1,32 @@
+# End-to-end tests of the command-line tools. Unit tests live next to the
+# code they test (libs/*/*_test.cc).
+set(STAGECAP_BIN $<TARGET_FILE:stagecap>)
+set(SHARED ${STAGECAP_SHARED_DATA_DIR})
+
+add_test(NAME "cli: version" COMMAND stagecap version)
+set_tests_properties("cli: version" PROPERTIES PASS_REGULAR_EXPRESSION "stagecap [0-9]+\\.[0-9]+\\.[0-9]+")
+
+add_test(NAME "cli: demo self-check" COMMAND stagecap demo)
+set_tests_properties("cli: demo self-check" PROPERTIES PASS_REGULAR_EXPRESSION "self-check: PASSED")
+
+add_test(NAME "cli: usage error exits 2"
+  COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:stagecap>\;calib-check\;--bogus -DEXPECT_CODE=2
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+# Bad calibration files: one clear error naming file, camera and field; exit 1.
+foreach(case missing_field bad_matrix wrong_type)
+  add_test(NAME "cli: calib-check rejects ${case}"
+    COMMAND ${CMAKE_COMMAND}
+      -DCMD=$<TARGET_FILE:stagecap>\;calib-check\;--calib\;${CMAKE_CURRENT_SOURCE_DIR}/data/bad_calib_${case}.toml
+      -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/bad_calib_${case}.expect
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+endforeach()
+
+# Real data: Pose2Sim's markers vs OpenPose keypoints (skipped without ../shared).
+set(P2S ${SHARED}/real/pose2sim_single)
+add_test(NAME "cli: calib-check on Pose2Sim"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;calib-check\;--calib\;${P2S}/calibration/Calib_qualisys.toml\;--points\;${P2S}/pose2sim_3d/S00_P00_T01_BalancingTrial_0-100.trc\;--keypoints\;${P2S}/openpose_2d_associated
+    -DREQUIRE_PATH=${P2S} -DEXPECT_CODE=0 "-DEXPECT_STDOUT=points [(]z, x, y[)]"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: calib-check on Pose2Sim" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")

@@ -1,0 +1,38 @@
+// stagecap: the command-line tool (subcommands like git or colmap).
+#include <exception>
+#include <iostream>
+
+#include "core/logging.h"
+#include "tools/stagecap/commands.h"
+
+namespace stagecap::cli {
+namespace {
+int exit_code = 0;
+}
+void SetExitCode(int code) { exit_code = code; }
+int ExitCode() { return exit_code; }
+}  // namespace stagecap::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"stagecap: markerless multi-camera motion capture"};
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace|debug|info|warn|error|critical|off")
+      ->capture_default_str();
+  app.parse_complete_callback([&] { stagecap::SetLogLevel(stagecap::ParseLogLevel(log_level)); });
+
+  stagecap::cli::RegisterVersionCommand(app);
+  stagecap::cli::RegisterCalibCheckCommand(app);
+  stagecap::cli::RegisterDemoCommand(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  } catch (const std::exception& e) {
+    std::cerr << "stagecap: error: " << e.what() << "\n";
+    return 1;
+  }
+  return stagecap::cli::ExitCode();
+}
