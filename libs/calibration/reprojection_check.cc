@@ -68,7 +68,8 @@ Evaluation Evaluate(const std::vector<Camera>& cameras, const TrcData& points,
         std::vector<double> errors;
         std::vector<int> used;
         for (size_t p = 0; p < pairs.size(); ++p) {
-          if (!projected[p] || pairs[p].keypoint >= static_cast<int>(person.keypoints.size())) continue;
+          if (!projected[p] || pairs[p].keypoint >= static_cast<int>(person.keypoints.size()))
+            continue;
           const Keypoint2d& k = person.keypoints[pairs[p].keypoint];
           if (k.confidence < min_confidence) continue;
           errors.push_back((*projected[p] - k.uv).norm());
@@ -140,8 +141,8 @@ ReprojectionCheckResult RunReprojectionCheck(const std::vector<Camera>& cameras,
                                              const ReprojectionCheckOptions& options) {
   ThrowIfInvalid(options, "ReprojectionCheckOptions");
   if (keypoints.size() != cameras.size()) {
-    throw std::invalid_argument(fmt::format("{} keypoint sequences for {} cameras",
-                                            keypoints.size(), cameras.size()));
+    throw std::invalid_argument(
+        fmt::format("{} keypoint sequences for {} cameras", keypoints.size(), cameras.size()));
   }
   ReprojectionCheckResult result;
   const std::vector<std::string>& names = KeypointNames(layout);

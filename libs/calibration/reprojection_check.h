@@ -36,11 +36,11 @@ struct ReprojectionStats {
 
 struct ReprojectionCheckResult {
   Eigen::Matrix3d world_from_points = Eigen::Matrix3d::Identity();
-  std::string alignment;              // e.g. "world (x, y, z) = points (z, x, y)"
+  std::string alignment;  // e.g. "world (x, y, z) = points (z, x, y)"
   double overall_median_px = 0;
-  double runner_up_median_px = -1;    // best wrong alignment; -1 without search
+  double runner_up_median_px = -1;  // best wrong alignment; -1 without search
   std::vector<ReprojectionStats> per_camera;
-  std::vector<ReprojectionStats> per_joint;  // over all cameras
+  std::vector<ReprojectionStats> per_joint;    // over all cameras
   std::vector<std::string> unmatched_markers;  // markers with no keypoint of that name
 };
 

@@ -30,7 +30,8 @@ TEST_CASE("the reprojection check finds the axis convention and the error level"
   const auto cams = MakeCameraRing(CameraRingOptions{});
   const std::vector<std::string>& names = KeypointNames(KeypointLayout::kBody25B);
   TrcData trc;
-  trc.marker_names = {"RHip", "LHip", "Neck", "Head", "RWrist", "LWrist", "RAnkle", "LAnkle", "Tail"};
+  trc.marker_names = {"RHip",   "LHip",   "Neck",   "Head", "RWrist",
+                      "LWrist", "RAnkle", "LAnkle", "Tail"};
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> u(-0.9, 0.9);
   std::normal_distribution<double> noise(0.0, 2.0);

@@ -101,7 +101,8 @@ Camera ParseCameraTable(const toml::table& table, const std::string& key,
   const toml::node& matrix_node = RequireField(table, ctx, "matrix");
   const toml::array* rows = matrix_node.as_array();
   if (rows == nullptr) {
-    ctx.Fail("matrix", fmt::format("expected a 3x3 array of numbers, got {}", TypeName(matrix_node)));
+    ctx.Fail("matrix",
+             fmt::format("expected a 3x3 array of numbers, got {}", TypeName(matrix_node)));
   }
   if (rows->size() != 3) {
     ctx.Fail("matrix", fmt::format("expected 3 rows of 3 numbers, got {} rows", rows->size()));
@@ -127,7 +128,8 @@ Camera ParseCameraTable(const toml::table& table, const std::string& key,
   bool fisheye = false;
   if (const toml::node* f = table.get("fisheye")) {
     const auto* b = f->as_boolean();
-    if (b == nullptr) ctx.Fail("fisheye", fmt::format("expected true or false, got {}", TypeName(*f)));
+    if (b == nullptr)
+      ctx.Fail("fisheye", fmt::format("expected true or false, got {}", TypeName(*f)));
     fisheye = b->get();
   }
   camera.model = fisheye ? CameraModel::kFisheye : CameraModel::kOpenCv;
@@ -136,8 +138,9 @@ Camera ParseCameraTable(const toml::table& table, const std::string& key,
       NumberArray(RequireField(table, ctx, "distortions"), ctx, "distortions");
   if (fisheye) {
     if (dist.size() != 4) {
-      ctx.Fail("distortions", fmt::format("fisheye model expects 4 numbers [k1, k2, k3, k4], got {}",
-                                          dist.size()));
+      ctx.Fail(
+          "distortions",
+          fmt::format("fisheye model expects 4 numbers [k1, k2, k3, k4], got {}", dist.size()));
     }
   } else if (dist.size() != 4 && dist.size() != 5) {
     ctx.Fail("distortions",
@@ -155,7 +158,7 @@ Camera ParseCameraTable(const toml::table& table, const std::string& key,
 bool LooksLikeCamera(const toml::table& table) { return table.contains("matrix"); }
 
 std::string FormatDouble(double v) {
-  if (v == 0.0) v = 0.0;  // no "-0.0"
+  if (v == 0.0) v = 0.0;                 // no "-0.0"
   std::string s = fmt::format("{}", v);  // shortest representation that round-trips
   if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
@@ -189,13 +192,16 @@ void ValidateCameras(const std::vector<Camera>& cameras, const std::string& sour
     if (!names.insert(n).second) fail("name", "duplicate camera name");
     if (c.width <= 0 || c.height <= 0) fail("size", "width and height must be positive");
     if (!(c.fx > 0) || !(c.fy > 0) || !std::isfinite(c.fx) || !std::isfinite(c.fy)) {
-      fail("matrix", fmt::format("focal lengths must be positive and finite (fx={}, fy={})", c.fx, c.fy));
+      fail("matrix",
+           fmt::format("focal lengths must be positive and finite (fx={}, fy={})", c.fx, c.fy));
     }
-    if (!std::isfinite(c.cx) || !std::isfinite(c.cy)) fail("matrix", "principal point is not finite");
+    if (!std::isfinite(c.cx) || !std::isfinite(c.cy))
+      fail("matrix", "principal point is not finite");
     for (double d : c.distortion) {
       if (!std::isfinite(d)) fail("distortions", "not finite");
     }
-    if (!c.cam_from_world.translation.allFinite() || !c.cam_from_world.rotation.coeffs().allFinite()) {
+    if (!c.cam_from_world.translation.allFinite() ||
+        !c.cam_from_world.rotation.coeffs().allFinite()) {
       fail("rotation/translation", "not finite");
     }
   }
@@ -255,14 +261,14 @@ std::string FormatCalibrationToml(const std::vector<Camera>& cameras) {
     out += fmt::format("[cam_{:02d}]\n", i + 1);
     out += fmt::format("name = {}\n", QuoteToml(c.name));
     out += fmt::format("size = [ {}, {} ]\n", c.width, c.height);
-    out += fmt::format("matrix = [ [ {}, 0.0, {} ], [ 0.0, {}, {} ], [ 0.0, 0.0, 1.0 ] ]\n",
-                       FormatDouble(c.fx), FormatDouble(c.cx), FormatDouble(c.fy),
-                       FormatDouble(c.cy));
+    out +=
+        fmt::format("matrix = [ [ {}, 0.0, {} ], [ 0.0, {}, {} ], [ 0.0, 0.0, 1.0 ] ]\n",
+                    FormatDouble(c.fx), FormatDouble(c.cx), FormatDouble(c.fy), FormatDouble(c.cy));
     out += fmt::format("distortions = [ {} ]\n", fmt::join(dist, ", "));
     out += fmt::format("rotation = [ {}, {}, {} ]\n", FormatDouble(r.x()), FormatDouble(r.y()),
                        FormatDouble(r.z()));
-    out += fmt::format("translation = [ {}, {}, {} ]\n", FormatDouble(t.x()),
-                       FormatDouble(t.y()), FormatDouble(t.z()));
+    out += fmt::format("translation = [ {}, {}, {} ]\n", FormatDouble(t.x()), FormatDouble(t.y()),
+                       FormatDouble(t.z()));
     out += fmt::format("fisheye = {}\n\n", fisheye ? "true" : "false");
   }
   out += "[metadata]\nadjusted = false\nerror = 0.0\n";
@@ -274,7 +280,8 @@ void WriteCalibrationToml(const std::vector<Camera>& cameras, const std::filesys
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw CalibrationError(fmt::format("{}: cannot write calibration file", path.string()));
+    if (!out)
+      throw CalibrationError(fmt::format("{}: cannot write calibration file", path.string()));
     out << FormatCalibrationToml(cameras);
     out.flush();
     if (!out) throw CalibrationError(fmt::format("{}: write failed", tmp.string()));
@@ -282,8 +289,8 @@ void WriteCalibrationToml(const std::vector<Camera>& cameras, const std::filesys
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);  // atomic: readers never see half a file
   if (ec) {
-    throw CalibrationError(fmt::format("{}: cannot rename from {}: {}", path.string(),
-                                       tmp.string(), ec.message()));
+    throw CalibrationError(
+        fmt::format("{}: cannot rename from {}: {}", path.string(), tmp.string(), ec.message()));
   }
 }
 
@@ -445,10 +452,12 @@ std::vector<Camera> ReadOpenCvCalibration(const std::filesystem::path& path,
     cv::FileNode r_node = FirstOf(fs, {"rvec", "R"}, &r_field);
     cv::FileNode t_node = FirstOf(fs, {"tvec", "T"}, &t_field);
     if (!r_node.empty() != !t_node.empty()) {
-      ctx.Fail(r_node.empty() ? "rvec/R" : "tvec/T", "extrinsics need both rotation and translation");
+      ctx.Fail(r_node.empty() ? "rvec/R" : "tvec/T",
+               "extrinsics need both rotation and translation");
     }
     if (!r_node.empty()) {
-      cam_from_world = Rigid3d(ReadRotation(r_node, ctx, r_field), ReadVector3(t_node, ctx, t_field));
+      cam_from_world =
+          Rigid3d(ReadRotation(r_node, ctx, r_field), ReadVector3(t_node, ctx, t_field));
     }
     make(path.stem().string(), ReadK(k_node, ctx, k_field), ReadDistortion(d_node, ctx, d_field),
          cam_from_world);
@@ -464,8 +473,9 @@ std::vector<Camera> ReadOpenCvCalibration(const std::filesystem::path& path,
     }
     make("cam_2", ReadK(fs["M2"], ctx, "M2"), ReadDistortion(fs["D2"], ctx, "D2"), cam2_from_cam1);
   } else {
-    ctx.Fail("camera_matrix", "no camera matrix found (expected camera_matrix, cameraMatrix, K, "
-                              "or stereo M1/M2)");
+    ctx.Fail("camera_matrix",
+             "no camera matrix found (expected camera_matrix, cameraMatrix, K, "
+             "or stereo M1/M2)");
   }
   ValidateCameras(cameras, path.string());
   return cameras;
@@ -474,7 +484,8 @@ std::vector<Camera> ReadOpenCvCalibration(const std::filesystem::path& path,
 std::vector<Camera> ReadCalibration(const std::filesystem::path& path,
                                     std::optional<Eigen::Vector2i> fallback_size) {
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (ext == ".toml") return ReadCalibrationToml(path);
   if (ext == ".yml" || ext == ".yaml" || ext == ".xml" || ext == ".json") {
     return ReadOpenCvCalibration(path, fallback_size);

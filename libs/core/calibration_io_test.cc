@@ -91,7 +91,8 @@ TEST_CASE("cameras keep file order, not key order") {
 }
 
 TEST_CASE("Pose2Sim's Calib_qualisys.toml imports") {
-  const auto path = STAGECAP_REQUIRE_SHARED_DATA("real/pose2sim_single/calibration/Calib_qualisys.toml");
+  const auto path =
+      STAGECAP_REQUIRE_SHARED_DATA("real/pose2sim_single/calibration/Calib_qualisys.toml");
   if (path.empty()) return;
   const auto cams = ReadCalibration(path);
   REQUIRE(cams.size() == 4);
@@ -153,8 +154,8 @@ TEST_CASE("bad calibration files name the file, camera and field") {
                Catch::Contains("[cam_01].distortions"));
   }
   SECTION("syntax error and empty file") {
-    CHECK_THAT(ErrorOf("[cam_01\nname = 1"), Catch::Contains("bad.toml:1") &&
-                                                 Catch::Contains("syntax"));
+    CHECK_THAT(ErrorOf("[cam_01\nname = 1"),
+               Catch::Contains("bad.toml:1") && Catch::Contains("syntax"));
     CHECK_THAT(ErrorOf("[metadata]\nadjusted = false\n"), Catch::Contains("no camera"));
   }
   SECTION("duplicate names") {
@@ -164,7 +165,8 @@ TEST_CASE("bad calibration files name the file, camera and field") {
   SECTION("missing file") {
     CHECK_THROWS_WITH(ReadCalibrationToml("/nonexistent/calib.toml"),
                       Catch::Contains("/nonexistent/calib.toml"));
-    CHECK_THROWS_WITH(ReadCalibration("/tmp/calib.ini"), Catch::Contains("unknown calibration format"));
+    CHECK_THROWS_WITH(ReadCalibration("/tmp/calib.ini"),
+                      Catch::Contains("unknown calibration format"));
   }
 }
 
@@ -186,7 +188,8 @@ TEST_CASE("OpenCV FileStorage calibrations import") {
     CHECK(cams[0].width == 640);
     CHECK(cams[0].fy == 810);
     CHECK(cams[0].distortion[4] == 0.01);
-    CHECK((cams[0].cam_from_world.RotationRodrigues() - Eigen::Vector3d(0.1, -0.2, 0.3)).norm() < 1e-12);
+    CHECK((cams[0].cam_from_world.RotationRodrigues() - Eigen::Vector3d(0.1, -0.2, 0.3)).norm() <
+          1e-12);
     CHECK(cams[0].cam_from_world.translation == Eigen::Vector3d(1, 2, 3));
   }
   SECTION("stereo intrinsics + extrinsics, XML, size given by the caller") {
@@ -209,8 +212,9 @@ TEST_CASE("OpenCV FileStorage calibrations import") {
          << "distortion_coefficients"
          << cv::Mat((cv::Mat_<double>(1, 8) << -0.2, 0.05, 0, 0, 0, 0.3, 0, 0));
     }
-    CHECK_THROWS_WITH(ReadCalibration(dir / "rational.yml"),
-                      Catch::Contains("rational.yml") && Catch::Contains("distortion_coefficients"));
+    CHECK_THROWS_WITH(
+        ReadCalibration(dir / "rational.yml"),
+        Catch::Contains("rational.yml") && Catch::Contains("distortion_coefficients"));
     {
       cv::FileStorage fs((dir / "k2x3.yml").string(), cv::FileStorage::WRITE);
       fs << "image_width" << 640 << "image_height" << 480 << "camera_matrix"

@@ -36,8 +36,8 @@ Eigen::Matrix<double, 3, 4> Camera::ProjectionMatrix() const {
 Eigen::Vector2d Camera::Distort(const Eigen::Vector2d& p, Eigen::Matrix2d* J) const {
   const double x = p.x(), y = p.y();
   if (model == CameraModel::kOpenCv) {
-    const double k1 = distortion[0], k2 = distortion[1], p1 = distortion[2],
-                 p2 = distortion[3], k3 = distortion[4];
+    const double k1 = distortion[0], k2 = distortion[1], p1 = distortion[2], p2 = distortion[3],
+                 k3 = distortion[4];
     const double r2 = x * x + y * y;
     const double radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
     const double xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
@@ -64,7 +64,8 @@ Eigen::Vector2d Camera::Distort(const Eigen::Vector2d& p, Eigen::Matrix2d* J) co
   const double theta_d = theta * poly;
   const double scale = theta_d / r;
   if (J != nullptr) {
-    const double dthetad_dtheta = 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)));
+    const double dthetad_dtheta =
+        1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)));
     const double dtheta_dr = 1.0 / (1.0 + r * r);
     const double dscale_dr = (dthetad_dtheta * dtheta_dr * r - theta_d) / (r * r);
     // d(scale * p)/dp = scale I + p (dscale/dr) (p / r)^T
@@ -149,7 +150,8 @@ bool Camera::ProjectWithJacobian(const Eigen::Vector3d& p_world, Eigen::Vector2d
 Ray3d Camera::CastRay(const Eigen::Vector2d& uv) const {
   const Eigen::Vector2d p_norm = NormalizedFromImage(uv);
   const Eigen::Quaterniond world_from_cam = cam_from_world.rotation.conjugate();
-  return {CenterWorld(), (world_from_cam * Eigen::Vector3d(p_norm.x(), p_norm.y(), 1.0)).normalized()};
+  return {CenterWorld(),
+          (world_from_cam * Eigen::Vector3d(p_norm.x(), p_norm.y(), 1.0)).normalized()};
 }
 
 }  // namespace stagecap

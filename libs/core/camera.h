@@ -43,8 +43,8 @@ class Camera {
   static constexpr double kMinDepthM = 1e-6;
 
   std::string name;
-  int width = 0;   // pixels
-  int height = 0;  // pixels
+  int width = 0;                          // pixels
+  int height = 0;                         // pixels
   double fx = 0, fy = 0, cx = 0, cy = 0;  // pixels
   CameraModel model = CameraModel::kOpenCv;
   // kOpenCv: [k1, k2, p1, p2, k3]; kFisheye: [k1, k2, k3, k4, unused = 0].

@@ -28,11 +28,11 @@ double JacobianRelativeError(const Camera& camera, const Eigen::Vector3d& p_worl
 bool SameCamera(const Camera& a, const Camera& b) {
   return a.name == b.name && a.width == b.width && a.height == b.height && a.fx == b.fx &&
          a.fy == b.fy && a.cx == b.cx && a.cy == b.cy && a.distortion == b.distortion &&
-         a.model == b.model &&
-         a.cam_from_world.translation == b.cam_from_world.translation &&
+         a.model == b.model && a.cam_from_world.translation == b.cam_from_world.translation &&
          // Compare matrices: at an angle of pi, r and -r are the same rotation.
-         (a.cam_from_world.RotationMatrix() - b.cam_from_world.RotationMatrix()).cwiseAbs().maxCoeff() <
-             1e-14;
+         (a.cam_from_world.RotationMatrix() - b.cam_from_world.RotationMatrix())
+                 .cwiseAbs()
+                 .maxCoeff() < 1e-14;
 }
 
 }  // namespace
@@ -72,7 +72,8 @@ CameraSelfCheckReport RunCameraSelfCheck(const CameraSelfCheckOptions& options) 
       const Eigen::Vector3d d = p - ray.origin_world;
       const double off_ray = (d - d.dot(ray.direction_world) * ray.direction_world).norm();
       pc.max_ray_error_m = std::max(pc.max_ray_error_m, off_ray);
-      pc.max_jacobian_rel_error = std::max(pc.max_jacobian_rel_error, JacobianRelativeError(camera, p));
+      pc.max_jacobian_rel_error =
+          std::max(pc.max_jacobian_rel_error, JacobianRelativeError(camera, p));
     }
     pc.visible_fraction = static_cast<double>(visible) / points.size();
     report.cameras.push_back(pc);
@@ -84,7 +85,8 @@ CameraSelfCheckReport RunCameraSelfCheck(const CameraSelfCheckOptions& options) 
       if (auto uv = camera.Project(p)) obs.push_back({&camera, *uv, 1.0});
     }
     if (auto x = TriangulateDlt(obs)) {
-      report.max_triangulation_error_m = std::max(report.max_triangulation_error_m, (*x - p).norm());
+      report.max_triangulation_error_m =
+          std::max(report.max_triangulation_error_m, (*x - p).norm());
     } else {
       report.max_triangulation_error_m = std::numeric_limits<double>::infinity();
     }

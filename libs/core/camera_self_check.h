@@ -12,9 +12,9 @@
 namespace stagecap {
 
 struct CameraSelfCheckOptions {
-  CameraRingOptions ring;              // the default 4-camera 640x480 ring
-  int num_points = 2000;               // random points in the capture volume, > 0
-  double volume_half_extent_m = 0.8;   // cube around ring.look_at_world, > 0
+  CameraRingOptions ring;             // the default 4-camera 640x480 ring
+  int num_points = 2000;              // random points in the capture volume, > 0
+  double volume_half_extent_m = 0.8;  // cube around ring.look_at_world, > 0
   std::uint64_t seed = 7;
   // Pass thresholds.
   double max_ray_error_m = 1e-9;
@@ -28,8 +28,8 @@ struct CameraSelfCheckOptions {
 struct CameraSelfCheckReport {
   struct PerCamera {
     std::string name;
-    double visible_fraction = 0;      // points projecting inside the image
-    double max_ray_error_m = 0;       // distance of the point to the ray cast through its pixel
+    double visible_fraction = 0;  // points projecting inside the image
+    double max_ray_error_m = 0;   // distance of the point to the ray cast through its pixel
     double max_jacobian_rel_error = 0;
   };
   std::vector<PerCamera> cameras;

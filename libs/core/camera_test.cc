@@ -36,7 +36,7 @@ RandomScene MakeRandomScene(std::mt19937_64& rng, CameraModel model, int num_poi
     c.distortion = {0.1 * u(rng), 0.03 * u(rng), 0.01 * u(rng), 0.005 * u(rng), 0.0};
   }
   s.rvec = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 2.0;
-  s.tvec = Eigen::Vector3d(u(rng), u(rng), 3.0 + u(rng)) ;
+  s.tvec = Eigen::Vector3d(u(rng), u(rng), 3.0 + u(rng));
   c.cam_from_world = Rigid3d::FromRodrigues(s.rvec, s.tvec);
   const Rigid3d world_from_cam = c.cam_from_world.Inverse();
   for (int i = 0; i < num_points; ++i) {
@@ -139,19 +139,22 @@ TEST_CASE("undistortion inverts distortion and agrees with cv::undistortPoints")
         truth.emplace_back(p_cam.x() / p_cam.z(), p_cam.y() / p_cam.z());
         const Eigen::Vector2d uv = s.camera.ImageFromCam(p_cam);
         pixels.emplace_back(uv.x(), uv.y());
-        worst_inverse = std::max(worst_inverse, (s.camera.NormalizedFromImage(uv) - truth.back()).norm());
+        worst_inverse =
+            std::max(worst_inverse, (s.camera.NormalizedFromImage(uv) - truth.back()).norm());
       }
       std::vector<cv::Point2d> ref;
       if (model == CameraModel::kOpenCv) {
         const std::vector<double> dist(s.camera.distortion.begin(), s.camera.distortion.end());
-        cv::undistortPoints(pixels, ref, ToCv(s.camera.K()), dist, cv::noArray(), cv::noArray(),
-                            cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-15));
+        cv::undistortPoints(
+            pixels, ref, ToCv(s.camera.K()), dist, cv::noArray(), cv::noArray(),
+            cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-15));
       } else {
-        cv::fisheye::undistortPoints(pixels, ref, ToCv(s.camera.K()),
-                                     cv::Vec4d(s.camera.distortion[0], s.camera.distortion[1],
-                                               s.camera.distortion[2], s.camera.distortion[3]),
-                                     cv::noArray(), cv::noArray(),
-                                     cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-15));
+        cv::fisheye::undistortPoints(
+            pixels, ref, ToCv(s.camera.K()),
+            cv::Vec4d(s.camera.distortion[0], s.camera.distortion[1], s.camera.distortion[2],
+                      s.camera.distortion[3]),
+            cv::noArray(), cv::noArray(),
+            cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-15));
       }
       for (size_t i = 0; i < ref.size(); ++i) {
         const Eigen::Vector2d ours = s.camera.NormalizedFromImage({pixels[i].x, pixels[i].y});

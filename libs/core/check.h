@@ -23,16 +23,15 @@ namespace stagecap::internal {
 
 }  // namespace stagecap::internal
 
-#define STAGECAP_CHECK(expr)                                                  \
-  do {                                                                        \
-    if (!(expr)) [[unlikely]]                                                 \
-      ::stagecap::internal::CheckFailed(#expr, __FILE__, __LINE__, {});       \
+#define STAGECAP_CHECK(expr)                                            \
+  do {                                                                  \
+    if (!(expr)) [[unlikely]]                                           \
+      ::stagecap::internal::CheckFailed(#expr, __FILE__, __LINE__, {}); \
   } while (false)
 
 // STAGECAP_CHECK_MSG(expr, "fmt {}", args...)
-#define STAGECAP_CHECK_MSG(expr, ...)                                         \
-  do {                                                                        \
-    if (!(expr)) [[unlikely]]                                                 \
-      ::stagecap::internal::CheckFailed(#expr, __FILE__, __LINE__,            \
-                                        fmt::format(__VA_ARGS__));            \
+#define STAGECAP_CHECK_MSG(expr, ...)                                                         \
+  do {                                                                                        \
+    if (!(expr)) [[unlikely]]                                                                 \
+      ::stagecap::internal::CheckFailed(#expr, __FILE__, __LINE__, fmt::format(__VA_ARGS__)); \
   } while (false)

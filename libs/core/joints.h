@@ -11,19 +11,33 @@
 namespace stagecap {
 
 enum class CanonicalJoint : int {
-  kPelvis, kSpine, kChest, kNeck, kHead,
-  kLShoulder, kLElbow, kLWrist,
-  kRShoulder, kRElbow, kRWrist,
-  kLHip, kLKnee, kLAnkle, kLToe,
-  kRHip, kRKnee, kRAnkle, kRToe,
+  kPelvis,
+  kSpine,
+  kChest,
+  kNeck,
+  kHead,
+  kLShoulder,
+  kLElbow,
+  kLWrist,
+  kRShoulder,
+  kRElbow,
+  kRWrist,
+  kLHip,
+  kLKnee,
+  kLAnkle,
+  kLToe,
+  kRHip,
+  kRKnee,
+  kRAnkle,
+  kRToe,
 };
 
 inline constexpr int kNumCanonicalJoints = 19;
 
 inline constexpr std::array<std::string_view, kNumCanonicalJoints> kCanonicalJointNames = {
-    "pelvis",     "spine",   "chest",   "neck",   "head",       "l_shoulder", "l_elbow",
-    "l_wrist",    "r_shoulder", "r_elbow", "r_wrist", "l_hip",   "l_knee",     "l_ankle",
-    "l_toe",      "r_hip",   "r_knee",  "r_ankle", "r_toe"};
+    "pelvis",  "spine",      "chest",   "neck",    "head",  "l_shoulder", "l_elbow",
+    "l_wrist", "r_shoulder", "r_elbow", "r_wrist", "l_hip", "l_knee",     "l_ankle",
+    "l_toe",   "r_hip",      "r_knee",  "r_ankle", "r_toe"};
 
 inline constexpr std::string_view JointName(CanonicalJoint j) {
   return kCanonicalJointNames[static_cast<int>(j)];

@@ -53,19 +53,19 @@ void ThrowIfInvalid(const Options& options, std::string_view what) {
 
 }  // namespace stagecap
 
-#define STAGECAP_CHECK_OPTION_IMPL(cond, text)                              \
-  do {                                                                      \
-    if (!(cond)) {                                                          \
-      ::stagecap::internal::ReportOptionFailure(text);                      \
-      return false;                                                         \
-    }                                                                       \
+#define STAGECAP_CHECK_OPTION_IMPL(cond, text)         \
+  do {                                                 \
+    if (!(cond)) {                                     \
+      ::stagecap::internal::ReportOptionFailure(text); \
+      return false;                                    \
+    }                                                  \
   } while (false)
 
 #define STAGECAP_CHECK_OPTION(expr) STAGECAP_CHECK_OPTION_IMPL(expr, "check failed: " #expr)
 
-#define STAGECAP_CHECK_OPTION_OP(a, op, b)                                            \
-  STAGECAP_CHECK_OPTION_IMPL((a)op(b), fmt::format("{} " #op " {} failed ({} vs {})", \
-                                                   #a, #b, (a), (b)))
+#define STAGECAP_CHECK_OPTION_OP(a, op, b) \
+  STAGECAP_CHECK_OPTION_IMPL((a)op(b),     \
+                             fmt::format("{} " #op " {} failed ({} vs {})", #a, #b, (a), (b)))
 
 #define STAGECAP_CHECK_OPTION_EQ(a, b) STAGECAP_CHECK_OPTION_OP(a, ==, b)
 #define STAGECAP_CHECK_OPTION_NE(a, b) STAGECAP_CHECK_OPTION_OP(a, !=, b)

@@ -25,9 +25,9 @@ TEST_CASE("Options::Check reports the failing option and its value") {
   o.sigma_px = -2;
   CHECK_FALSE(o.Check());
   CHECK_THROWS_AS(ThrowIfInvalid(o, "ExampleOptions"), OptionsError);
-  CHECK_THROWS_WITH(ThrowIfInvalid(o, "ExampleOptions"),
-                    Catch::Contains("ExampleOptions") && Catch::Contains("sigma_px") &&
-                        Catch::Contains("-2"));
+  CHECK_THROWS_WITH(ThrowIfInvalid(o, "ExampleOptions"), Catch::Contains("ExampleOptions") &&
+                                                             Catch::Contains("sigma_px") &&
+                                                             Catch::Contains("-2"));
 }
 
 TEST_CASE("log levels parse and loggers are shared per subsystem") {

@@ -37,9 +37,7 @@ struct Rigid3d {
     return Rigid3d(inv, -(inv * translation));
   }
 
-  Eigen::Vector3d operator*(const Eigen::Vector3d& p) const {
-    return rotation * p + translation;
-  }
+  Eigen::Vector3d operator*(const Eigen::Vector3d& p) const { return rotation * p + translation; }
   Rigid3d operator*(const Rigid3d& other) const {
     return Rigid3d(rotation * other.rotation, rotation * other.translation + translation);
   }

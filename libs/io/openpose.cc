@@ -32,8 +32,8 @@ std::vector<OpenPosePerson> ReadOpenPoseJson(const std::filesystem::path& path) 
       continue;
     }
     if (!it->is_array() || it->size() % 3 != 0) {
-      throw FormatError(fmt::format("{}: people[{}].pose_keypoints_2d: expected 3*N numbers",
-                                    path.string(), p));
+      throw FormatError(
+          fmt::format("{}: people[{}].pose_keypoints_2d: expected 3*N numbers", path.string(), p));
     }
     OpenPosePerson out;
     for (size_t k = 0; k + 2 < it->size(); k += 3) {
@@ -41,8 +41,8 @@ std::vector<OpenPosePerson> ReadOpenPoseJson(const std::filesystem::path& path) 
       const auto& y = (*it)[k + 1];
       const auto& c = (*it)[k + 2];
       if (!x.is_number() || !y.is_number() || !c.is_number()) {
-        throw FormatError(fmt::format("{}: people[{}].pose_keypoints_2d[{}]: not a number",
-                                      path.string(), p, k));
+        throw FormatError(
+            fmt::format("{}: people[{}].pose_keypoints_2d[{}]: not a number", path.string(), p, k));
       }
       out.keypoints.push_back({{x.get<double>(), y.get<double>()}, c.get<double>()});
     }
@@ -70,16 +70,16 @@ OpenPoseSequence ReadOpenPoseDirectory(const std::filesystem::path& dir) {
 
 const std::vector<std::string>& KeypointNames(KeypointLayout layout) {
   static const std::vector<std::string> kBody25 = {
-      "Nose",   "Neck",  "RShoulder", "RElbow",    "RWrist", "LShoulder", "LElbow",
-      "LWrist", "MidHip", "RHip",     "RKnee",     "RAnkle", "LHip",      "LKnee",
-      "LAnkle", "REye",  "LEye",      "REar",      "LEar",   "LBigToe",   "LSmallToe",
+      "Nose",   "Neck",    "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow",
+      "LWrist", "MidHip",  "RHip",      "RKnee",  "RAnkle", "LHip",      "LKnee",
+      "LAnkle", "REye",    "LEye",      "REar",   "LEar",   "LBigToe",   "LSmallToe",
       "LHeel",  "RBigToe", "RSmallToe", "RHeel"};
   // BODY_25B: 17 is the upper neck, 18 the head top (Pose2Sim calls them Neck, Head).
   static const std::vector<std::string> kBody25B = {
-      "Nose",  "LEye",   "REye",   "LEar",   "REar",    "LShoulder", "RShoulder",
-      "LElbow", "RElbow", "LWrist", "RWrist", "LHip",    "RHip",      "LKnee",
-      "RKnee", "LAnkle", "RAnkle", "Neck",   "Head",    "LBigToe",   "LSmallToe",
-      "LHeel", "RBigToe", "RSmallToe", "RHeel"};
+      "Nose",   "LEye",    "REye",      "LEar",   "REar", "LShoulder", "RShoulder",
+      "LElbow", "RElbow",  "LWrist",    "RWrist", "LHip", "RHip",      "LKnee",
+      "RKnee",  "LAnkle",  "RAnkle",    "Neck",   "Head", "LBigToe",   "LSmallToe",
+      "LHeel",  "RBigToe", "RSmallToe", "RHeel"};
   return layout == KeypointLayout::kBody25 ? kBody25 : kBody25B;
 }
 

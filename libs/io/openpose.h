@@ -16,7 +16,7 @@ namespace stagecap {
 
 struct Keypoint2d {
   Eigen::Vector2d uv = Eigen::Vector2d::Zero();  // pixels
-  double confidence = 0;                          // 0..1, 0 = missing
+  double confidence = 0;                         // 0..1, 0 = missing
 };
 
 struct OpenPosePerson {
@@ -27,8 +27,8 @@ struct OpenPosePerson {
 std::vector<OpenPosePerson> ReadOpenPoseJson(const std::filesystem::path& path);
 
 struct OpenPoseSequence {
-  std::vector<std::filesystem::path> files;          // sorted by name
-  std::vector<std::vector<OpenPosePerson>> frames;   // frames[i] from files[i]
+  std::vector<std::filesystem::path> files;         // sorted by name
+  std::vector<std::vector<OpenPosePerson>> frames;  // frames[i] from files[i]
 };
 
 // All *.json files in `dir`, in name order (zero-padded frame numbers in the

@@ -35,7 +35,8 @@ TEST_CASE("malformed OpenPose JSON names the file and field") {
   std::ofstream(dir / "c.json") << R"({"people":[{"pose_keypoints_2d":[1,"x",1]}]})";
   CHECK_THROWS_WITH(ReadOpenPoseJson(dir / "a.json"),
                     Catch::Contains("a.json") && Catch::Contains("people[0].pose_keypoints_2d"));
-  CHECK_THROWS_WITH(ReadOpenPoseJson(dir / "b.json"), Catch::Contains("b.json") && Catch::Contains("JSON"));
+  CHECK_THROWS_WITH(ReadOpenPoseJson(dir / "b.json"),
+                    Catch::Contains("b.json") && Catch::Contains("JSON"));
   CHECK_THROWS_WITH(ReadOpenPoseJson(dir / "c.json"), Catch::Contains("c.json"));
   CHECK_THROWS_WITH(ReadOpenPoseDirectory(dir / "none"), Catch::Contains("none"));
 }
@@ -49,7 +50,8 @@ TEST_CASE("layouts name their keypoints") {
 }
 
 TEST_CASE("Pose2Sim's OpenPose keypoints read") {
-  const auto dir = STAGECAP_REQUIRE_SHARED_DATA("real/pose2sim_single/openpose_2d_associated/cam01_json");
+  const auto dir =
+      STAGECAP_REQUIRE_SHARED_DATA("real/pose2sim_single/openpose_2d_associated/cam01_json");
   if (dir.empty()) return;
   const auto seq = ReadOpenPoseDirectory(dir);
   REQUIRE(seq.frames.size() == 100);

@@ -14,7 +14,8 @@ std::vector<std::string> SplitTabs(const std::string& line, bool keep_empty) {
   size_t start = 0;
   while (true) {
     const size_t end = line.find('\t', start);
-    std::string cell = line.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    std::string cell =
+        line.substr(start, end == std::string::npos ? std::string::npos : end - start);
     while (!cell.empty() && (cell.back() == '\r' || cell.back() == ' ')) cell.pop_back();
     while (!cell.empty() && cell.front() == ' ') cell.erase(cell.begin());
     if (keep_empty || !cell.empty()) out.push_back(cell);
@@ -61,7 +62,8 @@ TrcData ReadTrc(const std::filesystem::path& path) {
   double scale = 1.0;
   for (size_t i = 0; i < keys.size(); ++i) {
     if (keys[i] == "DataRate") data.data_rate_hz = ParseDouble(values[i]).value_or(0);
-    if (keys[i] == "NumMarkers") num_markers = static_cast<int>(ParseDouble(values[i]).value_or(-1));
+    if (keys[i] == "NumMarkers")
+      num_markers = static_cast<int>(ParseDouble(values[i]).value_or(-1));
     if (keys[i] == "Units") {
       if (values[i] == "mm") {
         scale = 1e-3;
@@ -101,7 +103,8 @@ TrcData ReadTrc(const std::filesystem::path& path) {
       const auto x = ParseDouble(cells[2 + 3 * m]);
       const auto y = ParseDouble(cells[3 + 3 * m]);
       const auto z = ParseDouble(cells[4 + 3 * m]);
-      const bool blank = cells[2 + 3 * m].empty() && cells[3 + 3 * m].empty() && cells[4 + 3 * m].empty();
+      const bool blank =
+          cells[2 + 3 * m].empty() && cells[3 + 3 * m].empty() && cells[4 + 3 * m].empty();
       if (blank || (x && y && z && (std::isnan(*x) || std::isnan(*y) || std::isnan(*z)))) {
         row.emplace_back(std::nullopt);
       } else if (x && y && z) {

@@ -11,7 +11,8 @@ namespace {
 
 const char* kTrc =
     "PathFileType\t4\t(X/Y/Z)\ttest.trc\n"
-    "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
+    "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumF"
+    "rames\n"
     "60\t60\t2\t2\tmm\t60\t0\t2\n"
     "Frame#\tTime\tRHip\t\t\tNeck\t\t\n"
     "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n"

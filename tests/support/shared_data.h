@@ -26,13 +26,13 @@ std::filesystem::path MakeTempDir(const std::string& name);
 
 }  // namespace stagecap::testing
 
-#define STAGECAP_REQUIRE_SHARED_DATA(relative)                                        \
-  ([&]() -> std::filesystem::path {                                                   \
-    auto p = ::stagecap::testing::SharedDataPath(relative);                           \
-    if (!p) {                                                                         \
-      std::cout << "SKIPPED: ../shared/data/" << (relative)                           \
-                << " is absent (developer/CI data; set STAGECAP_SHARED_DATA)\n";      \
-      return {};                                                                      \
-    }                                                                                 \
-    return *p;                                                                        \
+#define STAGECAP_REQUIRE_SHARED_DATA(relative)                                   \
+  ([&]() -> std::filesystem::path {                                              \
+    auto p = ::stagecap::testing::SharedDataPath(relative);                      \
+    if (!p) {                                                                    \
+      std::cout << "SKIPPED: ../shared/data/" << (relative)                      \
+                << " is absent (developer/CI data; set STAGECAP_SHARED_DATA)\n"; \
+      return {};                                                                 \
+    }                                                                            \
+    return *p;                                                                   \
   }())

@@ -42,8 +42,10 @@ std::vector<std::filesystem::path> MatchKeypointDirs(const std::vector<Camera>& 
                                                      const std::filesystem::path& root) {
   std::error_code ec;
   if (!std::filesystem::is_directory(root, ec)) {
-    throw std::runtime_error(fmt::format("{}: --keypoints must be a directory with one "
-                                         "sub-directory of JSON files per camera", root.string()));
+    throw std::runtime_error(
+        fmt::format("{}: --keypoints must be a directory with one "
+                    "sub-directory of JSON files per camera",
+                    root.string()));
   }
   std::vector<std::filesystem::path> dirs;
   for (const auto& e : std::filesystem::directory_iterator(root)) {
@@ -61,14 +63,16 @@ std::vector<std::filesystem::path> MatchKeypointDirs(const std::vector<Camera>& 
   }
   if (matched.size() == cameras.size()) return matched;
   if (dirs.size() == cameras.size()) {
-    GetLogger("calibration")->warn("{}: keypoint folders do not carry the camera names; pairing "
-                                   "them with the cameras in sorted order",
-                                   root.string());
+    GetLogger("calibration")
+        ->warn(
+            "{}: keypoint folders do not carry the camera names; pairing "
+            "them with the cameras in sorted order",
+            root.string());
     return dirs;
   }
-  throw std::runtime_error(fmt::format(
-      "{}: found {} keypoint folders for {} cameras and could not pair them by name", root.string(),
-      dirs.size(), cameras.size()));
+  throw std::runtime_error(
+      fmt::format("{}: found {} keypoint folders for {} cameras and could not pair them by name",
+                  root.string(), dirs.size(), cameras.size()));
 }
 
 std::optional<Eigen::Vector2i> ParseSize(const std::string& s) {
@@ -86,10 +90,11 @@ std::optional<Eigen::Vector2i> ParseSize(const std::string& s) {
 // checked against the image corners.
 bool DistortionFoldsInsideImage(const Camera& c) {
   double r_max = 0;
-  for (const Eigen::Vector2d& corner : {Eigen::Vector2d(0, 0), Eigen::Vector2d(c.width, 0),
-                                       Eigen::Vector2d(0, c.height),
-                                       Eigen::Vector2d(c.width, c.height)}) {
-    r_max = std::max(r_max, Eigen::Vector2d((corner.x() - c.cx) / c.fx, (corner.y() - c.cy) / c.fy).norm());
+  for (const Eigen::Vector2d& corner :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(c.width, 0), Eigen::Vector2d(0, c.height),
+        Eigen::Vector2d(c.width, c.height)}) {
+    r_max = std::max(
+        r_max, Eigen::Vector2d((corner.x() - c.cx) / c.fx, (corner.y() - c.cy) / c.fy).norm());
   }
   Eigen::Matrix2d J;
   for (int i = 1; i <= 200; ++i) {
@@ -112,21 +117,26 @@ int PrintSummary(const std::vector<Camera>& cams, const std::string& source) {
     const double hfov = 2 * std::atan(0.5 * c.width / c.fx) * 180 / M_PI;
     const double vfov = 2 * std::atan(0.5 * c.height / c.fy) * 180 / M_PI;
     const auto origin = c.Project(Eigen::Vector3d::Zero());
-    fmt::print("{:<10} {:>5}x{:<5} {:>9.2f} {:>9.2f} {:>8.2f} {:>8.2f} {:>6.1f}d {:>6.1f}d  "
-               "({:>7.3f},{:>7.3f},{:>7.3f}) {:>7.3f}  {}\n",
-               c.name, c.width, c.height, c.fx, c.fy, c.cx, c.cy, hfov, vfov, centre.x(),
-               centre.y(), centre.z(), centre.norm(),
-               origin ? (c.IsInImage(*origin) ? "yes" : "no (outside image)") : "no (behind)");
+    fmt::print(
+        "{:<10} {:>5}x{:<5} {:>9.2f} {:>9.2f} {:>8.2f} {:>8.2f} {:>6.1f}d {:>6.1f}d  "
+        "({:>7.3f},{:>7.3f},{:>7.3f}) {:>7.3f}  {}\n",
+        c.name, c.width, c.height, c.fx, c.fy, c.cx, c.cy, hfov, vfov, centre.x(), centre.y(),
+        centre.z(), centre.norm(),
+        origin ? (c.IsInImage(*origin) ? "yes" : "no (outside image)") : "no (behind)");
     if (std::abs(c.fx / c.fy - 1.0) > 0.05) {
-      notes.push_back(fmt::format("{}: fx/fy = {:.3f} (pixels far from square)", c.name, c.fx / c.fy));
+      notes.push_back(
+          fmt::format("{}: fx/fy = {:.3f} (pixels far from square)", c.name, c.fx / c.fy));
     }
-    if (std::abs(c.cx - 0.5 * c.width) > 0.2 * c.width || std::abs(c.cy - 0.5 * c.height) > 0.2 * c.height) {
-      notes.push_back(fmt::format("{}: principal point ({:.1f}, {:.1f}) is far from the image centre",
-                                  c.name, c.cx, c.cy));
+    if (std::abs(c.cx - 0.5 * c.width) > 0.2 * c.width ||
+        std::abs(c.cy - 0.5 * c.height) > 0.2 * c.height) {
+      notes.push_back(fmt::format(
+          "{}: principal point ({:.1f}, {:.1f}) is far from the image centre", c.name, c.cx, c.cy));
     }
     if (c.model == CameraModel::kOpenCv && DistortionFoldsInsideImage(c)) {
-      notes.push_back(fmt::format("{}: the distortion model folds over inside the image "
-                                  "(not invertible near the corners)", c.name));
+      notes.push_back(
+          fmt::format("{}: the distortion model folds over inside the image "
+                      "(not invertible near the corners)",
+                      c.name));
     }
   }
   for (size_t i = 0; i < cams.size(); ++i) {
@@ -194,14 +204,16 @@ void Run(const CalibCheckArgs& args) {
 void RegisterCalibCheckCommand(CLI::App& app) {
   auto args = std::make_shared<CalibCheckArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "calib-check", "Summarize a calibration; with --points/--keypoints, measure reprojection errors");
+      "calib-check",
+      "Summarize a calibration; with --points/--keypoints, measure reprojection errors");
   cmd->add_option("--calib", args->calib, "calibration.toml or OpenCV .yml/.xml")->required();
   auto* points = cmd->add_option("--points", args->points, "3D points of a sequence (.trc)");
   auto* keypoints = cmd->add_option("--keypoints", args->keypoints,
                                     "folder with one OpenPose JSON folder per camera");
   points->needs(keypoints);
   keypoints->needs(points);
-  cmd->add_option("--layout", args->layout, "keypoint layout: body25b | body25")->capture_default_str();
+  cmd->add_option("--layout", args->layout, "keypoint layout: body25b | body25")
+      ->capture_default_str();
   cmd->add_option("--min-confidence", args->min_confidence, "ignore keypoints below")
       ->capture_default_str();
   cmd->add_option("--size", args->size, "image size WxH for OpenCV files that lack it");

@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# README command 1: set up a fresh Debian 12 machine, build, and run the demo
+# on the bundled default (no cameras, no outside data).
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$here/scripts/setup.sh"
+exec "${STAGECAP_BUILD_DIR:-$here/build}/bin/stagecap" demo "$@"
