@@ -49,7 +49,6 @@ packages=(
   nlohmann-json3-dev     # JSON: pose files (jsonl), OpenPose keypoints
   pkg-config
   protobuf-compiler
-  python3-numpy
 )
 
 if [[ $do_install -eq 1 ]]; then
