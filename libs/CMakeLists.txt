@@ -3,5 +3,6 @@
 # bottom: core -> body -> io -> acquisition -> detection -> segmentation ->
 # tracking -> sim / eval / calibration -> pipeline.
 add_subdirectory(core)
+add_subdirectory(body)
 add_subdirectory(io)
 add_subdirectory(calibration)

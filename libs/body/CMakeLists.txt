@@ -1,0 +1,12 @@
+# The default skeleton is config/actor/skeleton.yaml, compiled in so that
+# installs need no config directory.
+file(READ ${PROJECT_SOURCE_DIR}/config/actor/skeleton.yaml STAGECAP_SKELETON_YAML)
+configure_file(default_skeleton_yaml.h.in ${PROJECT_BINARY_DIR}/libs/body/default_skeleton_yaml.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/config/actor/skeleton.yaml)
+
+stagecap_add_library(NAME body
+  SRCS skeleton.cc
+  DEPS core
+  LINK yaml-cpp)
+
+stagecap_add_test(NAME body_skeleton SRCS skeleton_test.cc DEPS body)
