@@ -14,6 +14,10 @@
 #           [axis, min_deg, max_deg] with axis rx|ry|rz (about the joint's
 #           x/y/z axis) or -rx|-ry|-rz; the root also has tx, ty, tz
 #           (world translation, unlimited)
+# Orders keep Euler singularities away from common poses: shoulders are
+# elevation (ry), then forward/back swing (rz), then twist (rx), singular only
+# with the arm straight forward/back; hips, spine and neck are singular only
+# at a 90 degree sideways bend.
 joints:
   - name: pelvis
     offset: [0.0, 0.0, 0.98]
@@ -40,11 +44,11 @@ joints:
   - name: l_clavicle
     parent: chest
     offset: [-0.03, 0.0, 0.16]
-    dofs: [[ry, -15, 30], [rz, -25, 25]]
+    dofs: [[ry, -20, 35], [rz, -25, 25]]
   - name: l_shoulder
     parent: l_clavicle
     offset: [-0.15, 0.0, 0.0]
-    dofs: [[rz, -135, 60], [ry, -95, 95], [rx, -100, 100]]
+    dofs: [[ry, -135, 110], [rz, -150, 60], [rx, -100, 100]]
   - name: l_elbow
     parent: l_shoulder
     offset: [-0.28, 0.0, 0.0]
@@ -52,18 +56,18 @@ joints:
   - name: l_wrist
     parent: l_elbow
     offset: [-0.26, 0.0, 0.0]
-    dofs: [[ry, -80, 80], [rz, -40, 40]]
+    dofs: [[rx, -90, 90], [ry, -80, 80], [rz, -45, 45]]
   - name: l_hand
     parent: l_wrist
     offset: [-0.17, 0.0, 0.0]
   - name: r_clavicle
     parent: chest
     offset: [0.03, 0.0, 0.16]
-    dofs: [[ry, -30, 15], [rz, -25, 25]]
+    dofs: [[ry, -35, 20], [rz, -25, 25]]
   - name: r_shoulder
     parent: r_clavicle
     offset: [0.15, 0.0, 0.0]
-    dofs: [[rz, -60, 135], [ry, -95, 95], [rx, -100, 100]]
+    dofs: [[ry, -110, 135], [rz, -60, 150], [rx, -100, 100]]
   - name: r_elbow
     parent: r_shoulder
     offset: [0.28, 0.0, 0.0]
@@ -71,7 +75,7 @@ joints:
   - name: r_wrist
     parent: r_elbow
     offset: [0.26, 0.0, 0.0]
-    dofs: [[ry, -80, 80], [rz, -40, 40]]
+    dofs: [[rx, -90, 90], [ry, -80, 80], [rz, -45, 45]]
   - name: r_hand
     parent: r_wrist
     offset: [0.17, 0.0, 0.0]
@@ -86,11 +90,11 @@ joints:
   - name: l_ankle
     parent: l_knee
     offset: [0.0, 0.0, -0.41]
-    dofs: [[rx, -50, 50], [ry, -35, 35]]
+    dofs: [[rx, -55, 65], [ry, -50, 50]]
   - name: l_toe
     parent: l_ankle
     offset: [0.0, 0.14, -0.06]
-    dofs: [[rx, -40, 60]]
+    dofs: [[rx, -50, 70]]
   - name: l_toe_end
     parent: l_toe
     offset: [0.0, 0.06, 0.0]
@@ -105,11 +109,11 @@ joints:
   - name: r_ankle
     parent: r_knee
     offset: [0.0, 0.0, -0.41]
-    dofs: [[rx, -50, 50], [ry, -35, 35]]
+    dofs: [[rx, -55, 65], [ry, -50, 50]]
   - name: r_toe
     parent: r_ankle
     offset: [0.0, 0.14, -0.06]
-    dofs: [[rx, -40, 60]]
+    dofs: [[rx, -50, 70]]
   - name: r_toe_end
     parent: r_toe
     offset: [0.0, 0.06, 0.0]

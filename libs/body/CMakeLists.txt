@@ -5,8 +5,9 @@ configure_file(default_skeleton_yaml.h.in ${PROJECT_BINARY_DIR}/libs/body/defaul
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/config/actor/skeleton.yaml)
 
 stagecap_add_library(NAME body
-  SRCS skeleton.cc
+  SRCS bvh.cc retarget.cc skeleton.cc
   DEPS core
   LINK yaml-cpp)
 
 stagecap_add_test(NAME body_skeleton SRCS skeleton_test.cc DEPS body)
+stagecap_add_test(NAME body_bvh SRCS bvh_test.cc retarget_test.cc DEPS body)

@@ -16,7 +16,7 @@
 // w.r.t. DOF k is axis_k x (p - pivot_k) for rotations and axis_k for
 // translations, non-zero only for DOFs on the joint's chain to the root.
 //
-// The default skeleton (26 joints, 47 DOFs, the 19 canonical joints of
+// The default skeleton (26 joints, 49 DOFs, the 19 canonical joints of
 // SPEC.md among them) is config/actor/skeleton.yaml, compiled in.
 
 #include <array>

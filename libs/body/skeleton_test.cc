@@ -25,7 +25,7 @@ Eigen::VectorXd RandomPose(const Skeleton& s, std::mt19937_64& rng) {
 TEST_CASE("default skeleton has the canonical joints and about 40 DOFs") {
   const Skeleton& s = Skeleton::Default();
   CHECK(s.num_joints() == 26);
-  CHECK(s.num_dofs() == 47);
+  CHECK(s.num_dofs() == 49);
   for (int c = 0; c < kNumCanonicalJoints; ++c) {
     const int j = s.CanonicalIndex(static_cast<CanonicalJoint>(c));
     REQUIRE(j >= 0);
