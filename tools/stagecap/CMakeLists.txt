@@ -4,6 +4,7 @@ add_executable(stagecap
   main.cc
   calib_check_command.cc
   demo_command.cc
+  render_command.cc
   version_command.cc)
-target_link_libraries(stagecap PRIVATE stagecap_calibration CLI11::CLI11)
+target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body CLI11::CLI11 opencv_imgcodecs)
 target_include_directories(stagecap PRIVATE ${PROJECT_SOURCE_DIR})

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterVersionCommand(app);
   stagecap::cli::RegisterCalibCheckCommand(app);
   stagecap::cli::RegisterDemoCommand(app);
+  stagecap::cli::RegisterRenderCommand(app);
 
   try {
     app.parse(argc, argv);
