@@ -141,6 +141,13 @@ Eigen::Vector3d ReadVec3(const YAML::Node& n, const std::string& where) {
 
 void SaveActor(const Actor& a, const std::filesystem::path& path) {
   const std::string stem = path.stem().string();
+  if (!path.parent_path().empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(path.parent_path(), ec);
+    if (ec)
+      throw std::runtime_error(
+          fmt::format("{}: cannot create folder: {}", path.parent_path().string(), ec.message()));
+  }
   const std::filesystem::path dir =
       path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
   YAML::Emitter out;

@@ -36,22 +36,25 @@ double SegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const
   return (p - (a + t * ab)).norm();
 }
 
-SkinWeights ComputeBoneHeatWeights(const Mesh& mesh, const Skeleton& skeleton,
-                                   const SkinningOptions& o) {
-  ThrowIfInvalid(o, "SkinningOptions");
-  const int V = mesh.num_vertices();
+std::vector<BoneSegment> SkeletonBoneSegments(const Skeleton& skeleton) {
   const SkeletonState rest = skeleton.ForwardKinematics(skeleton.RestPose());
-  struct Bone {
-    int owner;
-    Eigen::Vector3d a, b;
-  };
-  std::vector<Bone> bones;
+  std::vector<BoneSegment> bones;
   for (int c = 1; c < skeleton.num_joints(); ++c) {
     const int p = skeleton.joint(c).parent;
     bones.push_back({p, rest.world_p[p], rest.world_p[c]});
   }
+  return bones;
+}
+
+SkinWeights ComputeBoneHeatWeights(const Mesh& mesh, const Skeleton& skeleton,
+                                   const SkinningOptions& o,
+                                   const std::vector<BoneSegment>& custom_bones) {
+  ThrowIfInvalid(o, "SkinningOptions");
+  const int V = mesh.num_vertices();
+  const std::vector<BoneSegment> bones =
+      custom_bones.empty() ? SkeletonBoneSegments(skeleton) : custom_bones;
   std::vector<int> owners;
-  for (const Bone& b : bones) {
+  for (const BoneSegment& b : bones) {
     if (std::find(owners.begin(), owners.end(), b.owner) == owners.end()) owners.push_back(b.owner);
   }
 

@@ -47,9 +47,22 @@ struct SkinningOptions {
   bool Check() const;
 };
 
+// A bone segment (metres, rest pose) and the joint whose transform moves it.
+struct BoneSegment {
+  int owner = -1;
+  Eigen::Vector3d a, b;
+};
+
+// The skeleton's own segments: parent -> child, owned by the parent.
+std::vector<BoneSegment> SkeletonBoneSegments(const Skeleton& skeleton);
+
 // Throws std::runtime_error when the linear system cannot be factorised.
+// `bones` defaults to SkeletonBoneSegments; a finer rig (e.g. MakeHuman's
+// 163 bones, each owned by one of our joints) gives the heat a better
+// geometry of the body without changing the joints it produces weights for.
 SkinWeights ComputeBoneHeatWeights(const Mesh& mesh, const Skeleton& skeleton,
-                                   const SkinningOptions& options = {});
+                                   const SkinningOptions& options = {},
+                                   const std::vector<BoneSegment>& bones = {});
 
 // Posed vertices (and normals when `normals_out` is non-null) for the FK
 // state `posed`; `rest` is the FK state the mesh was modelled in.

@@ -75,12 +75,90 @@ bool SogFitOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(split_ratio, 1.0);
   STAGECAP_CHECK_OPTION_GT(sigma_scale, 0.0);
   STAGECAP_CHECK_OPTION_GT(min_sigma_m, 0.0);
+  STAGECAP_CHECK_OPTION_GE(max_gaussians, 0);
   return true;
 }
 
+int PullSogInside(const Mesh& volume, const Skeleton& skeleton, SogBody* sog) {
+  const SkeletonState rest = skeleton.ForwardKinematics(skeleton.RestPose());
+  int moved = 0;
+  for (SogGaussian& g : sog->gaussians) {
+    const Eigen::Vector3d c = rest.world_p[g.joint] + rest.world_R[g.joint] * g.offset_m;
+    if (IsInsideMesh(volume, c)) continue;
+    // Nearest point on the joint's bones (segments to its children).
+    Eigen::Vector3d target = rest.world_p[g.joint];
+    double best = (c - target).norm();
+    for (int child : skeleton.Children(g.joint)) {
+      double t = 0;
+      const double d = SegmentDistance(c, rest.world_p[g.joint], rest.world_p[child], &t);
+      if (d < best) {
+        best = d;
+        target = rest.world_p[g.joint] + t * (rest.world_p[child] - rest.world_p[g.joint]);
+      }
+    }
+    bool placed = false;
+    for (int k = 1; k <= 10 && !placed; ++k) {
+      const Eigen::Vector3d p = c + 0.1 * k * (target - c);
+      if (IsInsideMesh(volume, p)) {
+        g.offset_m = rest.world_R[g.joint].transpose() * (p - rest.world_p[g.joint]);
+        placed = true;
+      }
+    }
+    if (!placed) g.sigma_m = -1;  // no inside point on the way to the bone: drop it
+    ++moved;
+  }
+  sog->gaussians.erase(std::remove_if(sog->gaussians.begin(), sog->gaussians.end(),
+                                      [](const SogGaussian& g) { return g.sigma_m < 0; }),
+                       sog->gaussians.end());
+  return moved;
+}
+
+void RelabelSog(const Mesh& mesh, const SkeletonState& rest, const std::vector<Material>& materials,
+                SogBody* sog) {
+  std::vector<int> vertex_label(mesh.num_vertices(), -1);
+  for (int f = 0; f < mesh.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) vertex_label[mesh.faces(k, f)] = mesh.face_label[f];
+  }
+  std::vector<Eigen::Vector3d> centres;
+  sog->Centers(rest, &centres);
+  for (int i = 0; i < sog->size(); ++i) {
+    double best = 1e30;
+    int label = 0;
+    for (int v = 0; v < mesh.num_vertices(); ++v) {
+      if (vertex_label[v] < 0) continue;
+      const double d = (mesh.vertices.col(v) - centres[i]).squaredNorm();
+      if (d < best) {
+        best = d;
+        label = vertex_label[v];
+      }
+    }
+    SogGaussian& g = sog->gaussians[i];
+    g.label = static_cast<std::uint8_t>(label);
+    const int m = MaterialIndex(materials, g.label);
+    if (m >= 0) g.color_rgb = materials[m].color_rgb;
+  }
+}
+
+namespace {
+SogBody FitSogOnce(const Mesh& mesh, const SkinWeights& weights, const Skeleton& skeleton,
+                   const std::vector<Material>& materials, const SogFitOptions& o);
+}  // namespace
+
 SogBody FitSogToMesh(const Mesh& mesh, const SkinWeights& weights, const Skeleton& skeleton,
-                     const std::vector<Material>& materials, const SogFitOptions& o) {
-  ThrowIfInvalid(o, "SogFitOptions");
+                     const std::vector<Material>& materials, const SogFitOptions& options) {
+  ThrowIfInvalid(options, "SogFitOptions");
+  SogFitOptions o = options;
+  SogBody sog = FitSogOnce(mesh, weights, skeleton, materials, o);
+  for (int round = 0; o.max_gaussians > 0 && sog.size() > o.max_gaussians && round < 8; ++round) {
+    o.spacing_sigmas *= 1.15;
+    sog = FitSogOnce(mesh, weights, skeleton, materials, o);
+  }
+  return sog;
+}
+
+namespace {
+SogBody FitSogOnce(const Mesh& mesh, const SkinWeights& weights, const Skeleton& skeleton,
+                   const std::vector<Material>& materials, const SogFitOptions& o) {
   const SkeletonState rest = skeleton.ForwardKinematics(skeleton.RestPose());
   // Per-vertex label (from adjacent faces) for section labels and colours.
   std::vector<std::map<int, int>> vertex_labels(mesh.num_vertices());
@@ -102,6 +180,29 @@ SogBody FitSogToMesh(const Mesh& mesh, const SkinWeights& weights, const Skeleto
   };
   std::vector<Bone> bones;
   for (int c = 1; c < skeleton.num_joints(); ++c) bones.push_back({skeleton.joint(c).parent, c});
+  // Joints with several child bones (pelvis: spine and hips; chest: neck and
+  // clavicles) have one main bone, the one continuing the incoming direction
+  // (up for the root). The others are short lateral connectors: sections
+  // across them would cut the torso sideways, so their vertices go to the
+  // main bone.
+  std::vector<int> main_bone(skeleton.num_joints(), -1);
+  for (int j = 0; j < skeleton.num_joints(); ++j) {
+    const int p = skeleton.joint(j).parent;
+    const Eigen::Vector3d in =
+        p >= 0 && (rest.world_p[j] - rest.world_p[p]).norm() > 1e-9
+            ? Eigen::Vector3d((rest.world_p[j] - rest.world_p[p]).normalized())
+            : Eigen::Vector3d::UnitZ();
+    double best = -2;
+    for (size_t b = 0; b < bones.size(); ++b) {
+      if (bones[b].owner != j) continue;
+      const Eigen::Vector3d d = rest.world_p[bones[b].child] - rest.world_p[j];
+      const double score = d.norm() > 1e-9 ? d.normalized().dot(in) : -1;
+      if (score > best) {
+        best = score;
+        main_bone[j] = static_cast<int>(b);
+      }
+    }
+  }
   std::vector<std::vector<int>> bone_vertices(bones.size());
   for (int v = 0; v < mesh.num_vertices(); ++v) {
     const int owner = weights.Dominant(v);
@@ -116,7 +217,7 @@ SogBody FitSogToMesh(const Mesh& mesh, const SkinWeights& weights, const Skeleto
         best_bone = static_cast<int>(b);
       }
     }
-    if (best_bone >= 0) bone_vertices[best_bone].push_back(v);
+    if (best_bone >= 0) bone_vertices[main_bone[owner]].push_back(v);
   }
 
   SogBody sog;
@@ -201,9 +302,11 @@ SogBody FitSogToMesh(const Mesh& mesh, const SkinWeights& weights, const Skeleto
     for (const auto& [tt, sec] : placed) {
       // Wide sections (the torso) get several Gaussians side by side; narrow
       // elongated ones (hands, feet) one Gaussian of the mean half-width.
-      const bool split =
-          sec.a > o.split_ratio * sec.b && 2 * sec.a >= o.min_split_width_m && sec.count >= 12;
-      const int n = split ? std::max(2, static_cast<int>(std::ceil(sec.a / sec.b - 0.25))) : 1;
+      // A section much flatter than any body part (b < a / 4) is a partial
+      // ring, not a wide part: it is not split.
+      const bool split = sec.a > o.split_ratio * sec.b && sec.b > 0.25 * sec.a &&
+                         2 * sec.a >= o.min_split_width_m && sec.count >= 12;
+      const int n = split ? std::clamp(static_cast<int>(std::ceil(sec.a / sec.b - 0.25)), 2, 3) : 1;
       const double half = split ? sec.b : std::sqrt(sec.a * sec.b);
       const double sigma = std::max(o.min_sigma_m, o.sigma_scale * half);
       for (int k = 0; k < n; ++k) {
@@ -222,5 +325,7 @@ SogBody FitSogToMesh(const Mesh& mesh, const SkinWeights& weights, const Skeleto
   }
   return sog;
 }
+
+}  // namespace
 
 }  // namespace stagecap

@@ -64,8 +64,11 @@ struct SogFitOptions {
       1.3;  // cross-sections wider than this (major/minor) get several Gaussians, > 1
   double min_split_width_m = 0.15;  // ... when at least this wide (torso, not hands), >= 0
   double sigma_scale =
-      1.1;  // sigma = scale x section half-thickness (fills the gaps between rows), > 0
+      1.05;  // sigma = scale x section half-thickness (fills the gaps between rows), > 0
   double min_sigma_m = 0.028;  // > 0
+  // Budget: while the fit has more Gaussians, rows are spread further apart
+  // (spacing x 1.15 per round, at most 8 rounds). 0 = no budget.
+  int max_gaussians = 80;
   bool Check() const;
 };
 
@@ -76,5 +79,17 @@ struct SogFitOptions {
 // Gaussians side by side where wide); label and colour from the section's faces.
 SogBody FitSogToMesh(const Mesh& mesh, const SkinWeights& weights, const Skeleton& skeleton,
                      const std::vector<Material>& materials, const SogFitOptions& options = {});
+
+// Moves centres that lie outside the closed surface `volume` towards the
+// nearest point of their joint's bones until they are inside (thin, spread
+// parts such as fingers can put a section centroid between them); a centre
+// with no inside point on that way is removed. Returns the number moved or
+// removed.
+int PullSogInside(const Mesh& volume, const Skeleton& skeleton, SogBody* sog);
+
+// Gives every Gaussian the label and colour of the nearest labelled vertex of
+// `mesh` (e.g. the dressed mesh when the SoG was fitted to the bare body).
+void RelabelSog(const Mesh& mesh, const SkeletonState& rest, const std::vector<Material>& materials,
+                SogBody* sog);
 
 }  // namespace stagecap

@@ -2,6 +2,7 @@
 # subcommand lives in its own *_command.cc.
 add_executable(stagecap
   main.cc
+  actor_command.cc
   calib_check_command.cc
   demo_command.cc
   render_command.cc

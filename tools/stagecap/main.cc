@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterCalibCheckCommand(app);
   stagecap::cli::RegisterDemoCommand(app);
   stagecap::cli::RegisterRenderCommand(app);
+  stagecap::cli::RegisterActorCommand(app);
 
   try {
     app.parse(argc, argv);

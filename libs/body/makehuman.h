@@ -1,0 +1,57 @@
+#pragma once
+// Import of MakeHuman exports (CC0 assets of makehumancommunity): the base
+// mesh `base.obj` (its `body` group), the skeleton `default.mhskel` (joint
+// centres as means of the vertices of MakeHuman's joint-* helper groups) and
+// clothes / hair / eyebrows bound to the base mesh by `.mhclo` files (every
+// asset vertex = weighted base vertices + scaled offset; `delete_verts`
+// hides base vertices under the clothes).
+//
+// Conventions converted: MakeHuman is y-up, decimetres, facing +z with the
+// actor's left at +x; stagecap is z-up, metres, facing +y, left at -x, feet
+// on z = 0. Our skeleton's joints are placed at MakeHuman joint centres (its
+// rest pose, A-pose arms, becomes the actor's rest pose). Labels: skin (body),
+// hair (hair, eyebrows), shirt / trousers (the suit, split at the waist),
+// shoes. Skin weights are computed by bone heat, not read; MakeHuman's own
+// weights (`default_weights.mhw`) are only a reference to compare against.
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "body/actor.h"
+
+namespace stagecap {
+
+struct MakeHumanOptions {
+  // Asset folders under <dir>/assets, each holding <name>.obj and <name>.mhclo.
+  std::vector<std::string> assets = {"clothes/male_casualsuit01", "clothes/shoes01", "hair/short02",
+                                     "eyebrows/eyebrow001"};
+  std::string colors;  // material colour overrides, see ApplyColorOverrides
+  SkinningOptions skinning;
+  SogFitOptions sog;
+  bool Check() const;
+};
+
+struct MakeHumanImport {
+  Actor actor;
+  // The complete (closed) skin surface, hidden parts included: the volume the
+  // Gaussians must lie in.
+  Mesh body_surface;
+  // For each vertex of actor.mesh: its index in base.obj, or -1 for asset vertices.
+  std::vector<int> base_vertex;
+  // Per base.obj vertex, MakeHuman's dominant bone (from default_weights.mhw)
+  // mapped to our joint, -1 where the file has no weight.
+  std::vector<int> reference_dominant_joint;
+};
+
+// Throws MeshError / std::runtime_error naming the file and line or field.
+MakeHumanImport ImportMakeHuman(const std::filesystem::path& dir,
+                                const MakeHumanOptions& options = {});
+
+// Our joint for a MakeHuman bone of default.mhskel (by segment ownership;
+// facial and finger bones go to head / wrist through their parents).
+int MakeHumanBoneToJoint(const std::string& bone, const std::map<std::string, std::string>& parents,
+                         const Skeleton& skeleton);
+
+}  // namespace stagecap

@@ -1,0 +1,65 @@
+// stagecap actor build [--makehuman DIR] --out actor.yaml [--colors ...]
+#include <fmt/format.h>
+
+#include "body/actor.h"
+#include "body/makehuman.h"
+#include "tools/stagecap/commands.h"
+
+namespace stagecap::cli {
+namespace {
+
+struct ActorBuildArgs {
+  std::string makehuman;
+  std::string out;
+  std::string colors;
+  std::vector<std::string> assets;
+  double height_scale = 1.0;
+};
+
+void Build(const ActorBuildArgs& args) {
+  Actor actor;
+  if (args.makehuman.empty()) {
+    DefaultActorOptions o;
+    o.colors = args.colors;
+    o.height_scale = args.height_scale;
+    actor = BuildDefaultActor(o);
+  } else {
+    MakeHumanOptions o;
+    o.colors = args.colors;
+    if (!args.assets.empty()) o.assets = args.assets;
+    actor = ImportMakeHuman(args.makehuman, o).actor;
+  }
+  SaveActor(actor, args.out);
+  const SkeletonState rest = actor.skeleton.ForwardKinematics(actor.skeleton.RestPose());
+  fmt::print(
+      "actor '{}': {} joints, {} DOFs, height {:.3f} m, mesh {} vertices / {} triangles, {} "
+      "Gaussians, "
+      "{} materials -> {}\n",
+      actor.name, actor.skeleton.num_joints(), actor.skeleton.num_dofs(),
+      rest.world_p[actor.skeleton.JointIndex("head_top")].z(), actor.mesh.num_vertices(),
+      actor.mesh.num_faces(), actor.sog.size(), actor.materials.size(), args.out);
+}
+
+}  // namespace
+
+void RegisterActorCommand(CLI::App& app) {
+  CLI::App* actor = app.add_subcommand("actor", "Build actor files");
+  actor->require_subcommand(1);
+  auto args = std::make_shared<ActorBuildArgs>();
+  CLI::App* build = actor->add_subcommand(
+      "build", "Build an actor: the generated default, or a MakeHuman export");
+  build->add_option("--makehuman", args->makehuman,
+                    "MakeHuman folder (base.obj, default.mhskel, assets/)");
+  build->add_option("--asset", args->assets,
+                    "MakeHuman asset under assets/ (repeatable; default: casual suit, "
+                    "shoes, short hair, eyebrows)");
+  build->add_option("--out", args->out, "actor.yaml to write (mesh and weights next to it)")
+      ->required();
+  build->add_option("--colors", args->colors,
+                    "material colours, e.g. shirt=#3050a0,trousers=#202020");
+  build->add_option("--height-scale", args->height_scale, "default actor: scale of the skeleton")
+      ->capture_default_str();
+  build->callback([args] { Build(*args); });
+}
+
+}  // namespace stagecap::cli
