@@ -1,1 +1,2 @@
 add_subdirectory(stagecap)
+add_subdirectory(bench)

@@ -451,6 +451,10 @@ MakeHumanImport ImportMakeHuman(const std::filesystem::path& dir, const MakeHuma
     if (moved > 0) log->info("MakeHuman SoG: {} centres moved inside the skin", moved);
     RelabelSog(a.mesh, a.skeleton.ForwardKinematics(a.skeleton.RestPose()), a.materials, &a.sog);
   }
+  // Reduced mesh for fast label maps (pose prior): the parametric body around
+  // this skeleton, with the same clothing regions.
+  a.low_res_mesh = GenerateBodyMesh(a.skeleton, LowResBodyMeshOptions());
+  a.low_res_weights = ComputeBoneHeatWeights(a.low_res_mesh, a.skeleton, o.skinning);
   a.GenerateTextures();
 
   // Reference weights.

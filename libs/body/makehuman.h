@@ -13,6 +13,9 @@
 // hair (hair, eyebrows), shirt / trousers (the suit, split at the waist),
 // shoes. Skin weights are computed by bone heat, not read; MakeHuman's own
 // weights (`default_weights.mhw`) are only a reference to compare against.
+// The SoG is fitted to the closed skin (labels from the clothes over it); the
+// reduced mesh for fast label maps is the parametric body (body_mesh.h) built
+// around the imported skeleton.
 
 #include <filesystem>
 #include <map>

@@ -1,0 +1,3 @@
+# Benchmarks: speed and memory are measured and printed here, never asserted in tests.
+add_executable(bench_body bench_body.cc)
+target_link_libraries(bench_body PRIVATE stagecap_body)
