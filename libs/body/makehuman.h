@@ -32,7 +32,18 @@ struct MakeHumanOptions {
                                      "eyebrows/eyebrow001"};
   std::string colors;  // material colour overrides, see ApplyColorOverrides
   SkinningOptions skinning;
-  SogFitOptions sog;
+  // The SoG is fitted to the bare skin but must cover the loose suit over it:
+  // sections are taken across the nearest main bone (MakeHuman's finer
+  // weights split the torso front/back between joints), rows are denser and
+  // sigma is 1.26 x the skin half-thickness (measured: 79 Gaussians covering
+  // 90.4% of the dressed silhouette with 9.8% spill, see makehuman_test.cc).
+  SogFitOptions sog = [] {
+    SogFitOptions s;
+    s.assign_by_geometry = true;
+    s.sigma_scale = 1.26;
+    s.spacing_sigmas = 1.4;
+    return s;
+  }();
   bool Check() const;
 };
 

@@ -104,29 +104,39 @@ TEST_CASE("MakeHuman: SoG inside the body, covering the silhouette") {
   CameraRingOptions ring;
   ring.num_cameras = 3;
   double worst_cover = 1, worst_spill = 0;
-  for (const Camera& cam : MakeCameraRing(ring)) {
+  const Skeleton& sk = a.skeleton;
+  auto set = [&](Eigen::VectorXd q, const char* joint, int k, double v) {
+    q(sk.joint(sk.JointIndex(joint)).dofs[k]) = v;
+    return q;
+  };
+  std::vector<Eigen::VectorXd> poses = {sk.RestPose()};
+  poses.push_back(
+      set(set(sk.RestPose(), "l_shoulder", 0, 0.6), "r_shoulder", 0, -0.6));  // arms raised
+  poses.push_back(set(set(set(poses[1], "l_hip", 0, 0.6), "l_knee", 0, 0.9), "pelvis", 3,
+                      0.7));  // a step, turned
+  for (const Eigen::VectorXd& q : poses) {
+    const SkeletonState st = sk.ForwardKinematics(q);
     PosedMesh posed;
-    a.PoseMesh(rest, &posed);
-    RenderTarget t;
-    t.Reset(cam.width, cam.height, false, true);
-    RenderMesh(cam, a.View(posed), Lighting{}, &t);
-    const cv::Mat sil = t.labels > 0;
-    std::vector<Gaussian2d> g2;
-    ProjectSog(a.sog, rest, cam, &g2);
-    const cv::Mat cover = SogCoverageMask(g2, cam.width, cam.height);
-    cv::Mat both, spill;
-    cv::bitwise_and(sil, cover, both);
-    cv::bitwise_and(cover, ~sil, spill);
-    worst_cover =
-        std::min(worst_cover, static_cast<double>(cv::countNonZero(both)) / cv::countNonZero(sil));
-    worst_spill = std::max(worst_spill,
-                           static_cast<double>(cv::countNonZero(spill)) / cv::countNonZero(cover));
+    a.PoseMesh(st, &posed);
+    for (const Camera& cam : MakeCameraRing(ring)) {
+      RenderTarget t;
+      t.Reset(cam.width, cam.height, false, true);
+      RenderMesh(cam, a.View(posed), Lighting{}, &t);
+      const cv::Mat sil = t.labels > 0;
+      std::vector<Gaussian2d> g2;
+      ProjectSog(a.sog, st, cam, &g2);
+      const cv::Mat cover = SogCoverageMask(g2, cam.width, cam.height);
+      cv::Mat both, spill;
+      cv::bitwise_and(sil, cover, both);
+      cv::bitwise_and(cover, ~sil, spill);
+      worst_cover = std::min(worst_cover,
+                             static_cast<double>(cv::countNonZero(both)) / cv::countNonZero(sil));
+      worst_spill = std::max(
+          worst_spill, static_cast<double>(cv::countNonZero(spill)) / cv::countNonZero(cover));
+    }
   }
   INFO("worst coverage " << worst_cover << ", spill " << worst_spill);
-  // Issue 3 asks for >= 0.90 coverage; the SoG fitted to MakeHuman's skin
-  // reaches ~0.73 of the silhouette of the loose casual suit (measured
-  // 2026-12-13). This guards what is reached until the fit improves.
-  CHECK(worst_cover >= 0.70);
+  CHECK(worst_cover >= 0.90);
   CHECK(worst_spill <= 0.10);
 }
 

@@ -204,12 +204,17 @@ SogBody FitSogOnce(const Mesh& mesh, const SkinWeights& weights, const Skeleton&
     }
   }
   std::vector<std::vector<int>> bone_vertices(bones.size());
+  std::vector<bool> is_main(bones.size(), false);
+  for (int j = 0; j < skeleton.num_joints(); ++j) {
+    if (main_bone[j] >= 0) is_main[main_bone[j]] = true;
+  }
+  const bool by_geometry = o.assign_by_geometry;
   for (int v = 0; v < mesh.num_vertices(); ++v) {
     const int owner = weights.Dominant(v);
     double best = 1e30;
     int best_bone = -1;
     for (size_t b = 0; b < bones.size(); ++b) {
-      if (bones[b].owner != owner) continue;
+      if (by_geometry ? !is_main[b] : bones[b].owner != owner) continue;
       const double d = SegmentDistance(mesh.vertices.col(v), rest.world_p[bones[b].owner],
                                        rest.world_p[bones[b].child]);
       if (d < best) {
@@ -217,7 +222,8 @@ SogBody FitSogOnce(const Mesh& mesh, const SkinWeights& weights, const Skeleton&
         best_bone = static_cast<int>(b);
       }
     }
-    if (best_bone >= 0) bone_vertices[main_bone[owner]].push_back(v);
+    if (best_bone >= 0 && !by_geometry) best_bone = main_bone[owner];
+    if (best_bone >= 0) bone_vertices[best_bone].push_back(v);
   }
 
   SogBody sog;

@@ -69,6 +69,9 @@ struct SogFitOptions {
   // Budget: while the fit has more Gaussians, rows are spread further apart
   // (spacing x 1.15 per round, at most 8 rounds). 0 = no budget.
   int max_gaussians = 80;
+  // Vertices feed the sections of the nearest main bone (true) or of the main
+  // bone of their dominant skinning joint (false).
+  bool assign_by_geometry = false;
   bool Check() const;
 };
 

@@ -44,8 +44,10 @@ int main(int argc, char** argv) {
   int repeat = 200;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--actor" && i + 1 < argc) actor_path = argv[++i];
-    else if (a == "--repeat" && i + 1 < argc) repeat = std::stoi(argv[++i]);
+    if (a == "--actor" && i + 1 < argc)
+      actor_path = argv[++i];
+    else if (a == "--repeat" && i + 1 < argc)
+      repeat = std::stoi(argv[++i]);
     else {
       fmt::print(stderr, "usage: bench_body [--actor actor.yaml] [--repeat N]\n");
       return 2;
@@ -64,17 +66,23 @@ int main(int argc, char** argv) {
   actor.PoseMesh(st, &low, true);
   const bool have_low = actor.low_res_mesh.num_vertices() > 0;
 
-  fmt::print("actor '{}': mesh {} vertices / {} triangles; reduced mesh {} triangles; {} Gaussians; {} repeats, 1 core\n",
-             actor.name, actor.mesh.num_vertices(), actor.mesh.num_faces(), actor.low_res_mesh.num_faces(),
-             actor.sog.size(), repeat);
+  fmt::print(
+      "actor '{}': mesh {} vertices / {} triangles; reduced mesh {} triangles; {} Gaussians; {} "
+      "repeats, 1 core\n",
+      actor.name, actor.mesh.num_vertices(), actor.mesh.num_faces(), actor.low_res_mesh.num_faces(),
+      actor.sog.size(), repeat);
   fmt::print("{:<52} {:>10}\n", "stage (per camera)", "ms");
   auto row = [](const std::string& name, double ms) { fmt::print("{:<52} {:>10.4f}\n", name, ms); };
   Lighting light;
   light.lights.push_back(Light{});
   RenderTarget t;
-  row("FK (26 joints)", TimeMs(repeat * 10, [&] { volatile auto s = actor.skeleton.ForwardKinematics(q); (void)s; }));
+  row("FK (26 joints)", TimeMs(repeat * 10, [&] {
+        volatile auto s = actor.skeleton.ForwardKinematics(q);
+        (void)s;
+      }));
   row("skinning, full mesh", TimeMs(repeat, [&] { actor.PoseMesh(st, &full); }));
-  if (have_low) row("skinning, reduced mesh", TimeMs(repeat, [&] { actor.PoseMesh(st, &low, true); }));
+  if (have_low)
+    row("skinning, reduced mesh", TimeMs(repeat, [&] { actor.PoseMesh(st, &low, true); }));
   row("label map 640x480, full mesh", TimeMs(repeat, [&] {
         t.Reset(640, 480, false, true);
         RenderMesh(cam640, actor.View(full), light, &t);
