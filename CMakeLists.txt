@@ -30,6 +30,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(TBB REQUIRED)
 
 include(cmake/stagecap_helpers.cmake)
 

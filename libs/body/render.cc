@@ -143,6 +143,12 @@ void RasterTriangle(const Camera& cam, const ClipVertex v[3], std::uint8_t label
       Eigen::Vector3d n = b0 * v[0].n_world + b1 * v[1].n_world + b2 * v[2].n_world;
       const double nl = n.norm();
       n = nl > 0 ? Eigen::Vector3d(n / nl) : Eigen::Vector3d::UnitZ();
+      if (!t->albedo.empty()) {  // G-buffer: store, shade later (ShadeGBuffer)
+        t->albedo.at<cv::Vec3f>(y, x) = cv::Vec3f(albedo.x(), albedo.y(), albedo.z());
+        t->position.at<cv::Vec3f>(y, x) = cv::Vec3f(pw.x(), pw.y(), pw.z());
+        t->normal.at<cv::Vec3f>(y, x) = cv::Vec3f(n.x(), n.y(), n.z());
+        continue;
+      }
       const Eigen::Vector3d e = lighting.Irradiance(pw, n);
       t->color.at<cv::Vec3f>(y, x) =
           cv::Vec3f(static_cast<float>(albedo.x() * e.x()), static_cast<float>(albedo.y() * e.y()),
@@ -206,6 +212,73 @@ void RenderMesh(const Camera& cam, const MeshView& mesh, const Lighting& lightin
     for (size_t k = 1; k + 1 < poly.size(); ++k) {
       const ClipVertex tri[3] = {poly[0], poly[k], poly[k + 1]};
       RasterTriangle(cam, tri, label, mesh, lighting, t);
+    }
+  }
+}
+
+void RenderTarget::EnableGBuffer() {
+  STAGECAP_CHECK(!color.empty());
+  albedo.create(color.size(), CV_32FC3);
+  albedo.setTo(cv::Vec3f(0, 0, 0));
+  position.create(color.size(), CV_32FC3);
+  normal.create(color.size(), CV_32FC3);
+  normal.setTo(cv::Vec3f(0, 0, 1));
+}
+
+void ShadeGBuffer(const RenderTarget& gbuffer, const Lighting& lighting, cv::Mat* color) {
+  STAGECAP_CHECK(!gbuffer.albedo.empty());
+  color->create(gbuffer.albedo.size(), CV_32FC3);
+  // Per-light constants once per call.
+  struct Prepared {
+    const Light* light;
+    Eigen::Vector3f to_light, position, direction, color;
+    float cos_inner, cos_outer, inv_range2;
+  };
+  std::vector<Prepared> lights;
+  for (const Light& l : lighting.lights) {
+    if (l.intensity <= 0) continue;
+    Prepared p;
+    p.light = &l;
+    p.to_light = (-l.direction_world.normalized()).cast<float>();
+    p.position = l.position_world.cast<float>();
+    p.direction = l.direction_world.normalized().cast<float>();
+    p.color = (l.intensity * l.color_rgb).cast<float>();
+    p.cos_inner = static_cast<float>(std::cos(l.spot_inner_deg * M_PI / 180));
+    p.cos_outer = static_cast<float>(std::cos(l.spot_outer_deg * M_PI / 180));
+    p.inv_range2 = l.range_m > 0 ? static_cast<float>(1.0 / (l.range_m * l.range_m)) : 0.f;
+    lights.push_back(p);
+  }
+  const Eigen::Vector3f ambient = lighting.ambient_rgb.cast<float>();
+  for (int y = 0; y < color->rows; ++y) {
+    const cv::Vec3f* a = gbuffer.albedo.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* pos = gbuffer.position.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* nor = gbuffer.normal.ptr<cv::Vec3f>(y);
+    cv::Vec3f* out = color->ptr<cv::Vec3f>(y);
+    for (int x = 0; x < color->cols; ++x) {
+      const Eigen::Vector3f p(pos[x][0], pos[x][1], pos[x][2]), n(nor[x][0], nor[x][1], nor[x][2]);
+      Eigen::Vector3f e = ambient;
+      for (const Prepared& l : lights) {
+        Eigen::Vector3f to = l.to_light;
+        float scale = 1.f;
+        if (l.light->type != Light::Type::kDirectional) {
+          const Eigen::Vector3f d = l.position - p;
+          const float dist2 = d.squaredNorm();
+          if (dist2 < 1e-12f) continue;
+          to = d / std::sqrt(dist2);
+          if (l.inv_range2 > 0) scale /= 1.f + dist2 * l.inv_range2;
+          if (l.light->type == Light::Type::kSpot) {
+            const float c = -to.dot(l.direction);
+            if (c <= l.cos_outer) continue;
+            if (c < l.cos_inner) {
+              const float s = (c - l.cos_outer) / (l.cos_inner - l.cos_outer);
+              scale *= s * s * (3 - 2 * s);
+            }
+          }
+        }
+        const float lambert = n.dot(to);
+        if (lambert > 0) e += (scale * lambert) * l.color;
+      }
+      out[x] = cv::Vec3f(a[x][0] * e.x(), a[x][1] * e.y(), a[x][2] * e.z());
     }
   }
 }

@@ -45,6 +45,12 @@ struct RenderTarget {
   cv::Mat color;   // CV_32FC3 (empty: not rendered)
   cv::Mat labels;  // CV_8U
   cv::Mat depth;   // CV_32F
+  // Optional G-buffer (EnableGBuffer): when present, colour rendering stores
+  // albedo, world position and normal per pixel instead of shading, so static
+  // geometry can be rasterised once and shaded under changing light
+  // (ShadeGBuffer).
+  cv::Mat albedo, position, normal;  // CV_32FC3
+  void EnableGBuffer();              // after Reset with colour
   // Allocates the requested buffers and clears them (colour to `background`).
   void Reset(int width, int height, bool with_color, bool with_labels,
              const cv::Vec3f& background = cv::Vec3f(0, 0, 0));
@@ -68,6 +74,9 @@ struct MeshView {
 // several meshes compose). Buffers that are empty in `target` are skipped.
 void RenderMesh(const Camera& camera, const MeshView& mesh, const Lighting& lighting,
                 RenderTarget* target);
+
+// Shades a G-buffer (Lambert, the same light model as RenderMesh) into `color`.
+void ShadeGBuffer(const RenderTarget& gbuffer, const Lighting& lighting, cv::Mat* color);
 
 // Linear RGB float -> 8-bit sRGB BGR for PNGs.
 cv::Mat ToSrgb8(const cv::Mat& linear_rgb);

@@ -17,7 +17,8 @@ stagecap_add_library(NAME core
     options.cc
     rigid3.cc
     triangulation.cc
-  LINK Eigen3::Eigen opencv_core spdlog::spdlog fmt::fmt
+    yaml_map.cc
+  LINK Eigen3::Eigen opencv_core spdlog::spdlog fmt::fmt yaml-cpp
   PRIVATE_LINK tomlplusplus::tomlplusplus)
 
 stagecap_add_test(NAME core_camera SRCS camera_test.cc DEPS core LINK opencv_calib3d)

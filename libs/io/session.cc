@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <yaml-cpp/yaml.h>
 
@@ -37,17 +38,37 @@ FrameStatus ParseFrameStatus(const std::string& s) {
       fmt::format("unknown frame status '{}' (ok, missing, incomplete, dropped)", s));
 }
 
+const char* VideoCodecName(VideoCodec c) {
+  switch (c) {
+    case VideoCodec::kFfv1:
+      return "ffv1";
+    case VideoCodec::kHuffyuv:
+      return "huffyuv";
+    case VideoCodec::kMjpg:
+      return "mjpg";
+  }
+  return "?";
+}
+
+VideoCodec ParseVideoCodec(const std::string& name) {
+  for (VideoCodec c : {VideoCodec::kFfv1, VideoCodec::kHuffyuv, VideoCodec::kMjpg}) {
+    if (name == VideoCodecName(c)) return c;
+  }
+  throw std::invalid_argument(fmt::format("unknown codec '{}' (ffv1, huffyuv, mjpg)", name));
+}
+
 namespace {
 
 std::string VideoName(const Camera& c, VideoCodec codec) {
-  return "cameras/" + c.name + (codec == VideoCodec::kFfv1 ? ".mkv" : ".avi");
+  return "cameras/" + c.name + (codec == VideoCodec::kMjpg ? ".avi" : ".mkv");
 }
 std::string IndexName(const Camera& c) { return "cameras/" + c.name + ".csv"; }
 
 cv::VideoWriter OpenWriter(const std::filesystem::path& path, VideoCodec codec, double fps,
                            cv::Size size, bool color) {
-  const int fourcc = codec == VideoCodec::kFfv1 ? cv::VideoWriter::fourcc('F', 'F', 'V', '1')
-                                                : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
+  const int fourcc = codec == VideoCodec::kFfv1      ? cv::VideoWriter::fourcc('F', 'F', 'V', '1')
+                     : codec == VideoCodec::kHuffyuv ? cv::VideoWriter::fourcc('H', 'F', 'Y', 'U')
+                                                     : cv::VideoWriter::fourcc('M', 'J', 'P', 'G');
   cv::VideoWriter w(path.string(), cv::CAP_FFMPEG, fourcc, fps, size, color);
   if (!w.isOpened()) {
     throw SessionError(
@@ -64,6 +85,8 @@ struct SessionWriter::CameraStreams {
   std::ofstream index;
   std::unique_ptr<PoseFileWriter> detections, gt2d;
   std::int64_t last_frame = -1;
+  bool labels_gray = true;
+  cv::Mat labels_bgr;  // reused buffer
 };
 
 SessionWriter::SessionWriter(const std::filesystem::path& dir, const SessionInfo& info,
@@ -115,7 +138,7 @@ void SessionWriter::WriteYaml(std::int64_t num_frames) {
   y << YAML::Key << "name" << YAML::Value << info_.name;
   y << YAML::Key << "fps" << YAML::Value << info_.fps;
   y << YAML::Key << "num_frames" << YAML::Value << num_frames;
-  y << YAML::Key << "codec" << YAML::Value << (info_.codec == VideoCodec::kFfv1 ? "ffv1" : "mjpg");
+  y << YAML::Key << "codec" << YAML::Value << VideoCodecName(info_.codec);
   y << YAML::Key << "calibration" << YAML::Value << "calibration.toml";
   y << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
   for (const Camera& c : cameras_) {
@@ -155,13 +178,17 @@ void SessionWriter::WriteFrame(int camera, std::int64_t frame, TimestampNs times
     throw SessionError(fmt::format("{}: write failed at frame {}",
                                    (dir_ / IndexName(cameras_[camera])).string(), frame));
   s.last_frame = frame;
-  frames_written_ = std::max(frames_written_, frame + 1);
 }
 
 void SessionWriter::WriteLabels(int camera, const cv::Mat& labels) {
   CameraStreams& s = *streams_[camera];
   STAGECAP_CHECK(s.labels.isOpened() && labels.type() == CV_8U);
-  s.labels.write(labels);
+  if (s.labels_gray) {
+    s.labels.write(labels);
+  } else {
+    cv::cvtColor(labels, s.labels_bgr, cv::COLOR_GRAY2BGR);
+    s.labels.write(s.labels_bgr);
+  }
 }
 
 void SessionWriter::WriteDetections(int camera, const PoseFrame& joints2d) {
@@ -187,7 +214,9 @@ void SessionWriter::Close() {
     s->labels.release();
     s->index.close();
   }
-  WriteYaml(frames_written_);
+  std::int64_t frames = 0;
+  for (const auto& s : streams_) frames = std::max(frames, s->last_frame + 1);
+  WriteYaml(frames);
 }
 
 // ---------------------------------------------------------------------------

@@ -3,12 +3,12 @@
 //
 //   session.yaml            stagecap_session: 1, name, fps, num_frames, cameras, actor, provenance
 //   calibration.toml        the cameras (core/calibration_io.h)
-//   cameras/<cam>.mkv       lossless video (FFV1; MJPG optional, lossy)
+//   cameras/<cam>.mkv       lossless video (FFV1 or HuffYUV in Matroska; MJPG .avi, lossy)
 //   cameras/<cam>.csv       per-frame index: frame,timestamp_ns,status
 //   detections/<cam>.jsonl  optional: 2D joints [u, v, confidence] per frame
 //   gt/joints3d.jsonl       optional: ground truth 3D joints (SPEC pose file)
 //   gt/joints2d/<cam>.jsonl optional: projected ground truth [u, v, visible]
-//   gt/labels/<cam>.mkv     optional: material label video (FFV1, gray)
+//   gt/labels/<cam>.mkv     optional: material label video (lossless; label in every channel)
 //
 // Frame numbers are 0-based and the same for all cameras; timestamp_ns is per
 // camera (cameras need not be exactly simultaneous). Readers validate on open
@@ -46,7 +46,11 @@ struct FrameIndexEntry {
   FrameStatus status = FrameStatus::kOk;
 };
 
-enum class VideoCodec { kFfv1, kMjpg };
+// kFfv1: lossless, smallest, slowest (~27 ms per 640x480 frame here);
+// kHuffyuv: lossless, ~1.6x larger, ~8x faster; kMjpg: lossy.
+enum class VideoCodec { kFfv1, kHuffyuv, kMjpg };
+const char* VideoCodecName(VideoCodec c);
+VideoCodec ParseVideoCodec(const std::string& name);  // throws std::invalid_argument
 
 struct SessionInfo {
   std::string name = "session";
@@ -60,7 +64,9 @@ struct SessionInfo {
 };
 
 // Writes a session. Frames must be written in increasing frame order per
-// camera. session.yaml is written at Open (num_frames 0) and rewritten by
+// camera. The per-camera calls (WriteFrame, WriteLabels, WriteDetections,
+// WriteGroundTruth2d) may run concurrently for different cameras; the others
+// from one thread. session.yaml is written at Open (num_frames 0) and rewritten by
 // Close, so an interrupted session still opens (up to the index on disk).
 class SessionWriter {
  public:
@@ -90,7 +96,6 @@ class SessionWriter {
   std::vector<Camera> cameras_;
   std::vector<std::unique_ptr<CameraStreams>> streams_;
   std::unique_ptr<PoseFileWriter> gt3d_;
-  std::int64_t frames_written_ = 0;
   bool closed_ = false;
 };
 

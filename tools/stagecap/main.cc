@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterDemoCommand(app);
   stagecap::cli::RegisterRenderCommand(app);
   stagecap::cli::RegisterActorCommand(app);
+  stagecap::cli::RegisterSimulateCommand(app);
 
   try {
     app.parse(argc, argv);

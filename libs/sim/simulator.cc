@@ -1,0 +1,409 @@
+#include "sim/simulator.h"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <numeric>
+#include <random>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+
+#include "body/retarget.h"
+#include "core/calibration_io.h"
+#include "core/camera_ring.h"
+#include "core/logging.h"
+#include "core/options.h"
+#include "core/yaml_map.h"
+
+namespace stagecap {
+
+bool SimulationOptions::Check() const {
+  STAGECAP_CHECK_OPTION_GE(frames, 0);
+  return true;
+}
+
+namespace {
+
+// One RNG stream per (seed, camera, frame, purpose).
+std::mt19937_64 Stream(std::uint64_t seed, int camera, std::int64_t frame, int purpose) {
+  std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
+                    static_cast<std::uint32_t>(camera + 1), static_cast<std::uint32_t>(frame),
+                    static_cast<std::uint32_t>(purpose)};
+  return std::mt19937_64(seq);
+}
+
+// Linear [0, 1] -> sRGB [0, 255], 4096-entry table.
+const std::array<float, 4097>& SrgbTable() {
+  static const std::array<float, 4097> table = [] {
+    std::array<float, 4097> t{};
+    for (int i = 0; i <= 4096; ++i) {
+      const double l = i / 4096.0;
+      t[i] = static_cast<float>(
+          255.0 * (l <= 0.0031308 ? 12.92 * l : 1.055 * std::pow(l, 1 / 2.4) - 0.055));
+    }
+    return t;
+  }();
+  return table;
+}
+
+int FindRootDof(const Skeleton& s, DofType type,
+                const Eigen::Vector3d& axis = Eigen::Vector3d::Zero()) {
+  for (int d : s.joint(0).dofs) {
+    const Dof& dof = s.dofs()[d];
+    if (dof.type != type) continue;
+    if (type != DofType::kRotation || std::abs(std::abs(dof.axis.dot(axis)) - 1.0) < 1e-9) return d;
+  }
+  return -1;
+}
+
+}  // namespace
+
+Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
+  auto log = GetLogger("sim");
+  // Actor.
+  if (scenario.actor == "default") {
+    DefaultActorOptions o;
+    o.colors = scenario.actor_colors;
+    actor_ = BuildDefaultActor(o);
+  } else {
+    actor_ = LoadActor(scenario.actor);
+    if (!scenario.actor_colors.empty()) {
+      ApplyColorOverrides(scenario.actor_colors, &actor_.materials);
+      actor_.GenerateTextures();
+    }
+  }
+  // Cameras.
+  const ScenarioCameras& c = scenario.cameras;
+  if (!c.calibration.empty()) {
+    cameras_ = ReadCalibration(c.calibration);
+  } else {
+    CameraRingOptions ring;
+    ring.num_cameras = c.count;
+    ring.radius_m = c.radius_m;
+    ring.height_m = c.height_m;
+    ring.look_at_world = c.look_at;
+    ring.start_angle_deg = c.start_angle_deg;
+    ring.width = c.width;
+    ring.height = c.height;
+    ring.horizontal_fov_deg = c.hfov_deg;
+    ring.distortion = c.distortion;
+    cameras_ = MakeCameraRing(ring);
+  }
+  std::mt19937_64 rng(scenario.seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (size_t i = 0; i < cameras_.size(); ++i) {
+    const double gain = 1.0 + c.gain_spread * u(rng);
+    Eigen::Vector3d wb;
+    for (int k = 0; k < 3; ++k) wb(k) = 1.0 + c.white_balance_spread * u(rng);
+    camera_gain_rgb_.push_back(c.exposure * gain * wb);
+  }
+  // Motion: retarget once.
+  const BvhClip clip = ReadBvh(scenario.motion.bvh);
+  std::string map_name = scenario.motion.joint_map;
+  const JointMap map =
+      map_name == "auto" ? DetectJointMap(clip, &map_name) : ReadJointMap(map_name);
+  RetargetOptions ro;
+  ro.translation_scale = scenario.motion.scale;
+  RetargetResult r = Retarget(clip, actor_.skeleton, map, ro);
+  clip_poses_ = std::move(r.poses);
+  clip_frame_time_s_ = r.frame_time_s;
+  const double clip_length = clip_frame_time_s_ * (clip_poses_.size() - 1);
+  const double needed =
+      scenario.motion.start_s + scenario.motion.speed * (scenario.frames - 1) / c.fps;
+  if (needed > clip_length) {
+    log->warn("{}: the clip lasts {:.2f} s but the scenario needs {:.2f} s; the last pose is held",
+              scenario.motion.bvh, clip_length, needed);
+  }
+  if (scenario.motion.center) {
+    // Centre the bounding box of the pelvis path over the session.
+    place_offset_.setZero();
+    Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e9), hi = Eigen::Vector2d::Constant(-1e9);
+    for (int k = 0; k <= 30; ++k) {
+      const double t = (scenario.frames - 1) / c.fps * k / 30.0;
+      const Eigen::Vector2d p = actor_.skeleton.ForwardKinematics(PoseAt(t)).world_p[0].head<2>();
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    // PoseAt rotates by yaw after adding the offset: undo the rotation here.
+    const Eigen::Vector2d centre =
+        0.5 * (lo + hi) - Eigen::Vector2d(scenario.motion.place_x, scenario.motion.place_y);
+    place_offset_ = -(Eigen::Rotation2Dd(-scenario.motion.yaw_deg * M_PI / 180) * centre);
+  }
+  room_ = BuildRoom(scenario.room, scenario.seed);
+  // The room is static: rasterise it once per camera into a G-buffer.
+  for (const Camera& cam : cameras_) {
+    RenderTarget g;
+    g.Reset(cam.width, cam.height, true, true);
+    g.EnableGBuffer();
+    for (const RoomSurface& surface : room_) RenderMesh(cam, surface.View(), Lighting{}, &g);
+    room_gbuffer_.push_back(std::move(g));
+  }
+  log->info(
+      "scenario '{}': {} cameras {}x{} @ {} fps, actor '{}', clip {} ({} frames, map {}), {} "
+      "lights",
+      scenario.name, cameras_.size(), c.width, c.height, c.fps, actor_.name, scenario.motion.bvh,
+      clip_poses_.size(), map_name, scenario.lighting.base.lights.size());
+}
+
+Eigen::VectorXd Simulator::PoseAt(double t) const {
+  const double clip_t = scenario_.motion.start_s + scenario_.motion.speed * t;
+  const double x =
+      std::clamp(clip_t / clip_frame_time_s_, 0.0, static_cast<double>(clip_poses_.size() - 1));
+  const int i0 = static_cast<int>(std::floor(x));
+  const int i1 = std::min<int>(i0 + 1, static_cast<int>(clip_poses_.size()) - 1);
+  const double w = x - i0;
+  Eigen::VectorXd q = (1 - w) * clip_poses_[i0] + w * clip_poses_[i1];
+  // Placement in the room: centre, rotate about z, move.
+  const Skeleton& s = actor_.skeleton;
+  const int tx = FindRootDof(s, DofType::kTx), ty = FindRootDof(s, DofType::kTy);
+  const int yaw = FindRootDof(s, DofType::kRotation, Eigen::Vector3d::UnitZ());
+  const double a = scenario_.motion.yaw_deg * M_PI / 180;
+  if (tx >= 0 && ty >= 0) {
+    const Eigen::Vector2d root_xy =
+        s.joint(0).offset_m.head<2>() + Eigen::Vector2d(q(tx), q(ty)) + place_offset_;
+    const Eigen::Vector2d p = Eigen::Rotation2Dd(a) * root_xy +
+                              Eigen::Vector2d(scenario_.motion.place_x, scenario_.motion.place_y);
+    q(tx) = p.x() - s.joint(0).offset_m.x();
+    q(ty) = p.y() - s.joint(0).offset_m.y();
+  }
+  if (yaw >= 0) q(yaw) += a * s.dofs()[yaw].axis.z();
+  return q;
+}
+
+Simulator::CameraFrame Simulator::Render(int ci, double t, const SkeletonState& /*state*/,
+                                         const PosedMesh& posed, std::uint64_t rng_seed) const {
+  const Camera& cam = cameras_[ci];
+  const Lighting lighting = scenario_.lighting.At(t);
+  RenderTarget target;
+  const RenderTarget& room = room_gbuffer_[ci];
+  ShadeGBuffer(room, lighting, &target.color);
+  target.labels = room.labels.clone();
+  target.depth = room.depth.clone();
+  RenderMesh(cam, actor_.View(posed), lighting, &target);
+  // Sensor: exposure x gain x white balance, sRGB, noise, 8 bits.
+  CameraFrame out;
+  out.labels = target.labels;
+  out.depth = target.depth;
+  out.image.create(cam.height, cam.width, CV_8UC3);
+  cv::Mat noise(cam.height, cam.width, CV_32FC3);
+  cv::RNG rng(rng_seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
+  const auto& lut = SrgbTable();
+  const Eigen::Vector3d& g = camera_gain_rgb_[ci];
+  const double read2 = scenario_.noise.read_sigma_dn * scenario_.noise.read_sigma_dn;
+  const double shot = scenario_.noise.shot_gain;
+  for (int y = 0; y < cam.height; ++y) {
+    const cv::Vec3f* c = target.color.ptr<cv::Vec3f>(y);
+    const cv::Vec3f* n = noise.ptr<cv::Vec3f>(y);
+    cv::Vec3b* o = out.image.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < cam.width; ++x) {
+      for (int k = 0; k < 3; ++k) {
+        const double lin = std::clamp(c[x][k] * g(k), 0.0, 1.0);
+        const double dn = lut[static_cast<int>(lin * 4096.0 + 0.5)];
+        const double v = dn + n[x][k] * std::sqrt(read2 + shot * dn);
+        o[x][2 - k] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+      }
+    }
+  }
+  return out;
+}
+
+Simulator::CameraFrame Simulator::RenderSessionFrame(int camera, int frame,
+                                                     std::uint64_t seed) const {
+  const double t = frame / scenario_.cameras.fps;
+  const SkeletonState state = actor_.skeleton.ForwardKinematics(PoseAt(t));
+  PosedMesh posed;
+  actor_.PoseMesh(state, &posed);
+  return Render(camera, t, state, posed, NoiseSeed(seed, camera, frame));
+}
+
+SimulationStats Simulator::Run(const std::filesystem::path& out, const SimulationOptions& options,
+                               const std::function<void(int, int)>& progress) {
+  ThrowIfInvalid(options, "SimulationOptions");
+  const auto t_start = std::chrono::steady_clock::now();
+  const int frames = num_frames(options);
+  const std::uint64_t seed =
+      options.seed >= 0 ? static_cast<std::uint64_t>(options.seed) : scenario_.seed;
+  const double fps = scenario_.cameras.fps;
+  SessionInfo info;
+  info.name = scenario_.name;
+  info.fps = fps;
+  info.codec = options.codec;
+  info.actor = scenario_.actor == "default" ? "default (generated)" : scenario_.actor;
+  info.has_gt = true;
+  info.has_detections = true;
+  const std::time_t now = std::time(nullptr);
+  char date[32];
+  std::strftime(date, sizeof(date), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  info.provenance = {{"generator", "stagecap simulate"},
+                     {"scenario", scenario_.source},
+                     {"seed", std::to_string(seed)},
+                     {"motion", scenario_.motion.bvh},
+                     {"created", date}};
+  SessionWriter writer(out, info, cameras_);
+  const Skeleton& sk = actor_.skeleton;
+  const int nc = static_cast<int>(cameras_.size());
+  std::vector<TimestampNs> last_ts(nc, -1);
+  SimulationStats stats;
+  std::vector<CameraFrame> rendered(nc);
+  const ScenarioDetections& det = scenario_.detections;
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / fps;
+    const TimestampNs ts = FrameTimestampNs(f, fps);
+    const SkeletonState state = sk.ForwardKinematics(PoseAt(t));
+    PosedMesh posed;
+    actor_.PoseMesh(state, &posed);
+    PoseFrame gt3d{f, ts, {}};
+    const auto joints = sk.CanonicalPositions(state);
+    for (int j = 0; j < kNumCanonicalJoints; ++j)
+      gt3d.joints[std::string(kCanonicalJointNames[j])] = joints[j];
+    writer.WriteGroundTruth3d(gt3d);
+
+    // Cameras render and write in parallel (each writes only its own streams).
+    std::vector<Eigen::Vector3d> shirt_sum(nc, Eigen::Vector3d::Zero());
+    std::vector<double> shirt_count(nc, 0.0);
+    tbb::parallel_for(0, nc, [&](int c) {
+      const Camera& cam = cameras_[c];
+      CameraFrame& cf = rendered[c];
+      cf = Render(c, t, state, posed, NoiseSeed(seed, c, f));
+      // Timestamp with jitter, kept increasing.
+      std::mt19937_64 rng = Stream(seed, c, f, 1);
+      std::normal_distribution<double> jitter(0.0, scenario_.cameras.timestamp_jitter_ms * 1e6);
+      TimestampNs cts =
+          ts +
+          (scenario_.cameras.timestamp_jitter_ms > 0 ? static_cast<TimestampNs>(jitter(rng)) : 0);
+      cts = std::max(cts, last_ts[c] + 1);
+      last_ts[c] = cts;
+      writer.WriteFrame(c, f, cts, cf.image);
+      writer.WriteLabels(c, cf.labels);
+      // Ground-truth 2D with visibility, and detections.
+      PoseFrame gt2d{f, cts, {}}, detections{f, cts, {}};
+      std::vector<Eigen::Vector2d> uvs;
+      for (int j = 0; j < kNumCanonicalJoints; ++j) {
+        const Eigen::Vector3d p_cam = cam.cam_from_world * joints[j];
+        if (p_cam.z() <= Camera::kMinDepthM) continue;
+        const Eigen::Vector2d uv = cam.ImageFromCam(p_cam);
+        uvs.push_back(uv);
+      }
+      Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e9), hi = Eigen::Vector2d::Constant(-1e9);
+      for (const auto& uv : uvs) {
+        lo = lo.cwiseMin(uv);
+        hi = hi.cwiseMax(uv);
+      }
+      const Eigen::Vector2d pad = 0.15 * (hi - lo);
+      std::mt19937_64 drng = Stream(seed, c, f, 2);
+      std::uniform_real_distribution<double> u01(0, 1);
+      std::normal_distribution<double> n01(0, 1);
+      for (int j = 0; j < kNumCanonicalJoints; ++j) {
+        const std::string name(kCanonicalJointNames[j]);
+        const Eigen::Vector3d p_cam = cam.cam_from_world * joints[j];
+        if (p_cam.z() <= Camera::kMinDepthM) continue;
+        const Eigen::Vector2d uv = cam.ImageFromCam(p_cam);
+        const bool inside = cam.IsInImage(uv);
+        bool visible = false;
+        if (inside) {
+          const int px = static_cast<int>(std::lround(uv.x())),
+                    py = static_cast<int>(std::lround(uv.y()));
+          visible = p_cam.z() - cf.depth.at<float>(std::clamp(py, 0, cam.height - 1),
+                                                   std::clamp(px, 0, cam.width - 1)) <
+                    0.15;
+        }
+        gt2d.joints[name] = Eigen::Vector3d(uv.x(), uv.y(), visible ? 1.0 : 0.0);
+        // Detection.
+        if (!inside || u01(drng) < det.miss_prob) continue;
+        Eigen::Vector2d d;
+        double conf;
+        if (u01(drng) < det.outlier_prob) {
+          d = Eigen::Vector2d(lo.x() - pad.x() + u01(drng) * (hi.x() - lo.x() + 2 * pad.x()),
+                              lo.y() - pad.y() + u01(drng) * (hi.y() - lo.y() + 2 * pad.y()));
+          conf = 0.1 + 0.4 * u01(drng);
+        } else {
+          const double sigma = det.sigma_px * (visible ? 1.0 : det.occluded_sigma_scale);
+          d = uv + sigma * Eigen::Vector2d(n01(drng), n01(drng));
+          conf = visible ? std::clamp(0.9 + 0.05 * n01(drng), 0.5, 1.0)
+                         : std::clamp(det.occluded_confidence + 0.1 * n01(drng), 0.05, 0.8);
+        }
+        detections.joints[name] = Eigen::Vector3d(d.x(), d.y(), conf);
+      }
+      if (u01(drng) < det.swap_prob) {  // left/right confusion for the whole frame
+        std::map<std::string, Eigen::Vector3d> swapped;
+        for (const auto& [name, v] : detections.joints) {
+          std::string other = name;
+          if (name.rfind("l_", 0) == 0)
+            other[0] = 'r';
+          else if (name.rfind("r_", 0) == 0)
+            other[0] = 'l';
+          swapped[other] = v;
+        }
+        detections.joints = std::move(swapped);
+      }
+      writer.WriteGroundTruth2d(c, gt2d);
+      writer.WriteDetections(c, detections);
+      // Appearance statistics: mean sRGB of the shirt.
+      const cv::Mat shirt_mask = cf.labels == kLabelShirt;
+      const double n = cv::countNonZero(shirt_mask);
+      if (n > 0) {
+        const cv::Scalar m = cv::mean(cf.image, shirt_mask);
+        shirt_sum[c] = n * Eigen::Vector3d(m[2], m[1], m[0]);
+        shirt_count[c] = n;
+      }
+    });
+    const double total_shirt = std::accumulate(shirt_count.begin(), shirt_count.end(), 0.0);
+    const Eigen::Vector3d sum_rgb = std::accumulate(shirt_sum.begin(), shirt_sum.end(),
+                                                    Eigen::Vector3d(Eigen::Vector3d::Zero()));
+    stats.shirt_rgb.push_back(total_shirt > 0 ? Eigen::Vector3d(sum_rgb / total_shirt)
+                                              : Eigen::Vector3d::Constant(-1));
+    if (progress) progress(f + 1, frames);
+  }
+  writer.Close();
+  stats.frames = frames;
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  // Appearance over time, next to the session.
+  {
+    std::filesystem::create_directories(out / "stats");
+    std::ofstream csv(out / "stats/shirt_rgb.csv", std::ios::trunc);
+    csv << "frame,r,g,b\n";
+    for (size_t f = 0; f < stats.shirt_rgb.size(); ++f) {
+      csv << fmt::format("{},{:.2f},{:.2f},{:.2f}\n", f, stats.shirt_rgb[f].x(),
+                         stats.shirt_rgb[f].y(), stats.shirt_rgb[f].z());
+    }
+  }
+  if (options.preview) {
+    SessionReader reader(out);
+    std::vector<std::int64_t> moments;
+    const auto& keys = scenario_.lighting.keyframes;
+    for (size_t k = 0; k + 1 < keys.size() && moments.size() < 3; ++k) {
+      moments.push_back(std::clamp<std::int64_t>(
+          std::llround(0.5 * (keys[k].t + keys[k + 1].t) * fps), 0, frames - 1));
+    }
+    if (moments.size() < 3) moments = {0, frames / 2, frames - 1};
+    stats.preview = out / "preview.png";
+    cv::imwrite(stats.preview.string(), ContactSheet(reader, moments));
+  }
+  return stats;
+}
+
+cv::Mat ContactSheet(SessionReader& session, const std::vector<std::int64_t>& frames,
+                     int cell_width) {
+  const auto& cams = session.cameras();
+  const int cell_height = cell_width * cams[0].height / cams[0].width;
+  cv::Mat sheet(cell_height * static_cast<int>(frames.size()),
+                cell_width * static_cast<int>(cams.size()), CV_8UC3, cv::Scalar(0, 0, 0));
+  for (size_t r = 0; r < frames.size(); ++r) {
+    for (size_t c = 0; c < cams.size(); ++c) {
+      cv::Mat img = session.ReadFrame(static_cast<int>(c), frames[r]);
+      cv::resize(img, img, cv::Size(cell_width, cell_height), 0, 0, cv::INTER_AREA);
+      cv::putText(img, fmt::format("{} f{}", cams[c].name, frames[r]), cv::Point(6, 18),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+      img.copyTo(sheet(cv::Rect(static_cast<int>(c) * cell_width, static_cast<int>(r) * cell_height,
+                                cell_width, cell_height)));
+    }
+  }
+  return sheet;
+}
+
+}  // namespace stagecap

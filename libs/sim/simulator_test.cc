@@ -1,0 +1,184 @@
+// End-to-end tests of the simulator: a short session is rendered once and read back.
+#include "sim/simulator.h"
+
+#include <iostream>
+
+#include <catch2/catch.hpp>
+
+#include "support/shared_data.h"
+
+namespace stagecap {
+namespace {
+
+const char* kClip = "/usr/share/assimp/models/BVH/01_01.bvh";
+
+// stage_lights with a compressed timeline: a switch to blue light at 0.5 s.
+std::string TestScenarioYaml() {
+  return R"(stagecap_scenario: 1
+name: test_switch
+frames: 30
+seed: 5
+cameras:
+  count: 3
+  ring: {radius_m: 3.6, height_m: 1.7, look_at: [0.0, 0.0, 0.95], start_angle_deg: 30}
+  width: 320
+  height: 240
+  fps: 30
+  hfov_deg: 62
+  distortion: [-0.08, 0.01, 0.0, 0.0, 0.0]
+  gain_spread: 0.1
+  timestamp_jitter_ms: 1.0
+motion: {bvh: /usr/share/assimp/models/BVH/01_01.bvh, start_s: 2.0}
+lighting:
+  ambient: [0.2, 0.2, 0.2]
+  lights:
+    - {type: directional, direction: [-0.3, 0.5, -1.0], color: [1.0, 0.9, 0.8], intensity: 0.9}
+  keyframes:
+    - {t: 0.0, ambient: [0.2, 0.2, 0.2], lights: [{color: [1.0, 0.9, 0.8]}]}
+    - {t: 0.5, switch: true, ambient: [0.02, 0.02, 0.1], lights: [{color: [0.1, 0.2, 1.0]}]}
+room: {walls: {pattern: clutter}}
+noise: {read_sigma_dn: 2.0, shot_gain: 0.05}
+detections: {sigma_px: 2.0, outlier_prob: 0.0, swap_prob: 0.0, miss_prob: 0.0}
+)";
+}
+
+struct Fixture {
+  Scenario scenario;
+  std::unique_ptr<Simulator> sim;
+  std::filesystem::path dir;
+  SimulationStats stats;
+};
+
+Fixture* GetFixture() {
+  static std::unique_ptr<Fixture> fixture = []() -> std::unique_ptr<Fixture> {
+    if (!std::filesystem::exists(kClip)) return nullptr;
+    auto f = std::make_unique<Fixture>();
+    f->scenario = ParseScenario(TestScenarioYaml(), "test_switch.yaml");
+    f->sim = std::make_unique<Simulator>(f->scenario);
+    f->dir = testing::MakeTempDir("sim_session");
+    SimulationOptions o;
+    o.preview = true;
+    f->stats = f->sim->Run(f->dir, o);
+    return f;
+  }();
+  return fixture.get();
+}
+
+#define REQUIRE_FIXTURE()                                                                     \
+  Fixture* fx = GetFixture();                                                                 \
+  if (fx == nullptr) {                                                                        \
+    std::cout << "SKIPPED: " << kClip << " missing (Debian's assimp-testmodels; setup.sh)\n"; \
+    return;                                                                                   \
+  }
+
+TEST_CASE("ground truth 3D is the forward kinematics of the retargeted clip") {
+  REQUIRE_FIXTURE();
+  SessionReader r(fx->dir);
+  REQUIRE(r.num_frames() == 30);
+  const Skeleton& sk = fx->sim->actor().skeleton;
+  double worst = 0;
+  for (int f = 0; f < 30; ++f) {
+    const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(fx->sim->PoseAt(f / 30.0)));
+    const PoseFrame& gt = r.GroundTruth3d()[f];
+    REQUIRE(gt.joints.size() == kNumCanonicalJoints);
+    for (int j = 0; j < kNumCanonicalJoints; ++j) {
+      worst =
+          std::max(worst, (gt.joints.at(std::string(kCanonicalJointNames[j])) - joints[j]).norm());
+    }
+  }
+  CHECK(worst < 2e-6);  // 6 decimals in the file
+}
+
+TEST_CASE(
+    "ground truth 2D is the projection of the 3D joints; wrists and ankles land on their parts") {
+  REQUIRE_FIXTURE();
+  SessionReader r(fx->dir);
+  double worst = 0;
+  int visible = 0, on_part = 0;
+  for (int c = 0; c < static_cast<int>(r.cameras().size()); ++c) {
+    const Camera& cam = r.cameras()[c];
+    for (int f = 0; f < 30; ++f) {
+      const cv::Mat labels = r.ReadLabels(c, f);
+      for (const auto& [name, p] : r.GroundTruth3d()[f].joints) {
+        const auto uv = cam.Project(p);
+        REQUIRE(uv.has_value());
+        const Eigen::Vector3d g = r.GroundTruth2d(c)[f].joints.at(name);
+        worst = std::max(worst, (g.head<2>() - *uv).norm());
+        const bool wrist = name == "l_wrist" || name == "r_wrist",
+                   ankle = name == "l_ankle" || name == "r_ankle";
+        if ((!wrist && !ankle) || g.z() < 0.5) continue;
+        ++visible;
+        const int label = labels.at<std::uint8_t>(std::lround(g.y()), std::lround(g.x()));
+        on_part += wrist ? label == kLabelSkin : (label == kLabelTrousers || label == kLabelShoes);
+      }
+    }
+  }
+  INFO(on_part << " of " << visible << " visible wrists/ankles on their body part");
+  CHECK(worst < 1e-3);  // the 3D file keeps 1 um: up to ~1e-4 px near the cameras
+  CHECK(visible > 200);
+  CHECK(on_part >= 0.98 * visible);
+}
+
+TEST_CASE("frames read back are bit-identical to what was rendered") {
+  REQUIRE_FIXTURE();
+  SessionReader r(fx->dir);
+  for (int c : {0, 2}) {
+    for (int f : {0, 13, 29}) {
+      const Simulator::CameraFrame cf = fx->sim->RenderSessionFrame(c, f, fx->scenario.seed);
+      CHECK(cv::norm(r.ReadFrame(c, f), cf.image, cv::NORM_INF) == 0);
+      CHECK(cv::norm(r.ReadLabels(c, f), cf.labels, cv::NORM_INF) == 0);
+    }
+  }
+  // Timestamps: jittered around the nominal ones, increasing.
+  for (int c = 0; c < 3; ++c) {
+    const auto& idx = r.index(c);
+    for (int f = 1; f < 30; ++f) {
+      CHECK(idx[f].timestamp_ns > idx[f - 1].timestamp_ns);
+      CHECK(std::abs(idx[f].timestamp_ns - FrameTimestampNs(f, 30)) < 6'000'000);
+    }
+  }
+}
+
+TEST_CASE("the light switch changes the shirt's appearance; the preview exists") {
+  REQUIRE_FIXTURE();
+  const auto& rgb = fx->stats.shirt_rgb;
+  REQUIRE(rgb.size() == 30);
+  const Eigen::Vector3d before = rgb[10], after = rgb[20];  // switch at frame 15
+  INFO("shirt sRGB before " << before.transpose() << ", after " << after.transpose());
+  CHECK(before.x() - after.x() > 40);     // red shirt under white light vs blue light
+  CHECK((rgb[5] - rgb[10]).norm() < 15);  // steady light: steady colour (the actor moves a little)
+  CHECK(std::filesystem::exists(fx->dir / "preview.png"));
+  CHECK(std::filesystem::exists(fx->dir / "stats/shirt_rgb.csv"));
+}
+
+TEST_CASE("simulated detections: noise level as configured, occlusion-aware confidence") {
+  REQUIRE_FIXTURE();
+  SessionReader r(fx->dir);
+  double sum = 0;
+  int n = 0, occluded = 0;
+  double conf_visible = 0, conf_occluded = 0;
+  for (int c = 0; c < 3; ++c) {
+    for (int f = 0; f < 30; ++f) {
+      for (const auto& [name, d] : r.Detections(c)[f].joints) {
+        const Eigen::Vector3d g = r.GroundTruth2d(c)[f].joints.at(name);
+        if (g.z() > 0.5) {
+          sum += (d.head<2>() - g.head<2>()).norm();
+          conf_visible += d.z();
+          ++n;
+        } else {
+          conf_occluded += d.z();
+          ++occluded;
+        }
+      }
+    }
+  }
+  const double mean = sum / n;
+  INFO("mean 2D error of visible joints " << mean << " px over " << n << "; " << occluded
+                                          << " occluded");
+  CHECK(mean == Approx(2.0 * std::sqrt(M_PI / 2)).epsilon(0.1));  // Rayleigh mean for sigma = 2 px
+  REQUIRE(occluded > 10);
+  CHECK(conf_visible / n > conf_occluded / occluded + 0.3);
+}
+
+}  // namespace
+}  // namespace stagecap
