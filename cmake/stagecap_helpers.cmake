@@ -9,9 +9,11 @@
 #   libraries added before it in libs/CMakeLists.txt.
 #
 # stagecap_add_test(NAME <name> SRCS <files...> [DEPS ...] [LINK ...]
-#                   [LABELS ...])
+#                   [LABELS ...] [FIXTURES ...])
 #   A Catch2 v2 test executable registered in CTest per test case. Tests that
 #   print "SKIPPED:" (data in ../shared absent) are reported as skipped.
+#   FIXTURES names CTest fixtures (FIXTURES_SETUP tests in tests/) the test
+#   cases need, e.g. a simulated session rendered once for all of them.
 
 set_property(GLOBAL PROPERTY STAGECAP_LIBRARIES "")
 
@@ -45,7 +47,7 @@ function(stagecap_add_test)
   if(NOT STAGECAP_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "NAME" "SRCS;DEPS;LINK;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME" "SRCS;DEPS;LINK;LABELS;FIXTURES" ${ARGN})
   set(dep_targets "")
   foreach(dep IN LISTS ARG_DEPS)
     list(APPEND dep_targets stagecap_${dep})
@@ -59,8 +61,12 @@ function(stagecap_add_test)
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
+  set(extra "")
+  if(ARG_FIXTURES)
+    set(extra FIXTURES_REQUIRED "${ARG_FIXTURES}")
+  endif()
   catch_discover_tests(${target}
     TEST_PREFIX "${ARG_NAME}: "
-    PROPERTIES LABELS "${ARG_LABELS}" SKIP_REGULAR_EXPRESSION "SKIPPED:"
+    PROPERTIES LABELS "${ARG_LABELS}" SKIP_REGULAR_EXPRESSION "SKIPPED:" ${extra}
     DISCOVERY_TIMEOUT 30)
 endfunction()

@@ -30,3 +30,22 @@ add_test(NAME "cli: calib-check on Pose2Sim"
     -DREQUIRE_PATH=${P2S} -DEXPECT_CODE=0 "-DEXPECT_STDOUT=points [(]z, x, y[)]"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 set_tests_properties("cli: calib-check on Pose2Sim" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+
+# Shared fixture: the simulator's test session, rendered once for the sim tests.
+add_test(NAME "fixture: simulate the test session"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;simulate\;--scenario\;${CMAKE_CURRENT_SOURCE_DIR}/data/sim_test_switch.yaml\;--out\;${PROJECT_BINARY_DIR}/test_fixtures/sim_switch\;--preview
+    -DREQUIRE_PATH=/usr/share/assimp/models/BVH/01_01.bvh -DEXPECT_CODE=0
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("fixture: simulate the test session" PROPERTIES FIXTURES_SETUP sim_session)
+add_test(NAME "fixture: clean the test session"
+  COMMAND ${CMAKE_COMMAND} -E rm -rf ${PROJECT_BINARY_DIR}/test_fixtures/sim_switch)
+set_tests_properties("fixture: clean the test session" PROPERTIES FIXTURES_SETUP sim_session_clean)
+set_tests_properties("fixture: simulate the test session" PROPERTIES FIXTURES_REQUIRED sim_session_clean)
+
+# Bad scenario input: unknown keys are rejected with their path, exit code 1.
+add_test(NAME "cli: simulate rejects an unknown scenario key"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;simulate\;--scenario\;${CMAKE_CURRENT_SOURCE_DIR}/data/bad_scenario_typo.yaml\;--out\;${PROJECT_BINARY_DIR}/test_tmp/bad_scenario
+    -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/bad_scenario_typo.expect
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)

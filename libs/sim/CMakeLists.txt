@@ -17,4 +17,4 @@ stagecap_add_library(NAME sim
   LINK TBB::tbb opencv_imgcodecs)
 
 stagecap_add_test(NAME sim_scenario SRCS scenario_test.cc DEPS sim)
-stagecap_add_test(NAME sim_simulator SRCS simulator_test.cc DEPS sim LABELS e2e)
+stagecap_add_test(NAME sim_simulator SRCS simulator_test.cc DEPS sim LABELS e2e FIXTURES sim_session)

@@ -1,6 +1,8 @@
 // End-to-end tests of the simulator: a short session is rendered once and read back.
 #include "sim/simulator.h"
 
+#include <cstdio>
+#include <fstream>
 #include <iostream>
 
 #include <catch2/catch.hpp>
@@ -12,53 +14,39 @@ namespace {
 
 const char* kClip = "/usr/share/assimp/models/BVH/01_01.bvh";
 
-// stage_lights with a compressed timeline: a switch to blue light at 0.5 s.
-std::string TestScenarioYaml() {
-  return R"(stagecap_scenario: 1
-name: test_switch
-frames: 30
-seed: 5
-cameras:
-  count: 3
-  ring: {radius_m: 3.6, height_m: 1.7, look_at: [0.0, 0.0, 0.95], start_angle_deg: 30}
-  width: 320
-  height: 240
-  fps: 30
-  hfov_deg: 62
-  distortion: [-0.08, 0.01, 0.0, 0.0, 0.0]
-  gain_spread: 0.1
-  timestamp_jitter_ms: 1.0
-motion: {bvh: /usr/share/assimp/models/BVH/01_01.bvh, start_s: 2.0}
-lighting:
-  ambient: [0.2, 0.2, 0.2]
-  lights:
-    - {type: directional, direction: [-0.3, 0.5, -1.0], color: [1.0, 0.9, 0.8], intensity: 0.9}
-  keyframes:
-    - {t: 0.0, ambient: [0.2, 0.2, 0.2], lights: [{color: [1.0, 0.9, 0.8]}]}
-    - {t: 0.5, switch: true, ambient: [0.02, 0.02, 0.1], lights: [{color: [0.1, 0.2, 1.0]}]}
-room: {walls: {pattern: clutter}}
-noise: {read_sigma_dn: 2.0, shot_gain: 0.05}
-detections: {sigma_px: 2.0, outlier_prob: 0.0, swap_prob: 0.0, miss_prob: 0.0}
-)";
-}
+// The test scenario (tests/data/sim_test_switch.yaml): 3 cameras 320x240,
+// 30 frames, a switch from white to blue light at 0.5 s. CTest renders it
+// once (fixture "sim_session", tests/CMakeLists.txt); run alone, the test
+// renders it itself.
+std::filesystem::path ScenarioPath() { return testing::SourceDir() / "tests/data/sim_test_switch.yaml"; }
+std::filesystem::path SessionPath() { return testing::BinaryDir() / "test_fixtures/sim_switch"; }
 
 struct Fixture {
   Scenario scenario;
   std::unique_ptr<Simulator> sim;
   std::filesystem::path dir;
-  SimulationStats stats;
+  std::vector<Eigen::Vector3d> shirt_rgb;  // per frame, from stats/shirt_rgb.csv
 };
 
 Fixture* GetFixture() {
   static std::unique_ptr<Fixture> fixture = []() -> std::unique_ptr<Fixture> {
     if (!std::filesystem::exists(kClip)) return nullptr;
     auto f = std::make_unique<Fixture>();
-    f->scenario = ParseScenario(TestScenarioYaml(), "test_switch.yaml");
+    f->scenario = LoadScenario(ScenarioPath().string());
     f->sim = std::make_unique<Simulator>(f->scenario);
-    f->dir = testing::MakeTempDir("sim_session");
-    SimulationOptions o;
-    o.preview = true;
-    f->stats = f->sim->Run(f->dir, o);
+    f->dir = SessionPath();
+    if (!std::filesystem::exists(f->dir / "session.yaml")) {
+      SimulationOptions o;
+      o.preview = true;
+      f->sim->Run(f->dir, o);
+    }
+    std::ifstream csv(f->dir / "stats/shirt_rgb.csv");
+    std::string line;
+    std::getline(csv, line);
+    while (std::getline(csv, line)) {
+      double fr, r, g, b;
+      if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &fr, &r, &g, &b) == 4) f->shirt_rgb.emplace_back(r, g, b);
+    }
     return f;
   }();
   return fixture.get();
@@ -141,7 +129,7 @@ TEST_CASE("frames read back are bit-identical to what was rendered") {
 
 TEST_CASE("the light switch changes the shirt's appearance; the preview exists") {
   REQUIRE_FIXTURE();
-  const auto& rgb = fx->stats.shirt_rgb;
+  const auto& rgb = fx->shirt_rgb;
   REQUIRE(rgb.size() == 30);
   const Eigen::Vector3d before = rgb[10], after = rgb[20];  // switch at frame 15
   INFO("shirt sRGB before " << before.transpose() << ", after " << after.transpose());
