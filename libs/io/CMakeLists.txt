@@ -1,5 +1,5 @@
 stagecap_add_library(NAME io
-  SRCS openpose.cc pose_jsonl.cc session.cc trc.cc
+  SRCS openpose.cc pose_jsonl.cc replay.cc session.cc trc.cc
   DEPS core
   LINK opencv_videoio opencv_imgproc yaml-cpp
   PRIVATE_LINK nlohmann_json::nlohmann_json)

@@ -73,7 +73,7 @@ cv::VideoWriter OpenWriter(const std::filesystem::path& path, VideoCodec codec, 
   if (!w.isOpened()) {
     throw SessionError(
         fmt::format("{}: cannot open video writer ({} through OpenCV's FFmpeg backend)",
-                    path.string(), codec == VideoCodec::kFfv1 ? "FFV1" : "MJPG"));
+                    path.string(), VideoCodecName(codec)));
   }
   return w;
 }
@@ -112,8 +112,13 @@ SessionWriter::SessionWriter(const std::filesystem::path& dir, const SessionInfo
       throw SessionError(fmt::format("{}: cannot write", (dir / IndexName(c)).string()));
     s->index << "frame,timestamp_ns,status\n";
     if (info.has_gt) {
-      s->labels = OpenWriter(dir / ("gt/labels/" + c.name + ".mkv"), VideoCodec::kFfv1, info.fps,
-                             size, false);
+      // Labels are always lossless: FFV1 gray in FFV1 sessions, else HuffYUV
+      // (the label in all three channels; readers take the first).
+      s->labels_gray = info.codec == VideoCodec::kFfv1;
+      s->labels =
+          OpenWriter(dir / ("gt/labels/" + c.name + ".mkv"),
+                     s->labels_gray ? VideoCodec::kFfv1 : VideoCodec::kHuffyuv, info.fps, size,
+                     /*color=*/!s->labels_gray);
       s->gt2d = std::make_unique<PoseFileWriter>(dir / ("gt/joints2d/" + c.name + ".jsonl"));
     }
     if (info.has_detections)
@@ -303,8 +308,13 @@ SessionReader::SessionReader(const std::filesystem::path& dir) : dir_(dir) {
     info_.name = field("name").as<std::string>();
     info_.fps = field("fps").as<double>();
     info_.num_frames = field("num_frames").as<std::int64_t>();
-    info_.codec = y["codec"] && y["codec"].as<std::string>() == "mjpg" ? VideoCodec::kMjpg
-                                                                       : VideoCodec::kFfv1;
+    if (y["codec"]) {
+      try {
+        info_.codec = ParseVideoCodec(y["codec"].as<std::string>());
+      } catch (const std::invalid_argument& e) {
+        throw SessionError(fmt::format("{}: codec: {}", yaml_path.string(), e.what()));
+      }
+    }
     if (y["actor"]) info_.actor = y["actor"].as<std::string>();
     info_.has_detections = y["detections"] && y["detections"].as<bool>();
     info_.has_gt = y["ground_truth"] && y["ground_truth"].as<bool>();
@@ -355,8 +365,12 @@ SessionReader::SessionReader(const std::filesystem::path& dir) : dir_(dir) {
     if (info_.has_gt) {
       auto l = std::make_unique<VideoStream>();
       l->path = dir / ("gt/labels/" + cameras_[c].name + ".mkv");
-      if (std::filesystem::exists(l->path) && l->capture.open(l->path.string(), cv::CAP_FFMPEG))
-        labels_.push_back(std::move(l));
+      if (!std::filesystem::exists(l->path))
+        throw SessionError(fmt::format("{}: missing label video", l->path.string()));
+      if (!l->capture.open(l->path.string(), cv::CAP_FFMPEG)) {
+        throw SessionError(fmt::format("{}: cannot open label video", l->path.string()));
+      }
+      labels_.push_back(std::move(l));
       gt2d_.push_back(
           ReadPerFrame(dir / ("gt/joints2d/" + cameras_[c].name + ".jsonl"), info_.num_frames));
     }
@@ -367,7 +381,6 @@ SessionReader::SessionReader(const std::filesystem::path& dir) : dir_(dir) {
   }
   if (info_.has_gt) {
     gt3d_ = ReadPerFrame(dir / "gt/joints3d.jsonl", info_.num_frames);
-    if (labels_.size() != cameras_.size()) labels_.clear();
   }
 }
 

@@ -163,3 +163,64 @@ TEST_CASE("pose files: format, order and malformed lines") {
 
 }  // namespace
 }  // namespace stagecap
+
+#include "io/replay.h"
+
+namespace stagecap {
+namespace {
+
+TEST_CASE("replay yields synchronized framesets with detections, in order, optionally looping") {
+  const Written w = WriteSession("session_replay", 5);
+  ReplayReader replay(w.dir, /*loop=*/true);
+  for (int k = 0; k < 7; ++k) {
+    const auto fs = replay.Next();
+    REQUIRE(fs.has_value());
+    const int f = k % 5;
+    CHECK(fs->frame == f);
+    REQUIRE(fs->views.size() == 2);
+    CHECK(fs->views[1].timestamp_ns == FrameTimestampNs(f, 30) + 1000);
+    CHECK(cv::norm(fs->views[0].image, w.frames[0][f], cv::NORM_INF) == 0);
+    REQUIRE(fs->views[0].detections != nullptr);
+    CHECK(fs->views[0].detections->joints.size() == (f % 2 == 0 ? 1u : 0u));
+  }
+  ReplayReader once(w.dir);
+  int count = 0;
+  while (once.Next()) ++count;
+  CHECK(count == 5);
+}
+
+TEST_CASE("HuffYUV sessions are lossless too") {
+  const auto dir = testing::MakeTempDir("session_huffyuv");
+  CameraRingOptions ring;
+  ring.num_cameras = 1;
+  ring.width = 64;
+  ring.height = 48;
+  SessionInfo info;
+  info.codec = VideoCodec::kHuffyuv;
+  info.has_gt = true;
+  cv::RNG rng(9);
+  std::vector<cv::Mat> frames, labels;
+  {
+    SessionWriter writer(dir, info, MakeCameraRing(ring));
+    for (int f = 0; f < 4; ++f) {
+      cv::Mat img(48, 64, CV_8UC3), lab(48, 64, CV_8U);
+      rng.fill(img, cv::RNG::UNIFORM, 0, 256);
+      rng.fill(lab, cv::RNG::UNIFORM, 0, 6);
+      writer.WriteGroundTruth3d({f, FrameTimestampNs(f, 30), {}});
+      writer.WriteFrame(0, f, FrameTimestampNs(f, 30), img);
+      writer.WriteLabels(0, lab);
+      writer.WriteGroundTruth2d(0, {f, FrameTimestampNs(f, 30), {}});
+      frames.push_back(img);
+      labels.push_back(lab);
+    }
+  }
+  SessionReader r(dir);
+  CHECK(r.info().codec == VideoCodec::kHuffyuv);
+  for (int f = 3; f >= 0; --f) {
+    CHECK(cv::norm(r.ReadFrame(0, f), frames[f], cv::NORM_INF) == 0);
+    CHECK(cv::norm(r.ReadLabels(0, f), labels[f], cv::NORM_INF) == 0);
+  }
+}
+
+}  // namespace
+}  // namespace stagecap

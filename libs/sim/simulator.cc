@@ -193,19 +193,24 @@ Simulator::CameraFrame Simulator::Render(int ci, double t, const SkeletonState& 
   cv::RNG rng(rng_seed);
   rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.0);
   const auto& lut = SrgbTable();
-  const Eigen::Vector3d& g = camera_gain_rgb_[ci];
-  const double read2 = scenario_.noise.read_sigma_dn * scenario_.noise.read_sigma_dn;
-  const double shot = scenario_.noise.shot_gain;
+  const Eigen::Vector3f g = camera_gain_rgb_[ci].cast<float>() * 4096.0f;
+  // Noise sigma per 8-bit level: sqrt(read^2 + shot x level).
+  std::array<float, 256> sigma{};
+  for (int v = 0; v < 256; ++v) {
+    sigma[v] =
+        static_cast<float>(std::sqrt(scenario_.noise.read_sigma_dn * scenario_.noise.read_sigma_dn +
+                                     scenario_.noise.shot_gain * v));
+  }
   for (int y = 0; y < cam.height; ++y) {
     const cv::Vec3f* c = target.color.ptr<cv::Vec3f>(y);
     const cv::Vec3f* n = noise.ptr<cv::Vec3f>(y);
     cv::Vec3b* o = out.image.ptr<cv::Vec3b>(y);
     for (int x = 0; x < cam.width; ++x) {
       for (int k = 0; k < 3; ++k) {
-        const double lin = std::clamp(c[x][k] * g(k), 0.0, 1.0);
-        const double dn = lut[static_cast<int>(lin * 4096.0 + 0.5)];
-        const double v = dn + n[x][k] * std::sqrt(read2 + shot * dn);
-        o[x][2 - k] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+        const float lin = std::clamp(c[x][k] * g(k), 0.0f, 4096.0f);
+        const float dn = lut[static_cast<int>(lin + 0.5f)];
+        const float v = dn + n[x][k] * sigma[static_cast<int>(dn)];
+        o[x][2 - k] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(v + 0.5f), 0, 255));
       }
     }
   }

@@ -18,7 +18,9 @@ const char* kClip = "/usr/share/assimp/models/BVH/01_01.bvh";
 // 30 frames, a switch from white to blue light at 0.5 s. CTest renders it
 // once (fixture "sim_session", tests/CMakeLists.txt); run alone, the test
 // renders it itself.
-std::filesystem::path ScenarioPath() { return testing::SourceDir() / "tests/data/sim_test_switch.yaml"; }
+std::filesystem::path ScenarioPath() {
+  return testing::SourceDir() / "tests/data/sim_test_switch.yaml";
+}
 std::filesystem::path SessionPath() { return testing::BinaryDir() / "test_fixtures/sim_switch"; }
 
 struct Fixture {
@@ -45,7 +47,8 @@ Fixture* GetFixture() {
     std::getline(csv, line);
     while (std::getline(csv, line)) {
       double fr, r, g, b;
-      if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &fr, &r, &g, &b) == 4) f->shirt_rgb.emplace_back(r, g, b);
+      if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &fr, &r, &g, &b) == 4)
+        f->shirt_rgb.emplace_back(r, g, b);
     }
     return f;
   }();
