@@ -38,5 +38,12 @@ room:
   size_m: [8.0, 8.0, 3.0]
   floor: {pattern: clutter, color: [0.35, 0.30, 0.25], tile_m: 0.4}
   walls: {pattern: clutter, color: [0.50, 0.45, 0.40]}
+distractors:
+  - {type: bystander, path: {center: [-2.6, 2.2, 0.0]}, start_s: 12.0, colors: "shirt=#b03020,trousers=#202a60"}
+  - {type: box, size_m: [0.5, 0.5, 1.1], surface: {pattern: clutter, color: [0.6, 0.3, 0.2]},
+     path: {center: [2.2, -2.0, 0.0], radius_m: 0.8, period_s: 5.0}}
+  - {type: box, size_m: [0.3, 0.6, 1.6], surface: {pattern: plain, color: [0.7, 0.15, 0.1]},
+     path: {center: [-2.0, -2.5, 0.0], radius_m: 0.6, period_s: 7.0, phase_deg: 90}}
+motion_blur: {samples: 3, shutter: 0.6}
 noise: {read_sigma_dn: 4.0, shot_gain: 0.08}
 detections: {sigma_px: 4.0, outlier_prob: 0.05, swap_prob: 0.03, miss_prob: 0.05, occluded_sigma_scale: 2.5}

@@ -22,21 +22,24 @@ motion:
   start_s: 2.0
   center: true
 lighting:
-  ambient: [0.12, 0.12, 0.14]
+  ambient: [0.05, 0.05, 0.07]
   lights:
-    - {type: directional, direction: [-0.3, 0.5, -1.0], color: [1.0, 0.2, 0.15], intensity: 1.0}
+    - {type: directional, direction: [-0.3, 0.5, -1.0], color: [1.0, 0.2, 0.15], intensity: 1.4}
     - {type: spot, position: [2.5, 2.5, 3.0], direction: [-0.6, -0.6, -0.8], color: [0.9, 0.2, 1.0], intensity: 2.0,
        spot_inner_deg: 12, spot_outer_deg: 22}
     - {type: point, position: [-2.5, -1.0, 2.8], color: [1.0, 0.95, 0.85], intensity: 0.6, range_m: 4.0}
   keyframes:
     - {t: 0.0, lights: [{color: [1.0, 0.2, 0.15]}, {position: [2.5, 2.5, 3.0]}]}
-    - {t: 3.3, lights: [{color: [0.15, 1.0, 0.25]}, {position: [-2.5, 2.5, 3.0]}]}
-    - {t: 6.6, lights: [{color: [0.2, 0.3, 1.0]}, {position: [-2.5, -2.5, 3.0]}]}
+    - {t: 3.3, lights: [{color: [0.1, 1.0, 0.2]}, {position: [-2.5, 2.5, 3.0]}]}
+    - {t: 6.6, lights: [{color: [0.1, 0.2, 1.0]}, {position: [-2.5, -2.5, 3.0]}]}
     - {t: 10.0, lights: [{color: [1.0, 0.8, 0.3]}, {position: [2.5, -2.5, 3.0]}]}
   flicker: {frequency_hz: 100, depth: 0.25, light: 2}
 room:
   size_m: [9.0, 9.0, 3.2]
   floor: {pattern: tiles, color: [0.30, 0.28, 0.26], tile_m: 0.6}
   walls: {pattern: clutter, color: [0.40, 0.40, 0.42]}
+distractors:
+  - {type: box, size_m: [0.6, 0.6, 0.9], surface: {pattern: clutter, color: [0.5, 0.5, 0.5]},
+     path: {center: [2.4, 2.4, 0.0], radius_m: 0.5, period_s: 6.0}}
 noise: {read_sigma_dn: 1.5, shot_gain: 0.03}
 detections: {sigma_px: 2.5, outlier_prob: 0.02, swap_prob: 0.01, miss_prob: 0.02}

@@ -105,6 +105,8 @@ void RasterTriangle(const Camera& cam, const ClipVertex v[3], std::uint8_t label
   const double inv_z[3] = {1.0 / v[0].p_cam.z(), 1.0 / v[1].p_cam.z(), 1.0 / v[2].p_cam.z()};
   const bool want_color = !t->color.empty();
   const bool want_labels = !t->labels.empty();
+  const std::uint8_t output_label =
+      mesh.label_override >= 0 ? static_cast<std::uint8_t>(mesh.label_override) : label;
   const cv::Mat* texture = nullptr;
   if (want_color && mesh.textures != nullptr && label < mesh.textures->size() &&
       !(*mesh.textures)[label].empty()) {
@@ -130,7 +132,7 @@ void RasterTriangle(const Camera& cam, const ClipVertex v[3], std::uint8_t label
       const float z = static_cast<float>(1.0 / qs);
       if (z >= depth_row[x]) continue;
       depth_row[x] = z;
-      if (want_labels) t->labels.at<std::uint8_t>(y, x) = label;
+      if (want_labels) t->labels.at<std::uint8_t>(y, x) = output_label;
       if (!want_color) continue;
       const double b0 = q0 / qs, b1 = q1 / qs, b2 = q2 / qs;
       Eigen::Vector3d albedo = flat;

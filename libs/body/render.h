@@ -68,6 +68,9 @@ struct MeshView {
   double texture_tile_m = 0.128;
   const std::vector<Eigen::Vector3d>* flat_color = nullptr;  // per label
   bool cull_back_faces = true;
+  // >= 0: write this label instead of the faces' (textures still follow the
+  // faces' labels), e.g. 0 for a bystander that is background.
+  int label_override = -1;
 };
 
 // Draws `mesh` into `target` (z-tested against what is already there, so

@@ -103,6 +103,22 @@ cv::Mat GenerateSurfaceTexture(const SurfaceSpec& spec, std::uint64_t seed, int 
   return tex;
 }
 
+Mesh BoxMesh(const Eigen::Vector3d& size) {
+  const double hx = 0.5 * size.x(), hy = 0.5 * size.y(), h = size.z();
+  const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(),
+                        Z = Eigen::Vector3d::UnitZ();
+  Mesh m;
+  // Outward normals: u x v points out of the box.
+  m.Append(Quad({-hx, -hy, 0}, X, Z, 2 * hx, h, 0.5));       // -y face: X x Z = -Y
+  m.Append(Quad({hx, hy, 0}, -X, Z, 2 * hx, h, 0.5));        // +y face
+  m.Append(Quad({-hx, hy, 0}, -Y, Z, 2 * hy, h, 0.5));       // -x face: -Y x Z = -X
+  m.Append(Quad({hx, -hy, 0}, Y, Z, 2 * hy, h, 0.5));        // +x face
+  m.Append(Quad({-hx, -hy, h}, X, Y, 2 * hx, 2 * hy, 0.5));  // top: X x Y = Z
+  m.Append(Quad({-hx, hy, 0}, X, -Y, 2 * hx, 2 * hy, 0.5));  // bottom: X x -Y = -Z
+  m.ComputeNormals();
+  return m;
+}
+
 std::vector<RoomSurface> BuildRoom(const ScenarioRoom& room, std::uint64_t seed, double cell_m) {
   const double hx = 0.5 * room.size_m.x(), hy = 0.5 * room.size_m.y(), h = room.size_m.z();
   std::vector<RoomSurface> out;

@@ -26,6 +26,10 @@ struct RoomSurface {
 std::vector<RoomSurface> BuildRoom(const ScenarioRoom& room, std::uint64_t seed,
                                    double cell_m = 0.5);
 
+// A closed box (outward normals, uv in metres) centred at the origin, sitting
+// on z = 0.
+Mesh BoxMesh(const Eigen::Vector3d& size_m);
+
 // A tileable texture for a surface spec.
 cv::Mat GenerateSurfaceTexture(const SurfaceSpec& spec, std::uint64_t seed, int size = 512);
 

@@ -301,6 +301,41 @@ Scenario ParseScenario(const std::string& text, const std::string& source) {
     if (s.room.size_m.minCoeff() <= 0) r.Fail("size_m", "must be positive");
     r.Finish();
   }
+  for (YamlMap& d : root.Sequence("distractors")) {
+    ScenarioDistractor x;
+    x.type = d.Get("type", x.type);
+    if (x.type != "box" && x.type != "bystander")
+      d.Fail("type", "expected box or bystander, got '" + x.type + "'");
+    x.size_m = Vec3(d, "size_m", x.size_m);
+    SurfaceSpec def;
+    def.pattern = "clutter";
+    def.color = Eigen::Vector3d(0.7, 0.3, 0.2);
+    x.surface = ParseSurface(d.Map("surface"), def);
+    YamlMap path = d.Map("path");
+    x.center = Vec3(path, "center", x.center);
+    x.radius_m = path.Get("radius_m", x.radius_m);
+    x.period_s = path.Get("period_s", x.period_s);
+    x.phase_deg = path.Get("phase_deg", x.phase_deg);
+    if (!(x.period_s > 0)) path.Fail("period_s", "must be positive");
+    path.Finish();
+    x.bvh = d.Get<std::string>("bvh", "");
+    RequireFile(d, "bvh", x.bvh);
+    x.start_s = d.Get("start_s", x.start_s);
+    x.colors = d.Get("colors", x.colors);
+    if (x.size_m.minCoeff() <= 0) d.Fail("size_m", "must be positive");
+    d.Finish();
+    s.distractors.push_back(x);
+  }
+  {
+    YamlMap b = root.Map("motion_blur");
+    s.motion_blur.samples = b.Get("samples", s.motion_blur.samples);
+    s.motion_blur.shutter = b.Get("shutter", s.motion_blur.shutter);
+    if (s.motion_blur.samples < 1 || s.motion_blur.samples > 16)
+      b.Fail("samples", "must be in [1, 16]");
+    if (!(s.motion_blur.shutter > 0 && s.motion_blur.shutter <= 1))
+      b.Fail("shutter", "must be in (0, 1]");
+    b.Finish();
+  }
   {
     YamlMap n = root.Map("noise");
     s.noise.read_sigma_dn = n.Get("read_sigma_dn", 0.0);

@@ -82,6 +82,24 @@ struct ScenarioRoom {
   SurfaceSpec floor, walls;
 };
 
+// Things that move in the background (label 0): boxes on circular paths, or
+// bystanders (a second generated actor playing a clip).
+struct ScenarioDistractor {
+  std::string type = "box";  // box | bystander
+  Eigen::Vector3d size_m{0.4, 0.4, 0.8};
+  SurfaceSpec surface;  // box texture
+  Eigen::Vector3d center{2.5, 0, 0};
+  double radius_m = 0.0, period_s = 8.0, phase_deg = 0.0;  // circular path around center
+  std::string bvh;  // bystander clip (default: the main clip)
+  double start_s = 0;
+  std::string colors = "shirt=#2f8f3f,trousers=#3a3a3a";  // bystander clothes
+};
+
+struct ScenarioMotionBlur {
+  int samples = 1;       // 1 = off
+  double shutter = 0.5;  // exposure as a fraction of the frame period, (0, 1]
+};
+
 struct ScenarioNoise {
   double read_sigma_dn = 0;  // Gaussian read noise, 8-bit digital numbers
   double shot_gain = 0;      // shot noise variance = shot_gain x signal (DN)
@@ -106,6 +124,8 @@ struct Scenario {
   ScenarioMotion motion;
   ScenarioLighting lighting;
   ScenarioRoom room;
+  std::vector<ScenarioDistractor> distractors;
+  ScenarioMotionBlur motion_blur;
   ScenarioNoise noise;
   ScenarioDetections detections;
 };

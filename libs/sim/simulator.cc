@@ -134,6 +134,23 @@ Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
     place_offset_ = -(Eigen::Rotation2Dd(-scenario.motion.yaw_deg * M_PI / 180) * centre);
   }
   room_ = BuildRoom(scenario.room, scenario.seed);
+  for (size_t i = 0; i < scenario.distractors.size(); ++i) {
+    auto d = std::make_unique<Distractor>();
+    d->spec = scenario.distractors[i];
+    if (d->spec.type == "box") {
+      d->box = BoxMesh(d->spec.size_m);
+      d->box_texture = {GenerateSurfaceTexture(d->spec.surface, scenario.seed + 17 + i)};
+    } else {
+      DefaultActorOptions o;
+      o.colors = d->spec.colors;
+      d->actor = std::make_unique<Actor>(BuildDefaultActor(o));
+      const BvhClip bclip = ReadBvh(d->spec.bvh.empty() ? scenario.motion.bvh : d->spec.bvh);
+      RetargetResult br = Retarget(bclip, d->actor->skeleton, DetectJointMap(bclip));
+      d->poses = std::move(br.poses);
+      d->frame_time_s = br.frame_time_s;
+    }
+    distractors_.push_back(std::move(d));
+  }
   // The room is static: rasterise it once per camera into a G-buffer.
   for (const Camera& cam : cameras_) {
     RenderTarget g;
@@ -174,8 +191,66 @@ Eigen::VectorXd Simulator::PoseAt(double t) const {
   return q;
 }
 
-Simulator::CameraFrame Simulator::Render(int ci, double t, const SkeletonState& /*state*/,
-                                         const PosedMesh& posed, std::uint64_t rng_seed) const {
+MeshView Simulator::Distractor::View(const PosedMesh& posed) const {
+  MeshView v;
+  if (actor) {
+    v = actor->View(posed);
+    v.label_override = 0;  // a bystander is background
+    return v;
+  }
+  v.vertices_world = &posed.vertices;
+  v.normals_world = &posed.normals;
+  v.uvs_m = &box.uvs;
+  v.faces = &box.faces;
+  v.face_label = &box.face_label;
+  v.textures = &box_texture;
+  v.texture_tile_m = 1.0;
+  return v;
+}
+
+Simulator::FrameGeometry Simulator::Geometry(double t) const {
+  FrameGeometry g;
+  const int n = scenario_.motion_blur.samples;
+  const double period = 1.0 / scenario_.cameras.fps;
+  for (int k = 0; k < n; ++k) {
+    const double dt =
+        n == 1 ? 0.0
+               : scenario_.motion_blur.shutter * period * (static_cast<double>(k) / (n - 1) - 0.5);
+    PosedMesh posed;
+    actor_.PoseMesh(actor_.skeleton.ForwardKinematics(PoseAt(t + dt)), &posed);
+    g.actor.push_back(std::move(posed));
+  }
+  for (const auto& d : distractors_) {
+    const double a = 2 * M_PI * t / d->spec.period_s + d->spec.phase_deg * M_PI / 180;
+    const Eigen::Vector3d at =
+        d->spec.center + d->spec.radius_m * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
+    PosedMesh posed;
+    if (d->actor) {
+      const double x = std::clamp((d->spec.start_s + t) / d->frame_time_s, 0.0,
+                                  static_cast<double>(d->poses.size() - 1));
+      const int i0 = static_cast<int>(x),
+                i1 = std::min<int>(i0 + 1, static_cast<int>(d->poses.size()) - 1);
+      Eigen::VectorXd q = (1 - (x - i0)) * d->poses[i0] + (x - i0) * d->poses[i1];
+      const Skeleton& sk = d->actor->skeleton;
+      // Keep the bystander on its spot: its pelvis over `at`.
+      const SkeletonState s0 = sk.ForwardKinematics(q);
+      const int tx = FindRootDof(sk, DofType::kTx), ty = FindRootDof(sk, DofType::kTy);
+      if (tx >= 0 && ty >= 0) {
+        q(tx) += at.x() - s0.world_p[0].x();
+        q(ty) += at.y() - s0.world_p[0].y();
+      }
+      d->actor->PoseMesh(sk.ForwardKinematics(q), &posed);
+    } else {
+      posed.vertices = d->box.vertices.colwise() + at;
+      posed.normals = d->box.normals;
+    }
+    g.distractors.push_back(std::move(posed));
+  }
+  return g;
+}
+
+Simulator::CameraFrame Simulator::Render(int ci, double t, const FrameGeometry& geometry,
+                                         std::uint64_t rng_seed) const {
   const Camera& cam = cameras_[ci];
   const Lighting lighting = scenario_.lighting.At(t);
   RenderTarget target;
@@ -183,7 +258,30 @@ Simulator::CameraFrame Simulator::Render(int ci, double t, const SkeletonState& 
   ShadeGBuffer(room, lighting, &target.color);
   target.labels = room.labels.clone();
   target.depth = room.depth.clone();
-  RenderMesh(cam, actor_.View(posed), lighting, &target);
+  for (size_t i = 0; i < distractors_.size(); ++i) {
+    RenderMesh(cam, distractors_[i]->View(geometry.distractors[i]), lighting, &target);
+  }
+  const int n = static_cast<int>(geometry.actor.size());
+  if (n == 1) {
+    RenderMesh(cam, actor_.View(geometry.actor[0]), lighting, &target);
+  } else {
+    // Motion blur: average the colour over the shutter samples; labels and
+    // depth of the middle sample.
+    cv::Mat sum = cv::Mat::zeros(target.color.size(), CV_32FC3);
+    RenderTarget middle;
+    for (int k = 0; k < n; ++k) {
+      RenderTarget sample;
+      sample.color = target.color.clone();
+      sample.labels = target.labels.clone();
+      sample.depth = target.depth.clone();
+      RenderMesh(cam, actor_.View(geometry.actor[k]), lighting, &sample);
+      sum += sample.color;
+      if (k == n / 2) middle = sample;
+    }
+    target.labels = middle.labels;
+    target.depth = middle.depth;
+    target.color = sum / n;
+  }
   // Sensor: exposure x gain x white balance, sRGB, noise, 8 bits.
   CameraFrame out;
   out.labels = target.labels;
@@ -220,10 +318,7 @@ Simulator::CameraFrame Simulator::Render(int ci, double t, const SkeletonState& 
 Simulator::CameraFrame Simulator::RenderSessionFrame(int camera, int frame,
                                                      std::uint64_t seed) const {
   const double t = frame / scenario_.cameras.fps;
-  const SkeletonState state = actor_.skeleton.ForwardKinematics(PoseAt(t));
-  PosedMesh posed;
-  actor_.PoseMesh(state, &posed);
-  return Render(camera, t, state, posed, NoiseSeed(seed, camera, frame));
+  return Render(camera, t, Geometry(t), NoiseSeed(seed, camera, frame));
 }
 
 SimulationStats Simulator::Run(const std::filesystem::path& out, const SimulationOptions& options,
@@ -260,8 +355,7 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
     const double t = f / fps;
     const TimestampNs ts = FrameTimestampNs(f, fps);
     const SkeletonState state = sk.ForwardKinematics(PoseAt(t));
-    PosedMesh posed;
-    actor_.PoseMesh(state, &posed);
+    const FrameGeometry geometry = Geometry(t);
     PoseFrame gt3d{f, ts, {}};
     const auto joints = sk.CanonicalPositions(state);
     for (int j = 0; j < kNumCanonicalJoints; ++j)
@@ -274,7 +368,7 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
     tbb::parallel_for(0, nc, [&](int c) {
       const Camera& cam = cameras_[c];
       CameraFrame& cf = rendered[c];
-      cf = Render(c, t, state, posed, NoiseSeed(seed, c, f));
+      cf = Render(c, t, geometry, NoiseSeed(seed, c, f));
       // Timestamp with jitter, kept increasing.
       std::mt19937_64 rng = Stream(seed, c, f, 1);
       std::normal_distribution<double> jitter(0.0, scenario_.cameras.timestamp_jitter_ms * 1e6);

@@ -62,6 +62,15 @@ class Simulator {
   // The actor's DOFs at session time t (seconds).
   Eigen::VectorXd PoseAt(double t) const;
 
+  // Everything that moves, posed for one session time: the actor (several
+  // samples across the shutter with motion blur; the middle one gives labels
+  // and depth) and the distractors.
+  struct FrameGeometry {
+    std::vector<PosedMesh> actor;
+    std::vector<PosedMesh> distractors;
+  };
+  FrameGeometry Geometry(double t) const;
+
   struct CameraFrame {
     cv::Mat image;   // CV_8UC3 BGR, as written
     cv::Mat labels;  // CV_8U
@@ -69,7 +78,7 @@ class Simulator {
   };
   // Renders one camera at session time t with the sensor model; `rng_seed`
   // drives the noise.
-  CameraFrame Render(int camera, double t, const SkeletonState& state, const PosedMesh& posed,
+  CameraFrame Render(int camera, double t, const FrameGeometry& geometry,
                      std::uint64_t rng_seed) const;
 
   // Camera `camera` of session frame `frame` exactly as Run writes it.
@@ -90,6 +99,16 @@ class Simulator {
   std::vector<Eigen::Vector3d> camera_gain_rgb_;  // gain x white balance x exposure
   std::vector<RoomSurface> room_;
   std::vector<RenderTarget> room_gbuffer_;  // per camera: the static room, shaded per frame
+  struct Distractor {
+    ScenarioDistractor spec;
+    Mesh box;
+    std::vector<cv::Mat> box_texture;
+    std::unique_ptr<Actor> actor;  // bystander
+    std::vector<Eigen::VectorXd> poses;
+    double frame_time_s = 0;
+    MeshView View(const PosedMesh& posed) const;
+  };
+  std::vector<std::unique_ptr<Distractor>> distractors_;
   std::vector<Eigen::VectorXd> clip_poses_;
   double clip_frame_time_s_ = 0;
   Eigen::Vector2d place_offset_ = Eigen::Vector2d::Zero();

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include <catch2/catch.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "support/shared_data.h"
 
@@ -169,6 +170,49 @@ TEST_CASE("simulated detections: noise level as configured, occlusion-aware conf
   CHECK(mean == Approx(2.0 * std::sqrt(M_PI / 2)).epsilon(0.1));  // Rayleigh mean for sigma = 2 px
   REQUIRE(occluded > 10);
   CHECK(conf_visible / n > conf_occluded / occluded + 0.3);
+}
+
+}  // namespace
+}  // namespace stagecap
+
+namespace stagecap {
+namespace {
+
+TEST_CASE("distractors and bystanders are background; motion blur keeps labels sharp") {
+  if (!std::filesystem::exists(kClip)) {
+    std::cout << "SKIPPED: " << kClip << " missing\n";
+    return;
+  }
+  std::string base = R"(stagecap_scenario: 1
+frames: 5
+cameras: {count: 2, width: 320, height: 240, ring: {radius_m: 3.6, height_m: 1.7, look_at: [0, 0, 0.95]}}
+motion: {bvh: /usr/share/assimp/models/BVH/01_01.bvh, start_s: 2.0}
+)";
+  const std::string extra = R"(distractors:
+  - {type: bystander, path: {center: [0.0, 1.6, 0.0]}, start_s: 5.0}
+  - {type: box, size_m: [0.5, 0.5, 1.0], path: {center: [0.0, -1.6, 0.0], radius_m: 0.3, period_s: 2.0}}
+motion_blur: {samples: 3, shutter: 0.8}
+)";
+  Simulator plain(ParseScenario(base, "plain.yaml"));
+  Simulator busy(ParseScenario(base + extra, "busy.yaml"));
+  int changed = 0;
+  for (int c = 0; c < 2; ++c) {
+    const auto a = plain.RenderSessionFrame(c, 2, 1), b = busy.RenderSessionFrame(c, 2, 1);
+    // Where the actor is not hidden by a distractor, its labels are unchanged.
+    cv::Mat diff_labels;
+    cv::compare(a.labels, b.labels, diff_labels, cv::CMP_NE);
+    cv::Mat actor_lost = diff_labels & (b.labels == 0);
+    cv::Mat new_actor = diff_labels & (b.labels > 0);
+    CHECK(cv::countNonZero(new_actor) == 0);  // distractors never write actor labels
+    cv::Mat gray_diff;
+    cv::cvtColor(cv::abs(a.image - b.image), gray_diff, cv::COLOR_BGR2GRAY);
+    changed += cv::countNonZero(gray_diff > 20);
+    (void)actor_lost;
+  }
+  CHECK(changed > 500);  // the bystander and the box are in view
+  const Simulator::FrameGeometry g = busy.Geometry(0.1);
+  CHECK(g.actor.size() == 3);
+  CHECK(g.distractors.size() == 2);
 }
 
 }  // namespace
