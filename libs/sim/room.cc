@@ -1,6 +1,8 @@
 #include "sim/room.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <random>
 
 #include <opencv2/imgcodecs.hpp>
@@ -63,12 +65,28 @@ cv::Mat GenerateSurfaceTexture(const SurfaceSpec& spec, std::uint64_t seed, int 
   cv::Mat tex(size, size, CV_32FC3);
   std::mt19937_64 rng(seed);
   if (spec.pattern == "image") {
-    cv::Mat img = cv::imread(spec.image, cv::IMREAD_COLOR);
+    const bool hdr = std::filesystem::path(spec.image).extension() == ".exr";
+    if (hdr) setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 0);  // OpenCV reads EXR only when enabled
+    cv::Mat img = cv::imread(spec.image, hdr ? cv::IMREAD_UNCHANGED : cv::IMREAD_COLOR);
     if (img.empty()) throw ConfigError(spec.image + ": cannot read the image");
+    if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
+    if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
     cv::resize(img, img, cv::Size(size, size), 0, 0, cv::INTER_AREA);
-    img.convertTo(img, CV_32FC3, 1.0 / 255);
-    cv::cvtColor(img, img, cv::COLOR_BGR2RGB);
-    cv::pow(img, 2.2, tex);  // approximately linear
+    if (hdr) {
+      // Linear radiance: scale so the 99th percentile maps to 1 (a simple exposure).
+      img.convertTo(img, CV_32FC3);
+      cv::Mat flat = img.reshape(1, 1).clone();
+      cv::sort(flat, flat, cv::SORT_ASCENDING);
+      const float p99 =
+          std::max(1e-6f, flat.at<float>(0, static_cast<int>(0.99 * (flat.cols - 1))));
+      img *= 1.0f / p99;
+      cv::min(img, 1.0, img);
+      cv::cvtColor(img, tex, cv::COLOR_BGR2RGB);
+    } else {
+      img.convertTo(img, CV_32FC3, 1.0 / 255);
+      cv::cvtColor(img, img, cv::COLOR_BGR2RGB);
+      cv::pow(img, 2.2, tex);  // approximately linear
+    }
     return tex;
   }
   const cv::Vec3f base(spec.color.x(), spec.color.y(), spec.color.z());

@@ -228,8 +228,10 @@ Scenario ParseScenario(const std::string& text, const std::string& source) {
   {
     YamlMap a = root.Map("actor");
     s.actor = a.Get<std::string>("file", s.actor);
+    s.actor_makehuman = a.Get<std::string>("makehuman", "");
     s.actor_colors = a.Get<std::string>("colors", "");
     if (s.actor != "default") RequireFile(a, "file", s.actor);
+    RequireFile(a, "makehuman", s.actor_makehuman);
     a.Finish();
   }
   {

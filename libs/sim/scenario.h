@@ -119,7 +119,8 @@ struct Scenario {
   int frames = 300;
   std::uint64_t seed = 1;
   ScenarioCameras cameras;
-  std::string actor = "default";
+  std::string actor = "default";  // "default", an actor.yaml, or (with makehuman) unused
+  std::string actor_makehuman;    // a MakeHuman export folder, imported at start
   std::string actor_colors;
   ScenarioMotion motion;
   ScenarioLighting lighting;

@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
+#include "body/makehuman.h"
 #include "body/retarget.h"
 #include "core/calibration_io.h"
 #include "core/camera_ring.h"
@@ -65,7 +66,11 @@ int FindRootDof(const Skeleton& s, DofType type,
 Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
   auto log = GetLogger("sim");
   // Actor.
-  if (scenario.actor == "default") {
+  if (!scenario.actor_makehuman.empty()) {
+    MakeHumanOptions o;
+    o.colors = scenario.actor_colors;
+    actor_ = ImportMakeHuman(scenario.actor_makehuman, o).actor;
+  } else if (scenario.actor == "default") {
     DefaultActorOptions o;
     o.colors = scenario.actor_colors;
     actor_ = BuildDefaultActor(o);
@@ -333,7 +338,9 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
   info.name = scenario_.name;
   info.fps = fps;
   info.codec = options.codec;
-  info.actor = scenario_.actor == "default" ? "default (generated)" : scenario_.actor;
+  info.actor = !scenario_.actor_makehuman.empty() ? "makehuman: " + scenario_.actor_makehuman
+               : scenario_.actor == "default"     ? "default (generated)"
+                                                  : scenario_.actor;
   info.has_gt = true;
   info.has_detections = true;
   const std::time_t now = std::time(nullptr);
