@@ -73,6 +73,36 @@ Actor BuildDefaultActor(const DefaultActorOptions& o) {
   return a;
 }
 
+SogCoverage MeasureSogCoverage(const Actor& a, const std::vector<Eigen::VectorXd>& poses,
+                               const std::vector<Camera>& cameras) {
+  SogCoverage out;
+  for (const Eigen::VectorXd& q : poses) {
+    const SkeletonState st = a.skeleton.ForwardKinematics(q);
+    PosedMesh posed;
+    a.PoseMesh(st, &posed);
+    for (const Camera& cam : cameras) {
+      RenderTarget t;
+      t.Reset(cam.width, cam.height, false, true);
+      RenderMesh(cam, a.View(posed), Lighting{}, &t);
+      const cv::Mat silhouette = t.labels > 0;
+      std::vector<Gaussian2d> g2;
+      ProjectSog(a.sog, st, cam, &g2);
+      const cv::Mat cover = SogCoverageMask(g2, cam.width, cam.height);
+      cv::Mat both, spill;
+      cv::bitwise_and(silhouette, cover, both);
+      cv::bitwise_and(cover, ~silhouette, spill);
+      const int sil = cv::countNonZero(silhouette), cov = cv::countNonZero(cover);
+      if (sil > 0)
+        out.worst_coverage =
+            std::min(out.worst_coverage, static_cast<double>(cv::countNonZero(both)) / sil);
+      if (cov > 0)
+        out.worst_spill =
+            std::max(out.worst_spill, static_cast<double>(cv::countNonZero(spill)) / cov);
+    }
+  }
+  return out;
+}
+
 namespace {
 
 void WriteWeights(const SkinWeights& w, const std::filesystem::path& path) {

@@ -66,6 +66,16 @@ struct DefaultActorOptions {
 // Generates the default actor (no outside assets).
 Actor BuildDefaultActor(const DefaultActorOptions& options = {});
 
+// How well the SoG matches the rendered actor: over every pose and camera,
+// the worst share of silhouette pixels covered by the SoG (SogCoverageMask)
+// and the worst share of SoG pixels outside the silhouette.
+struct SogCoverage {
+  double worst_coverage = 1.0;
+  double worst_spill = 0.0;
+};
+SogCoverage MeasureSogCoverage(const Actor& actor, const std::vector<Eigen::VectorXd>& poses,
+                               const std::vector<Camera>& cameras);
+
 // Writes <path> plus <stem>_mesh.obj, <stem>_weights.txt (and _lowres files).
 // Throws std::runtime_error naming the file.
 void SaveActor(const Actor& actor, const std::filesystem::path& path);

@@ -13,6 +13,27 @@ namespace {
 
 using Vec3 = Eigen::Vector3d;
 
+// Triangles of a closed surface made of `rings` rings of `n` vertices
+// (vertex r * n + k), capped by fans to the poles `first_pole` (before ring 0)
+// and `last_pole` (after the last ring); counter-clockwise seen from outside
+// when the rings wind counter-clockwise about the direction of travel.
+std::vector<Eigen::Vector3i> ClosedRingFaces(int rings, int n, int first_pole, int last_pole) {
+  std::vector<Eigen::Vector3i> faces;
+  for (int r = 0; r + 1 < rings; ++r) {
+    for (int k = 0; k < n; ++k) {
+      const int a = r * n + k, b = r * n + (k + 1) % n, c = (r + 1) * n + k,
+                d = (r + 1) * n + (k + 1) % n;
+      faces.emplace_back(a, b, d);
+      faces.emplace_back(a, d, c);
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    faces.emplace_back(first_pole, (k + 1) % n, k);
+    faces.emplace_back(last_pole, (rings - 1) * n + k, (rings - 1) * n + (k + 1) % n);
+  }
+  return faces;
+}
+
 // A closed tube along a polyline with radii (ax, ay) of a superellipse of
 // exponent `n` at the polyline's points, linearly interpolated. `side` is a
 // unit vector giving the ax direction at the start (transported along).
@@ -65,19 +86,7 @@ Mesh Tube(const std::vector<Vec3>& axis, const std::vector<Eigen::Vector2d>& rad
   m.vertices.col(top) = axis.back();
   m.uvs.col(bottom) = Eigen::Vector2d(0, 0);
   m.uvs.col(top) = Eigen::Vector2d(0, length);
-  std::vector<Eigen::Vector3i> faces;
-  for (int r = 0; r + 1 < rings; ++r) {
-    for (int k = 0; k < n; ++k) {
-      const int a = r * n + k, b = r * n + (k + 1) % n, c = (r + 1) * n + k,
-                d = (r + 1) * n + (k + 1) % n;
-      faces.emplace_back(a, b, d);
-      faces.emplace_back(a, d, c);
-    }
-  }
-  for (int k = 0; k < n; ++k) {
-    faces.emplace_back(bottom, (k + 1) % n, k);
-    faces.emplace_back(top, (rings - 1) * n + k, (rings - 1) * n + (k + 1) % n);
-  }
+  const std::vector<Eigen::Vector3i> faces = ClosedRingFaces(rings, n, bottom, top);
   m.faces.resize(3, faces.size());
   for (size_t f = 0; f < faces.size(); ++f) m.faces.col(f) = faces[f];
   // Orientation: x_dir, y_dir, dir is right-handed, so (a, b, d) winds
@@ -114,19 +123,7 @@ Mesh Ellipsoid(const Vec3& center, const Eigen::Matrix3d& axes, const Vec3& radi
   m.vertices.col(north) = center + axes.col(2) * radii.z() * o.girth_scale;
   m.uvs.col(south) = Eigen::Vector2d(0, 0);
   m.uvs.col(north) = Eigen::Vector2d(0, M_PI * r_mean);
-  std::vector<Eigen::Vector3i> faces;
-  for (int i = 0; i + 2 < stacks; ++i) {
-    for (int k = 0; k < slices; ++k) {
-      const int a = i * slices + k, b = i * slices + (k + 1) % slices, c = (i + 1) * slices + k,
-                d = (i + 1) * slices + (k + 1) % slices;
-      faces.emplace_back(a, b, d);
-      faces.emplace_back(a, d, c);
-    }
-  }
-  for (int k = 0; k < slices; ++k) {
-    faces.emplace_back(south, (k + 1) % slices, k);
-    faces.emplace_back(north, (stacks - 2) * slices + k, (stacks - 2) * slices + (k + 1) % slices);
-  }
+  std::vector<Eigen::Vector3i> faces = ClosedRingFaces(stacks - 1, slices, south, north);
   if (axes.determinant() < 0) {
     for (auto& f : faces) std::swap(f[1], f[2]);
   }

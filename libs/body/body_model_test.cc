@@ -103,12 +103,6 @@ TEST_CASE("bone-heat skinning: convex weights, local influence") {
   CHECK(arm_max > 0.2);
 }
 
-double Fraction(const cv::Mat& a, const cv::Mat& b) {  // |a & b| / |a|
-  cv::Mat both;
-  cv::bitwise_and(a, b, both);
-  return static_cast<double>(cv::countNonZero(both)) / std::max(1, cv::countNonZero(a));
-}
-
 TEST_CASE("SoG body: 40-80 Gaussians inside the mesh covering the silhouette") {
   const Actor& a = TestActor();
   INFO(a.sog.size() << " Gaussians");
@@ -126,27 +120,8 @@ TEST_CASE("SoG body: 40-80 Gaussians inside the mesh covering the silhouette") {
 
   CameraRingOptions ring;
   ring.num_cameras = 3;
-  const auto cams = MakeCameraRing(ring);
-  double worst_cover = 1, worst_spill = 0;
-  for (const auto& q : TestPoses(a.skeleton)) {
-    const SkeletonState st = a.skeleton.ForwardKinematics(q);
-    PosedMesh posed;
-    a.PoseMesh(st, &posed);
-    for (const Camera& cam : cams) {
-      RenderTarget t;
-      t.Reset(cam.width, cam.height, false, true);
-      RenderMesh(cam, a.View(posed), Lighting{}, &t);
-      cv::Mat silhouette = t.labels > 0;
-      std::vector<Gaussian2d> g2;
-      ProjectSog(a.sog, st, cam, &g2);
-      const cv::Mat cover = SogCoverageMask(g2, cam.width, cam.height);
-      worst_cover = std::min(worst_cover, Fraction(silhouette, cover));
-      cv::Mat outside_sil;
-      cv::bitwise_and(cover, ~silhouette, outside_sil);
-      worst_spill = std::max(worst_spill, static_cast<double>(cv::countNonZero(outside_sil)) /
-                                              cv::countNonZero(cover));
-    }
-  }
+  const SogCoverage m = MeasureSogCoverage(a, TestPoses(a.skeleton), MakeCameraRing(ring));
+  const double worst_cover = m.worst_coverage, worst_spill = m.worst_spill;
   INFO("worst coverage " << worst_cover << ", worst spill " << worst_spill);
   CHECK(worst_cover >= 0.90);
   CHECK(worst_spill <= 0.10);

@@ -103,7 +103,6 @@ TEST_CASE("MakeHuman: SoG inside the body, covering the silhouette") {
   CHECK(outside == 0);
   CameraRingOptions ring;
   ring.num_cameras = 3;
-  double worst_cover = 1, worst_spill = 0;
   const Skeleton& sk = a.skeleton;
   auto set = [&](Eigen::VectorXd q, const char* joint, int k, double v) {
     q(sk.joint(sk.JointIndex(joint)).dofs[k]) = v;
@@ -114,27 +113,8 @@ TEST_CASE("MakeHuman: SoG inside the body, covering the silhouette") {
       set(set(sk.RestPose(), "l_shoulder", 0, 0.6), "r_shoulder", 0, -0.6));  // arms raised
   poses.push_back(set(set(set(poses[1], "l_hip", 0, 0.6), "l_knee", 0, 0.9), "pelvis", 3,
                       0.7));  // a step, turned
-  for (const Eigen::VectorXd& q : poses) {
-    const SkeletonState st = sk.ForwardKinematics(q);
-    PosedMesh posed;
-    a.PoseMesh(st, &posed);
-    for (const Camera& cam : MakeCameraRing(ring)) {
-      RenderTarget t;
-      t.Reset(cam.width, cam.height, false, true);
-      RenderMesh(cam, a.View(posed), Lighting{}, &t);
-      const cv::Mat sil = t.labels > 0;
-      std::vector<Gaussian2d> g2;
-      ProjectSog(a.sog, st, cam, &g2);
-      const cv::Mat cover = SogCoverageMask(g2, cam.width, cam.height);
-      cv::Mat both, spill;
-      cv::bitwise_and(sil, cover, both);
-      cv::bitwise_and(cover, ~sil, spill);
-      worst_cover = std::min(worst_cover,
-                             static_cast<double>(cv::countNonZero(both)) / cv::countNonZero(sil));
-      worst_spill = std::max(
-          worst_spill, static_cast<double>(cv::countNonZero(spill)) / cv::countNonZero(cover));
-    }
-  }
+  const SogCoverage m = MeasureSogCoverage(a, poses, MakeCameraRing(ring));
+  const double worst_cover = m.worst_coverage, worst_spill = m.worst_spill;
   INFO("worst coverage " << worst_cover << ", spill " << worst_spill);
   CHECK(worst_cover >= 0.90);
   CHECK(worst_spill <= 0.10);

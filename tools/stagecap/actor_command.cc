@@ -3,6 +3,7 @@
 
 #include "body/actor.h"
 #include "body/makehuman.h"
+#include "core/camera_ring.h"
 #include "tools/stagecap/commands.h"
 
 namespace stagecap::cli {
@@ -30,14 +31,27 @@ void Build(const ActorBuildArgs& args) {
     actor = ImportMakeHuman(args.makehuman, o).actor;
   }
   SaveActor(actor, args.out);
+  // Quality of the SoG: rest pose and arms down, three cameras.
+  Eigen::VectorXd arms_down = actor.skeleton.RestPose();
+  const int ls = actor.skeleton.JointIndex("l_shoulder"),
+            rs = actor.skeleton.JointIndex("r_shoulder");
+  arms_down(actor.skeleton.joint(ls).dofs[0]) = -1.0;
+  arms_down(actor.skeleton.joint(rs).dofs[0]) = 1.0;
+  CameraRingOptions ring;
+  ring.num_cameras = 3;
+  const SogCoverage cov =
+      MeasureSogCoverage(actor, {actor.skeleton.RestPose(), arms_down}, MakeCameraRing(ring));
   const SkeletonState rest = actor.skeleton.ForwardKinematics(actor.skeleton.RestPose());
   fmt::print(
       "actor '{}': {} joints, {} DOFs, height {:.3f} m, mesh {} vertices / {} triangles, {} "
-      "Gaussians, "
-      "{} materials -> {}\n",
+      "Gaussians, {} "
+      "materials -> {}\nSoG: covers >= {:.1f}% of the rendered silhouette, <= {:.1f}% of it "
+      "outside "
+      "(2 poses x 3 cameras)\n",
       actor.name, actor.skeleton.num_joints(), actor.skeleton.num_dofs(),
       rest.world_p[actor.skeleton.JointIndex("head_top")].z(), actor.mesh.num_vertices(),
-      actor.mesh.num_faces(), actor.sog.size(), actor.materials.size(), args.out);
+      actor.mesh.num_faces(), actor.sog.size(), actor.materials.size(), args.out,
+      100 * cov.worst_coverage, 100 * cov.worst_spill);
 }
 
 }  // namespace
