@@ -5,5 +5,6 @@
 add_subdirectory(core)
 add_subdirectory(body)
 add_subdirectory(io)
+add_subdirectory(segmentation)
 add_subdirectory(calibration)
 add_subdirectory(sim)

@@ -1,0 +1,36 @@
+#pragma once
+// Per-material appearance models in feature space: the geometric median
+// (Weiszfeld) as the centre and the sample covariance, regularised
+// (C + lambda I) so it stays invertible; the data cost is the Mahalanobis
+// distance. Models carry over between frames with a forgetting factor.
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace stagecap {
+
+// Geometric median of the rows of `points` (N x D) by Weiszfeld's algorithm
+// (with the Vardi-Zhang fix when an iterate hits a data point).
+Eigen::VectorXd WeiszfeldMedian(const Eigen::MatrixXd& points, int max_iterations = 50,
+                                double tolerance = 1e-9);
+
+struct AppearanceModel {
+  Eigen::VectorXd mean;     // D (the geometric median)
+  Eigen::MatrixXd inv_cov;  // D x D
+  Eigen::MatrixXd cov;
+  int support = 0;  // samples the model came from
+  bool valid() const { return support > 0; }
+  // Squared Mahalanobis distance.
+  double Distance2(const Eigen::VectorXd& f) const { return (f - mean).dot(inv_cov * (f - mean)); }
+};
+
+// Fits a model to samples (rows). `regularization` is added to the diagonal.
+AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularization);
+
+// previous <- (1 - forget) previous + forget current (centres and
+// covariances), or current when previous is invalid.
+AppearanceModel BlendAppearance(const AppearanceModel& previous, const AppearanceModel& current,
+                                double forget, double regularization);
+
+}  // namespace stagecap

@@ -1,0 +1,76 @@
+#include "segmentation/pose_prior.h"
+
+#include <random>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/options.h"
+
+namespace stagecap {
+
+bool PosePriorOptions::Check() const {
+  STAGECAP_CHECK_OPTION_GT(samples, 0);
+  STAGECAP_CHECK_OPTION_GE(rotation_sigma_deg, 0.0);
+  STAGECAP_CHECK_OPTION_GE(translation_sigma_m, 0.0);
+  STAGECAP_CHECK_OPTION_GT(resolution_scale, 0.0);
+  STAGECAP_CHECK_OPTION_LE(resolution_scale, 1.0);
+  return true;
+}
+
+Eigen::VectorXd PredictPose(const Eigen::VectorXd& prev, const Eigen::VectorXd& before) {
+  return 2 * prev - before;
+}
+
+Camera ScaleCamera(const Camera& c, double k) {
+  Camera s = c;
+  s.width = std::max(1, static_cast<int>(std::lround(c.width * k)));
+  s.height = std::max(1, static_cast<int>(std::lround(c.height * k)));
+  const double kx = static_cast<double>(s.width) / c.width,
+               ky = static_cast<double>(s.height) / c.height;
+  s.fx *= kx;
+  s.fy *= ky;
+  s.cx = (c.cx + 0.5) * kx - 0.5;
+  s.cy = (c.cy + 0.5) * ky - 0.5;
+  return s;
+}
+
+std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd& predicted,
+                                      const Eigen::VectorXd& velocity, const Camera& camera,
+                                      int num_labels, const PosePriorOptions& o,
+                                      std::uint64_t frame_seed) {
+  ThrowIfInvalid(o, "PosePriorOptions");
+  const Camera small = ScaleCamera(camera, o.resolution_scale);
+  std::vector<cv::Mat> counts(num_labels);
+  for (auto& c : counts) c = cv::Mat::zeros(small.height, small.width, CV_32F);
+  std::mt19937_64 rng(o.seed * 1000003 + frame_seed);
+  std::normal_distribution<double> n01(0, 1);
+  const Skeleton& sk = actor.skeleton;
+  cv::Mat labels(small.height, small.width, CV_8U);
+  std::vector<Gaussian2d> g2;
+  const float inc = 1.0f / o.samples;
+  for (int s = 0; s < o.samples; ++s) {
+    Eigen::VectorXd q = predicted;
+    for (int d = 0; d < sk.num_dofs(); ++d) {
+      const bool rot = sk.dofs()[d].type == DofType::kRotation;
+      const double base = rot ? o.rotation_sigma_deg * M_PI / 180 : o.translation_sigma_m;
+      const double sigma =
+          base + o.motion_gain * std::abs(velocity.size() == q.size() ? velocity(d) : 0.0);
+      q(d) += sigma * n01(rng);
+    }
+    q = sk.ClampToLimits(q);
+    ProjectSog(actor.sog, sk.ForwardKinematics(q), small, &g2);
+    SplatSogLabels(g2, &labels);
+    for (int y = 0; y < small.height; ++y) {
+      const std::uint8_t* l = labels.ptr<std::uint8_t>(y);
+      for (int x = 0; x < small.width; ++x) {
+        if (l[x] < num_labels) counts[l[x]].at<float>(y, x) += inc;
+      }
+    }
+  }
+  std::vector<cv::Mat> out(num_labels);
+  for (int l = 0; l < num_labels; ++l)
+    cv::resize(counts[l], out[l], cv::Size(camera.width, camera.height), 0, 0, cv::INTER_LINEAR);
+  return out;
+}
+
+}  // namespace stagecap

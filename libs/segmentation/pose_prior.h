@@ -1,0 +1,43 @@
+#pragma once
+// Pose prior of the segmentation (SPEC.md): N poses drawn from a Gaussian
+// around the predicted pose (per-DOF sigma, grown with the recent motion),
+// their material label maps rendered by splatting the SoG body at reduced
+// resolution (the fast path of body/sog.h), and per label l (background
+// included) H_l(x) = the share of the N maps with label l at x.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "body/actor.h"
+#include "core/camera.h"
+
+namespace stagecap {
+
+struct PosePriorOptions {
+  int samples = 50;               // > 0
+  double rotation_sigma_deg = 4;  // per rotation DOF, >= 0
+  double translation_sigma_m = 0.02;
+  double motion_gain = 0.5;       // sigma += gain x |predicted per-frame change|
+  double resolution_scale = 0.5;  // render at this fraction of the image size, (0, 1]
+  std::uint64_t seed = 1;
+  bool Check() const;
+};
+
+// The prediction of the seed: constant velocity from the two previous poses.
+Eigen::VectorXd PredictPose(const Eigen::VectorXd& previous,
+                            const Eigen::VectorXd& before_previous);
+
+// Returns one CV_32F map per label 0..num_labels-1 at the camera's full
+// resolution, values in [0, 1], summing to 1 at every pixel.
+std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd& predicted,
+                                      const Eigen::VectorXd& velocity, const Camera& camera,
+                                      int num_labels, const PosePriorOptions& options,
+                                      std::uint64_t frame_seed = 0);
+
+// A camera for `scale` times the resolution (same field of view).
+Camera ScaleCamera(const Camera& camera, double scale);
+
+}  // namespace stagecap

@@ -1,0 +1,119 @@
+#include <random>
+
+#include <catch2/catch.hpp>
+#include <opencv2/core.hpp>
+
+#include "segmentation/appearance.h"
+#include "segmentation/features.h"
+#include "segmentation/graph_cut.h"
+
+namespace stagecap {
+namespace {
+
+double SumOfDistances(const Eigen::MatrixXd& pts, const Eigen::VectorXd& y) {
+  double s = 0;
+  for (int i = 0; i < pts.rows(); ++i) s += (pts.row(i).transpose() - y).norm();
+  return s;
+}
+
+TEST_CASE("Weiszfeld finds the geometric median (vs brute force)") {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    Eigen::MatrixXd pts(7, 2);
+    for (int i = 0; i < 7; ++i) pts.row(i) << n(rng), n(rng);
+    const Eigen::VectorXd m = WeiszfeldMedian(pts, 500, 1e-12);
+    // Brute force on a fine grid around the data.
+    double best = 1e30;
+    for (double x = -3; x <= 3; x += 0.01)
+      for (double y = -3; y <= 3; y += 0.01)
+        best = std::min(best, SumOfDistances(pts, Eigen::Vector2d(x, y)));
+    CHECK(SumOfDistances(pts, m) <= best + 1e-6);
+  }
+  // Collinear odd set: the middle point; robust to an outlier (the mean is not).
+  Eigen::MatrixXd line(5, 1);
+  line << 0, 1, 2, 3, 100;
+  CHECK(WeiszfeldMedian(line, 500, 1e-12)(0) == Approx(2.0).margin(1e-6));
+}
+
+TEST_CASE("appearance models: Mahalanobis distance of the fitted distribution") {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  Eigen::MatrixXd s(4000, 3);
+  for (int i = 0; i < s.rows(); ++i)
+    s.row(i) << 0.5 + 0.1 * n(rng), -0.2 + 0.02 * n(rng), 0.3 + 0.05 * n(rng);
+  const AppearanceModel m = FitAppearance(s, 1e-6);
+  CHECK((m.mean - Eigen::Vector3d(0.5, -0.2, 0.3)).norm() < 0.01);
+  CHECK(m.Distance2(Eigen::Vector3d(0.6, -0.2, 0.3)) ==
+        Approx(1.0).epsilon(0.1));  // one sigma along x
+  CHECK(m.Distance2(Eigen::Vector3d(0.5, -0.18, 0.3)) ==
+        Approx(1.0).epsilon(0.1));  // one sigma along y
+}
+
+GridEnergy RandomEnergy(std::mt19937_64& rng, int w, int h, int L) {
+  std::uniform_real_distribution<float> u(0, 1);
+  GridEnergy e;
+  e.width = w;
+  e.height = h;
+  e.num_labels = L;
+  for (int i = 0; i < w * h * L; ++i) e.data.push_back(u(rng) * 2);
+  for (int i = 0; i < h * (w - 1); ++i) e.horizontal.push_back(u(rng));
+  for (int i = 0; i < (h - 1) * w; ++i) e.vertical.push_back(u(rng));
+  return e;
+}
+
+double Exhaustive(const GridEnergy& e) {
+  const int n = e.width * e.height;
+  std::vector<std::uint8_t> l(n, 0);
+  double best = 1e30;
+  while (true) {
+    best = std::min(best, e.Evaluate(l));
+    int i = 0;
+    while (i < n && ++l[i] == e.num_labels) l[i++] = 0;
+    if (i == n) break;
+  }
+  return best;
+}
+
+TEST_CASE("graph cuts: exact for 2 labels, within 2x for more (vs exhaustive search)") {
+  std::mt19937_64 rng(7);
+  for (int trial = 0; trial < 30; ++trial) {
+    const GridEnergy e2 = RandomEnergy(rng, 4, 3, 2);
+    const GraphCutResult r2 = MinimizeGridEnergy(e2);
+    CHECK(r2.energy == Approx(Exhaustive(e2)).epsilon(1e-5));
+    CHECK(r2.energy == Approx(e2.Evaluate(r2.labels)).epsilon(1e-9));
+  }
+  double worst_ratio = 1;
+  for (int trial = 0; trial < 15; ++trial) {
+    const GridEnergy e3 = RandomEnergy(rng, 3, 3, 3);
+    const double opt = Exhaustive(e3);
+    const GraphCutResult r3 = MinimizeGridEnergy(e3);
+    CHECK(r3.energy <= 2 * opt + 1e-6);
+    worst_ratio = std::max(worst_ratio, r3.energy / opt);
+  }
+  INFO("worst alpha-expansion / optimum " << worst_ratio);
+  CHECK(worst_ratio < 1.2);  // in practice close to the optimum
+}
+
+TEST_CASE("features are invariant to brightness (scaling the image by 0.5)") {
+  cv::Mat img(64, 64, CV_8UC3);
+  cv::RNG rng(2);
+  rng.fill(img, cv::RNG::UNIFORM, 60, 256);  // keep away from the dark threshold and 8-bit steps
+  cv::Mat half;
+  img.convertTo(half, CV_8UC3, 0.5);
+  const cv::Mat a = ComputeFeatures(img), b = ComputeFeatures(half);
+  // 8-bit rounding of the halved image moves s by at most ~1/30 and h slightly.
+  CHECK(cv::norm(a, b, cv::NORM_INF) < 0.05);
+  // A grey pixel has no hue: features 0 in the hue components.
+  cv::Mat grey(1, 1, CV_8UC3, cv::Scalar(120, 120, 120));
+  CHECK(cv::norm(ComputeFeatures(grey), cv::NORM_INF) == 0);
+  // A saturated red and a saturated green differ.
+  cv::Mat rg(1, 2, CV_8UC3);
+  rg.at<cv::Vec3b>(0, 0) = cv::Vec3b(0, 0, 200);
+  rg.at<cv::Vec3b>(0, 1) = cv::Vec3b(0, 200, 0);
+  const cv::Mat f = ComputeFeatures(rg);
+  CHECK(cv::norm(f.at<cv::Vec3f>(0, 0) - f.at<cv::Vec3f>(0, 1)) > 1.0);
+}
+
+}  // namespace
+}  // namespace stagecap

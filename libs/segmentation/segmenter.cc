@@ -1,0 +1,235 @@
+#include "segmentation/segmenter.h"
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/options.h"
+
+namespace stagecap {
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+bool SegmenterOptions::Check() const {
+  STAGECAP_CHECK_OPTION(features.Check());
+  STAGECAP_CHECK_OPTION(graph_cut.Check());
+  STAGECAP_CHECK_OPTION_GT(confident_prior, 0.0);
+  STAGECAP_CHECK_OPTION_LT(confident_prior, 1.0);
+  STAGECAP_CHECK_OPTION_GT(max_samples, 10);
+  STAGECAP_CHECK_OPTION_GT(regularization, 0.0);
+  STAGECAP_CHECK_OPTION_GE(forget, 0.0);
+  STAGECAP_CHECK_OPTION_LE(forget, 1.0);
+  STAGECAP_CHECK_OPTION_GE(smoothness, 0.0);
+  STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
+  return true;
+}
+
+MaterialSegmenter::MaterialSegmenter(int num_labels, const SegmenterOptions& options)
+    : num_labels_(num_labels),
+      options_(options),
+      models_(num_labels),
+      previous_area_(num_labels, -1) {
+  ThrowIfInvalid(options_, "SegmenterOptions");
+}
+
+SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
+                                              const std::vector<cv::Mat>& prior) {
+  CV_Assert(image.type() == CV_8UC3 && static_cast<int>(prior.size()) == num_labels_);
+  const SegmenterOptions& o = options_;
+  SegmentationResult result;
+  const int L = num_labels_;
+  auto t0 = std::chrono::steady_clock::now();
+  // Region of interest: any foreground probability, plus a margin.
+  cv::Mat fg_any = prior[0] < 0.999f;
+  cv::Rect roi = cv::boundingRect(fg_any);
+  result.labels = cv::Mat::zeros(image.size(), CV_8U);
+  if (roi.area() == 0) return result;
+  roi.x -= o.roi_margin_px;
+  roi.y -= o.roi_margin_px;
+  roi.width += 2 * o.roi_margin_px;
+  roi.height += 2 * o.roi_margin_px;
+  roi &= cv::Rect(0, 0, image.cols, image.rows);
+  const cv::Mat img = image(roi);
+  cv::Mat features;
+  if (o.rgb_features) {
+    img.convertTo(features, CV_32FC3, 1.0 / 255);
+  } else {
+    features = ComputeFeatures(img, o.features);
+  }
+  result.ms_features = MsSince(t0);
+
+  // Appearance models of the materials from the confident prior.
+  t0 = std::chrono::steady_clock::now();
+  const int W = roi.width, H = roi.height, N = W * H;
+  std::vector<cv::Mat> h(L);
+  for (int l = 0; l < L; ++l) h[l] = prior[l](roi);
+  auto collect = [&](int l, int dims,
+                     const std::function<void(int, int, Eigen::RowVectorXd&)>& fill) {
+    // X_l = {x : H_l(x) > t}; small parts (hands, head) rarely reach t with a
+    // noisy prior, so t drops to 70% of the label's peak probability there.
+    double peak = 0;
+    cv::minMaxLoc(h[l], nullptr, &peak);
+    const float t = static_cast<float>(std::min(o.confident_prior, 0.7 * peak));
+    std::vector<std::pair<int, int>> pix;
+    if (peak <= 0.05) return Eigen::MatrixXd(0, dims);
+    for (int y = 0; y < H; ++y) {
+      const float* hp = h[l].ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        if (hp[x] > t) pix.emplace_back(x, y);
+      }
+    }
+    const size_t step = std::max<size_t>(1, pix.size() / o.max_samples);
+    Eigen::MatrixXd samples((pix.size() + step - 1) / step, dims);
+    int r = 0;
+    Eigen::RowVectorXd row(dims);
+    for (size_t i = 0; i < pix.size(); i += step) {
+      fill(pix[i].first, pix[i].second, row);
+      samples.row(r++) = row;
+    }
+    return Eigen::MatrixXd(samples.topRows(r));
+  };
+  for (int l = 1; l < L; ++l) {
+    const Eigen::MatrixXd s = collect(l, 3, [&](int x, int y, Eigen::RowVectorXd& row) {
+      const cv::Vec3f f = features.at<cv::Vec3f>(y, x);
+      row << f[0], f[1], f[2];
+    });
+    if (s.rows() >= 12) {
+      models_[l] = BlendAppearance(models_[l], FitAppearance(s, o.regularization), o.forget,
+                                   o.regularization);
+    }
+  }
+  // Per-pixel material distances, then the background model in the augmented space.
+  std::vector<cv::Mat> dist(L);
+  for (int l = 1; l < L; ++l) {
+    dist[l] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
+    if (!models_[l].valid()) continue;
+    const Eigen::Vector3d mu = models_[l].mean;
+    const Eigen::Matrix3d ic = models_[l].inv_cov;
+    for (int y = 0; y < H; ++y) {
+      const cv::Vec3f* f = features.ptr<cv::Vec3f>(y);
+      float* d = dist[l].ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        const Eigen::Vector3d v = Eigen::Vector3d(f[x][0], f[x][1], f[x][2]) - mu;
+        d[x] = static_cast<float>(std::sqrt(std::max(0.0, v.dot(ic * v))));
+      }
+    }
+  }
+  const int bg_dims = 3 + (L - 1);
+  auto bg_feature = [&](int x, int y, Eigen::RowVectorXd& row) {
+    const cv::Vec3f f = features.at<cv::Vec3f>(y, x);
+    row(0) = f[0];
+    row(1) = f[1];
+    row(2) = f[2];
+    for (int l = 1; l < L; ++l)
+      row(2 + l) = std::min<double>(dist[l].at<float>(y, x), o.appearance_cap) / o.appearance_cap;
+  };
+  {
+    const Eigen::MatrixXd s = collect(0, bg_dims, bg_feature);
+    if (s.rows() >= 12) {
+      models_[0] = BlendAppearance(models_[0], FitAppearance(s, o.regularization), o.forget,
+                                   o.regularization);
+    }
+  }
+  dist[0] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
+  if (models_[0].valid()) {
+    Eigen::RowVectorXd row(bg_dims);
+    for (int y = 0; y < H; ++y) {
+      for (int x = 0; x < W; ++x) {
+        bg_feature(x, y, row);
+        dist[0].at<float>(y, x) =
+            static_cast<float>(std::sqrt(std::max(0.0, models_[0].Distance2(row.transpose()))));
+      }
+    }
+  }
+  result.ms_appearance = MsSince(t0);
+
+  // Energy: data Ep x Ea, contrast-sensitive Potts.
+  t0 = std::chrono::steady_clock::now();
+  GridEnergy E;
+  E.width = W;
+  E.height = H;
+  E.num_labels = L;
+  E.data.resize(static_cast<size_t>(N) * L);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const int p = y * W + x;
+      for (int l = 0; l < L; ++l) {
+        const float ep =
+            o.use_prior ? static_cast<float>(1.0 - h[l].at<float>(y, x) + o.prior_floor) : 1.0f;
+        const float ea = static_cast<float>(
+            std::min<double>(dist[l].at<float>(y, x) + o.appearance_floor, o.appearance_cap));
+        E.data[static_cast<size_t>(p) * L + l] = ep * ea;
+      }
+    }
+  }
+  cv::Mat imgf;
+  img.convertTo(imgf, CV_32FC3);
+  double sum2 = 0;
+  int count = 0;
+  auto diff2 = [&](int x0, int y0, int x1, int y1) {
+    const cv::Vec3f d = imgf.at<cv::Vec3f>(y0, x0) - imgf.at<cv::Vec3f>(y1, x1);
+    return static_cast<double>(d.dot(d));
+  };
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      if (x + 1 < W) {
+        sum2 += diff2(x, y, x + 1, y);
+        ++count;
+      }
+      if (y + 1 < H) {
+        sum2 += diff2(x, y, x, y + 1);
+        ++count;
+      }
+    }
+  }
+  const double inv2s2 = 1.0 / (2.0 * std::max(1e-6, sum2 / std::max(1, count)));
+  E.horizontal.resize(static_cast<size_t>(H) * std::max(0, W - 1));
+  E.vertical.resize(static_cast<size_t>(std::max(0, H - 1)) * W);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x + 1 < W; ++x)
+      E.horizontal[y * (W - 1) + x] =
+          static_cast<float>(o.smoothness * std::exp(-diff2(x, y, x + 1, y) * inv2s2));
+  }
+  for (int y = 0; y + 1 < H; ++y) {
+    for (int x = 0; x < W; ++x)
+      E.vertical[y * W + x] =
+          static_cast<float>(o.smoothness * std::exp(-diff2(x, y, x, y + 1) * inv2s2));
+  }
+  const GraphCutResult gc = MinimizeGridEnergy(E, o.graph_cut);
+  cv::Mat roi_labels(H, W, CV_8U, const_cast<std::uint8_t*>(gc.labels.data()));
+  roi_labels.copyTo(result.labels(roi));
+  result.ms_graph_cut = MsSince(t0);
+
+  // Quality signals.
+  SegmentationQuality& q = result.quality;
+  q.area.assign(L, 0);
+  for (int p = 0; p < N; ++p) q.area[gc.labels[p]] += 1;
+  q.area[0] += image.total() - N;
+  q.area_change.assign(L, 0);
+  for (int l = 0; l < L; ++l) {
+    if (previous_area_[l] >= 0)
+      q.area_change[l] = std::abs(q.area[l] - previous_area_[l]) / std::max(1.0, previous_area_[l]);
+    previous_area_[l] = q.area[l];
+  }
+  int inter = 0, uni = 0;
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const bool seg = gc.labels[y * W + x] != 0;
+      const bool pri = h[0].at<float>(y, x) < 0.5f;
+      inter += seg && pri;
+      uni += seg || pri;
+    }
+  }
+  q.prior_iou = uni > 0 ? static_cast<double>(inter) / uni : 1.0;
+  q.energy_per_pixel = gc.energy / N;
+  return result;
+}
+
+}  // namespace stagecap

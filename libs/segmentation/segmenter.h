@@ -1,0 +1,77 @@
+#pragma once
+// Lighting-invariant material segmentation of one view (SPEC.md):
+//   E(L) = sum_i Ep_i(l_i) Ea_i(l_i) + sum_{i~j} Eij(l_i, l_j)
+// with the pose prior Ep = 1 - H_l (pose_prior.h), the appearance cost Ea =
+// Mahalanobis distance of Phi = [s sin h, s cos h, s] (features.h) to each
+// material's model (geometric median + covariance of the features where the
+// prior is confident, H_l > t), the background's model in the augmented
+// feature [Phi, Ea(l_1), ..., Ea(l_{L-1})], and contrast-sensitive Potts
+// smoothness lambda exp(-|I_i - I_j|^2 / (2 sigma^2)) [l_i != l_j] with
+// sigma^2 the mean squared neighbour difference (GrabCut), minimised by
+// alpha-expansion (graph_cut.h). Only a region of interest is solved: the
+// bounding box of the pixels the prior gives any foreground probability,
+// plus a margin; the rest is background.
+//
+// Data term: (1 - H + prior_floor) x min(Ea + appearance_floor, cap): a pure
+// product lets a zero prior veto a label however well it matches, and an
+// unbounded distance lets one outlier channel dominate.
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "segmentation/appearance.h"
+#include "segmentation/features.h"
+#include "segmentation/graph_cut.h"
+
+namespace stagecap {
+
+struct SegmenterOptions {
+  FeatureOptions features;
+  GraphCutOptions graph_cut;
+  double confident_prior = 0.8;  // X_l = {x : H_l(x) > t}, t lowered to 0.7 x peak for small parts
+  int max_samples = 3000;        // per model (subsampled)
+  double regularization = 1e-3;  // added to covariances
+  double forget = 0.3;           // weight of the current frame's model
+  double prior_floor = 0.05;
+  double appearance_floor = 0.5;
+  double appearance_cap = 50.0;
+  double smoothness = 1.5;  // lambda
+  int roi_margin_px = 12;
+  bool rgb_features = false;  // baseline: Mahalanobis in RGB (no brightness invariance)
+  bool use_prior = true;      // baseline: appearance + smoothness only
+  bool Check() const;
+};
+
+struct SegmentationQuality {
+  std::vector<double> area;         // pixels per label
+  std::vector<double> area_change;  // |area - previous| / max(previous, 1)
+  double prior_iou = 0;             // foreground IoU with the prior's most likely labels
+  double energy_per_pixel = 0;
+};
+
+struct SegmentationResult {
+  cv::Mat labels;  // CV_8U
+  SegmentationQuality quality;
+  double ms_features = 0, ms_appearance = 0, ms_graph_cut = 0;
+};
+
+// Stateful per view: appearance models and previous areas carry over.
+class MaterialSegmenter {
+ public:
+  MaterialSegmenter(int num_labels, const SegmenterOptions& options = {});
+
+  // image: CV_8UC3 BGR; prior: num_labels CV_32F maps (pose_prior.h).
+  SegmentationResult Segment(const cv::Mat& image, const std::vector<cv::Mat>& prior);
+
+  const std::vector<AppearanceModel>& models() const { return models_; }
+
+ private:
+  int num_labels_;
+  SegmenterOptions options_;
+  std::vector<AppearanceModel> models_;  // 0: background (augmented), 1..: materials
+  std::vector<double> previous_area_;
+};
+
+}  // namespace stagecap

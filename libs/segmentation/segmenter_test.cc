@@ -1,0 +1,87 @@
+// End to end: segment the simulator's test session (a white -> blue light
+// switch at frame 15) with the pose prior from the ground-truth pose, and
+// compare with the ground-truth label maps.
+#include "segmentation/segmenter.h"
+
+#include <iostream>
+
+#include <catch2/catch.hpp>
+
+#include "io/session.h"
+#include "segmentation/pose_prior.h"
+#include "sim/simulator.h"
+#include "support/shared_data.h"
+
+namespace stagecap {
+namespace {
+
+struct Iou {
+  double foreground = 0, material = 0;
+};
+
+Iou Compare(const cv::Mat& labels, const cv::Mat& gt, int num_labels) {
+  Iou r;
+  const cv::Mat a = labels > 0, b = gt > 0;
+  r.foreground =
+      static_cast<double>(cv::countNonZero(a & b)) / std::max(1, cv::countNonZero(a | b));
+  int n = 0;
+  for (int l = 1; l < num_labels; ++l) {
+    const cv::Mat x = labels == l, y = gt == l;
+    const int u = cv::countNonZero(x | y);
+    if (cv::countNonZero(y) < 30) continue;  // too small to score
+    r.material += static_cast<double>(cv::countNonZero(x & y)) / u;
+    ++n;
+  }
+  r.material /= std::max(1, n);
+  return r;
+}
+
+TEST_CASE("material segmentation of a simulated session with a light switch") {
+  const auto dir = testing::BinaryDir() / "test_fixtures/sim_switch";
+  if (!std::filesystem::exists(dir / "session.yaml")) {
+    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+    return;
+  }
+  SessionReader session(dir);
+  const Simulator sim(
+      LoadScenario((testing::SourceDir() / "tests/data/sim_test_switch.yaml").string()));
+  const Actor& actor = sim.actor();
+  const int L = actor.MaxLabel() + 1;
+  PosePriorOptions prior;
+  prior.rotation_sigma_deg = 3;
+  std::array<Iou, 2> sum{};  // before / after the switch
+  std::array<int, 2> count{};
+  double ms = 0;
+  int views = 0;
+  for (int c = 0; c < static_cast<int>(session.cameras().size()); ++c) {
+    MaterialSegmenter segmenter(L);
+    for (int f = 1; f < 30; ++f) {
+      const Eigen::VectorXd q = sim.PoseAt(f / 30.0), velocity = q - sim.PoseAt((f - 1) / 30.0);
+      const auto h = ComputePosePrior(actor, q, velocity, session.cameras()[c], L, prior, f);
+      const SegmentationResult r = segmenter.Segment(session.ReadFrame(c, f), h);
+      ms += r.ms_features + r.ms_appearance + r.ms_graph_cut;
+      ++views;
+      if (f < 4) continue;  // models settle
+      const Iou iou = Compare(r.labels, session.ReadLabels(c, f), L);
+      const int phase = f < 15 ? 0 : 1;
+      sum[phase].foreground += iou.foreground;
+      sum[phase].material += iou.material;
+      ++count[phase];
+    }
+  }
+  const double fg0 = sum[0].foreground / count[0], fg1 = sum[1].foreground / count[1];
+  const double m0 = sum[0].material / count[0], m1 = sum[1].material / count[1];
+  std::cout << "white light: foreground IoU " << fg0 << ", material IoU " << m0
+            << "; blue light: " << fg1 << ", " << m1 << "; " << ms / views
+            << " ms per 320x240 view\n";
+  INFO("white light: foreground IoU " << fg0 << ", material IoU " << m0 << "; blue light: " << fg1
+                                      << ", " << m1 << "; " << ms / views
+                                      << " ms per 320x240 view");
+  CHECK(fg0 > 0.85);
+  CHECK(fg1 > 0.85);
+  CHECK(m0 > 0.6);
+  CHECK(m1 > 0.6);
+}
+
+}  // namespace
+}  // namespace stagecap
