@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <fstream>
 #include <numeric>
 #include <random>
 
@@ -351,7 +352,18 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
                      {"seed", std::to_string(seed)},
                      {"motion", scenario_.motion.bvh},
                      {"created", date}};
+  {
+    std::string keys;
+    for (const auto& k : scenario_.lighting.keyframes)
+      keys += (keys.empty() ? "" : ",") + fmt::format("{}", k.t);
+    info.provenance["lighting_keyframes_s"] = keys;
+  }
   SessionWriter writer(out, info, cameras_);
+  // The actor and its per-frame DOFs: what a pose prior or a tracker
+  // initialised from ground truth needs (gt/dofs.jsonl, actor/actor.yaml).
+  SaveActor(actor_, out / "actor/actor.yaml");
+  std::ofstream dofs_out(out / "gt/dofs.jsonl", std::ios::trunc);
+  if (!dofs_out) throw std::runtime_error((out / "gt/dofs.jsonl").string() + ": cannot write");
   const Skeleton& sk = actor_.skeleton;
   const int nc = static_cast<int>(cameras_.size());
   std::vector<TimestampNs> last_ts(nc, -1);
@@ -368,6 +380,12 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
     for (int j = 0; j < kNumCanonicalJoints; ++j)
       gt3d.joints[std::string(kCanonicalJointNames[j])] = joints[j];
     writer.WriteGroundTruth3d(gt3d);
+    {
+      const Eigen::VectorXd q = PoseAt(t);
+      std::string line = fmt::format("{{\"frame\": {}, \"timestamp_ns\": {}, \"dofs\": [", f, ts);
+      for (int d = 0; d < q.size(); ++d) line += fmt::format("{}{:.9g}", d ? ", " : "", q(d));
+      dofs_out << line << "]}\n";
+    }
 
     // Cameras render and write in parallel (each writes only its own streams).
     std::vector<Eigen::Vector3d> shirt_sum(nc, Eigen::Vector3d::Zero());

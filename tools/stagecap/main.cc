@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterRenderCommand(app);
   stagecap::cli::RegisterActorCommand(app);
   stagecap::cli::RegisterSimulateCommand(app);
+  stagecap::cli::RegisterSegmentCommands(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,282 @@
+// stagecap segment --session DIR --poses gt [--pose-noise DEG] --out DIR [--method
+// full|rgb|noprior|grabcut] stagecap eval-seg --session DIR --labels DIR [--json FILE]
+#include <chrono>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "body/actor.h"
+#include "io/session.h"
+#include "segmentation/pose_prior.h"
+#include "segmentation/segmenter.h"
+#include "tools/stagecap/commands.h"
+
+namespace stagecap::cli {
+namespace {
+
+std::vector<Eigen::VectorXd> ReadDofs(const std::filesystem::path& path, std::int64_t frames) {
+  std::ifstream in(path);
+  if (!in) {
+    throw std::runtime_error(
+        fmt::format("{}: missing (sessions written by `stagecap simulate` have ground-truth DOFs)",
+                    path.string()));
+  }
+  std::vector<Eigen::VectorXd> out;
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(line);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: {}", path.string(), n, e.what()));
+    }
+    const auto v = j.at("dofs").get<std::vector<double>>();
+    out.push_back(Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()));
+  }
+  if (static_cast<std::int64_t>(out.size()) < frames) {
+    throw std::runtime_error(
+        fmt::format("{}: {} lines for {} frames", path.string(), out.size(), frames));
+  }
+  return out;
+}
+
+struct SegmentArgs {
+  std::string session, poses = "gt", out, method = "full";
+  double pose_noise_deg = 0;
+  std::uint64_t seed = 1;
+  int overlays = 3;
+};
+
+void RunSegment(const SegmentArgs& a) {
+  if (a.poses != "gt") {
+    throw std::runtime_error(
+        "--poses: only 'gt' (the session's gt/dofs.jsonl) is supported until the tracker lands");
+  }
+  if (a.method != "full" && a.method != "rgb" && a.method != "noprior" && a.method != "grabcut") {
+    throw std::runtime_error("--method: expected full, rgb, noprior or grabcut, got '" + a.method +
+                             "'");
+  }
+  SessionReader session(a.session);
+  const std::filesystem::path dir(a.session);
+  const Actor actor = LoadActor(dir / "actor/actor.yaml");
+  const auto dofs = ReadDofs(dir / "gt/dofs.jsonl", session.num_frames());
+  const int L = actor.MaxLabel() + 1;
+  const Skeleton& sk = actor.skeleton;
+  const int nc = static_cast<int>(session.cameras().size());
+  const std::int64_t frames = session.num_frames();
+  std::filesystem::create_directories(std::filesystem::path(a.out) / "labels");
+  std::filesystem::create_directories(std::filesystem::path(a.out) / "overlays");
+  // Noisy "tracked" poses and their constant-velocity predictions.
+  std::mt19937_64 rng(a.seed);
+  std::normal_distribution<double> n01(0, 1);
+  std::vector<Eigen::VectorXd> noisy(frames);
+  for (std::int64_t f = 0; f < frames; ++f) {
+    noisy[f] = dofs[f];
+    for (int d = 0; d < sk.num_dofs(); ++d) {
+      const bool rot = sk.dofs()[d].type == DofType::kRotation;
+      noisy[f](d) += (rot ? a.pose_noise_deg * M_PI / 180 : 0.01 * a.pose_noise_deg) * n01(rng);
+    }
+  }
+  SegmenterOptions so;
+  so.rgb_features = a.method == "rgb";
+  so.use_prior = a.method != "noprior";
+  PosePriorOptions po;
+  po.seed = a.seed;
+  std::ofstream quality(std::filesystem::path(a.out) / "quality.csv", std::ios::trunc);
+  quality << "camera,frame,prior_iou,energy_per_pixel,max_area_change,ms\n";
+  double total_ms = 0, ms_prior = 0, ms_features = 0, ms_appearance = 0, ms_cut = 0;
+  for (int c = 0; c < nc; ++c) {
+    const Camera& cam = session.cameras()[c];
+    cv::VideoWriter writer((std::filesystem::path(a.out) / "labels" / (cam.name + ".mkv")).string(),
+                           cv::CAP_FFMPEG, cv::VideoWriter::fourcc('H', 'F', 'Y', 'U'),
+                           session.info().fps, cv::Size(cam.width, cam.height), true);
+    if (!writer.isOpened()) throw std::runtime_error("cannot write label video for " + cam.name);
+    MaterialSegmenter segmenter(L, so);
+    for (std::int64_t f = 0; f < frames; ++f) {
+      const Eigen::VectorXd& p1 = noisy[std::max<std::int64_t>(0, f - 1)];
+      const Eigen::VectorXd& p2 = noisy[std::max<std::int64_t>(0, f - 2)];
+      const Eigen::VectorXd predicted = f >= 2 ? PredictPose(p1, p2) : noisy[f];
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto prior =
+          ComputePosePrior(actor, predicted, p1 - p2, cam, L, po, static_cast<std::uint64_t>(f));
+      const double prior_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      const cv::Mat image = session.ReadFrame(c, f);
+      cv::Mat labels;
+      double ms = prior_ms;
+      if (a.method == "grabcut") {
+        const auto t1 = std::chrono::steady_clock::now();
+        cv::Rect box = cv::boundingRect(prior[0] < 0.999f);
+        box.x -= 12;
+        box.y -= 12;
+        box.width += 24;
+        box.height += 24;
+        box &= cv::Rect(0, 0, cam.width, cam.height);
+        cv::Mat mask, bgd, fgd;
+        if (box.area() > 0) {
+          cv::grabCut(image, mask, box, bgd, fgd, 3, cv::GC_INIT_WITH_RECT);
+          labels = (mask == cv::GC_FGD) | (mask == cv::GC_PR_FGD);
+          labels.setTo(1, labels);  // foreground only: grabCut has no materials
+        } else {
+          labels = cv::Mat::zeros(image.size(), CV_8U);
+        }
+        ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1)
+                  .count();
+        quality << fmt::format("{},{},,,,{:.3f}\n", cam.name, f, ms);
+      } else {
+        const SegmentationResult r = segmenter.Segment(image, prior);
+        labels = r.labels;
+        ms += r.ms_features + r.ms_appearance + r.ms_graph_cut;
+        ms_features += r.ms_features;
+        ms_appearance += r.ms_appearance;
+        ms_cut += r.ms_graph_cut;
+        double max_change = 0;
+        for (double ch : r.quality.area_change) max_change = std::max(max_change, ch);
+        quality << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.3f}\n", cam.name, f,
+                               r.quality.prior_iou, r.quality.energy_per_pixel, max_change, ms);
+      }
+      ms_prior += prior_ms;
+      total_ms += ms;
+      cv::Mat bgr;
+      cv::cvtColor(labels, bgr, cv::COLOR_GRAY2BGR);
+      writer.write(bgr);
+      if (a.overlays > 0 && (f == frames / 6 || f == frames / 2 || f == 5 * frames / 6)) {
+        cv::Mat overlay;
+        cv::addWeighted(image, 0.5, ColorizeLabels(labels), 0.5, 0, overlay);
+        cv::imwrite(
+            (std::filesystem::path(a.out) / "overlays" / fmt::format("{}_{:05d}.png", cam.name, f))
+                .string(),
+            overlay);
+      }
+    }
+    fmt::print(stderr, "\r{} segmented ({}/{})", cam.name, c + 1, nc);
+  }
+  const double views = static_cast<double>(nc * frames);
+  fmt::print(stderr, "\n");
+  fmt::print(
+      "{} x {} views segmented ({}), {:.2f} ms per view: prior {:.2f}, features {:.2f}, appearance "
+      "{:.2f}, "
+      "graph cut {:.2f} -> {}\n",
+      nc, frames, a.method, total_ms / views, ms_prior / views, ms_features / views,
+      ms_appearance / views, ms_cut / views, a.out);
+}
+
+struct EvalSegArgs {
+  std::string session, labels, json;
+};
+
+void RunEvalSeg(const EvalSegArgs& a) {
+  SessionReader session(a.session);
+  if (!session.has_labels()) throw std::runtime_error(a.session + ": no gt/labels to compare with");
+  std::vector<double> keys;
+  const auto it = session.info().provenance.find("lighting_keyframes_s");
+  if (it != session.info().provenance.end() && !it->second.empty()) {
+    std::stringstream ss(it->second);
+    std::string t;
+    while (std::getline(ss, t, ',')) keys.push_back(std::stod(t));
+  }
+  auto phase_of = [&](std::int64_t f) {
+    const double t = f / session.info().fps;
+    int p = 0;
+    for (size_t k = 1; k < keys.size(); ++k) {
+      if (t >= keys[k]) p = static_cast<int>(k);
+    }
+    return p;
+  };
+  const int phases = std::max<int>(1, static_cast<int>(keys.size()));
+  const int L = 6;
+  // [phase][label]: intersection and union summed over views; foreground separately.
+  std::vector<std::vector<double>> inter(phases, std::vector<double>(L, 0)),
+      uni(phases, std::vector<double>(L, 0));
+  std::vector<double> fg_i(phases, 0), fg_u(phases, 0);
+  for (int c = 0; c < static_cast<int>(session.cameras().size()); ++c) {
+    const std::filesystem::path video =
+        std::filesystem::path(a.labels) / "labels" / (session.cameras()[c].name + ".mkv");
+    cv::VideoCapture cap(video.string(), cv::CAP_FFMPEG);
+    if (!cap.isOpened()) throw std::runtime_error(video.string() + ": cannot open");
+    for (std::int64_t f = 0; f < session.num_frames(); ++f) {
+      cv::Mat bgr, ours;
+      if (!cap.read(bgr))
+        throw std::runtime_error(fmt::format("{}: frame {} missing", video.string(), f));
+      cv::extractChannel(bgr, ours, 0);
+      const cv::Mat gt = session.ReadLabels(c, f);
+      const int p = phase_of(f);
+      for (int l = 1; l < L; ++l) {
+        inter[p][l] += cv::countNonZero((ours == l) & (gt == l));
+        uni[p][l] += cv::countNonZero((ours == l) | (gt == l));
+      }
+      fg_i[p] += cv::countNonZero((ours > 0) & (gt > 0));
+      fg_u[p] += cv::countNonZero((ours > 0) | (gt > 0));
+    }
+  }
+  static const char* kNames[] = {"background", "skin", "hair", "shirt", "trousers", "shoes"};
+  nlohmann::json report;
+  report["session"] = a.session;
+  report["labels"] = a.labels;
+  fmt::print("{:<10} {:>12} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10} {:>8}\n", "phase", "from_s",
+             "skin", "hair", "shirt", "trousers", "shoes", "materials", "fg");
+  for (int p = 0; p < phases; ++p) {
+    if (fg_u[p] == 0) continue;  // a key after the end of the session
+    double sum = 0;
+    int n = 0;
+    nlohmann::json j;
+    std::string row = fmt::format("{:<10} {:>12.2f}", p, keys.empty() ? 0.0 : keys[p]);
+    for (int l = 1; l < L; ++l) {
+      const double iou = uni[p][l] > 0 ? inter[p][l] / uni[p][l] : 0;
+      if (uni[p][l] > 0) {
+        sum += iou;
+        ++n;
+      }
+      j[kNames[l]] = iou;
+      row += fmt::format(" {:>8.3f}", iou);
+    }
+    const double fg = fg_u[p] > 0 ? fg_i[p] / fg_u[p] : 0;
+    j["materials_mean"] = n ? sum / n : 0;
+    j["foreground"] = fg;
+    report["phases"].push_back(j);
+    fmt::print("{} {:>10.3f} {:>8.3f}\n", row, n ? sum / n : 0, fg);
+  }
+  if (!a.json.empty()) {
+    std::ofstream(a.json) << report.dump(2) << "\n";
+    fmt::print("wrote {}\n", a.json);
+  }
+}
+
+}  // namespace
+
+void RegisterSegmentCommands(CLI::App& app) {
+  auto s = std::make_shared<SegmentArgs>();
+  CLI::App* seg = app.add_subcommand(
+      "segment", "Material segmentation of every view of a session (label videos, overlays)");
+  seg->add_option("--session", s->session, "session directory")->required();
+  seg->add_option("--poses", s->poses,
+                  "pose source for the prior: gt (the session's gt/dofs.jsonl)")
+      ->capture_default_str();
+  seg->add_option(
+      "--pose-noise", s->pose_noise_deg,
+      "std of the pose error added to every DOF, degrees (1 cm per degree for translations)");
+  seg->add_option("--method", s->method, "full | rgb (RGB appearance) | noprior | grabcut")
+      ->capture_default_str();
+  seg->add_option("--out", s->out, "output folder (labels/<cam>.mkv, overlays/, quality.csv)")
+      ->required();
+  seg->add_option("--seed", s->seed, "random seed")->capture_default_str();
+  seg->callback([s] { RunSegment(*s); });
+  auto e = std::make_shared<EvalSegArgs>();
+  CLI::App* ev = app.add_subcommand(
+      "eval-seg", "Per-material and foreground IoU of a segmentation against gt/labels");
+  ev->add_option("--session", e->session, "session directory")->required();
+  ev->add_option("--labels", e->labels, "output folder of `stagecap segment`")->required();
+  ev->add_option("--json", e->json, "write the report as JSON");
+  ev->callback([e] { RunEvalSeg(*e); });
+}
+
+}  // namespace stagecap::cli
