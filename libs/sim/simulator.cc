@@ -353,10 +353,9 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
                      {"motion", scenario_.motion.bvh},
                      {"created", date}};
   {
-    std::string keys;
-    for (const auto& k : scenario_.lighting.keyframes)
-      keys += (keys.empty() ? "" : ",") + fmt::format("{}", k.t);
-    info.provenance["lighting_keyframes_s"] = keys;
+    std::vector<double> key_times;
+    for (const auto& k : scenario_.lighting.keyframes) key_times.push_back(k.t);
+    info.provenance["lighting_keyframes_s"] = fmt::format("{}", fmt::join(key_times, ","));
   }
   SessionWriter writer(out, info, cameras_);
   // The actor and its per-frame DOFs: what a pose prior or a tracker
