@@ -57,11 +57,35 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
   roi.height += 2 * o.roi_margin_px;
   roi &= cv::Rect(0, 0, image.cols, image.rows);
   const cv::Mat img = image(roi);
-  cv::Mat features;
+  cv::Mat colour_features;
   if (o.rgb_features) {
-    img.convertTo(features, CV_32FC3, 1.0 / 255);
+    img.convertTo(colour_features, CV_32FC3, 1.0 / 255);
   } else {
-    features = ComputeFeatures(img, o.features);
+    colour_features = ComputeFeatures(img, o.features);
+  }
+  // Fourth channel: brightness relative to the ROI's median, w log(V / median V).
+  // Invariant to a global change of light level; it separates achromatic
+  // materials (white shoes, dark hair) that Phi maps to the same point.
+  cv::Mat features(img.size(), CV_32FC4, cv::Scalar::all(0));
+  {
+    cv::Mat v(img.size(), CV_32F);
+    for (int y = 0; y < img.rows; ++y) {
+      const cv::Vec3b* p = img.ptr<cv::Vec3b>(y);
+      float* vp = v.ptr<float>(y);
+      for (int x = 0; x < img.cols; ++x)
+        vp[x] = static_cast<float>(std::max({p[x][0], p[x][1], p[x][2]}) + 1);
+    }
+    std::vector<float> values(v.begin<float>(), v.end<float>());
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    const float median = values[values.size() / 2];
+    const float w = static_cast<float>(o.relative_brightness_weight);
+    for (int y = 0; y < img.rows; ++y) {
+      const cv::Vec3f* c = colour_features.ptr<cv::Vec3f>(y);
+      const float* vp = v.ptr<float>(y);
+      cv::Vec4f* f = features.ptr<cv::Vec4f>(y);
+      for (int x = 0; x < img.cols; ++x)
+        f[x] = cv::Vec4f(c[x][0], c[x][1], c[x][2], w * std::log(vp[x] / median));
+    }
   }
   result.ms_features = MsSince(t0);
 
@@ -96,9 +120,9 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
     return Eigen::MatrixXd(samples.topRows(r));
   };
   for (int l = 1; l < L; ++l) {
-    const Eigen::MatrixXd s = collect(l, 3, [&](int x, int y, Eigen::RowVectorXd& row) {
-      const cv::Vec3f f = features.at<cv::Vec3f>(y, x);
-      row << f[0], f[1], f[2];
+    const Eigen::MatrixXd s = collect(l, 4, [&](int x, int y, Eigen::RowVectorXd& row) {
+      const cv::Vec4f f = features.at<cv::Vec4f>(y, x);
+      row << f[0], f[1], f[2], f[3];
     });
     if (s.rows() >= 12) {
       models_[l] = BlendAppearance(models_[l], FitAppearance(s, o.regularization), o.forget,
@@ -110,25 +134,26 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
   for (int l = 1; l < L; ++l) {
     dist[l] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
     if (!models_[l].valid()) continue;
-    const Eigen::Vector3d mu = models_[l].mean;
-    const Eigen::Matrix3d ic = models_[l].inv_cov;
+    const Eigen::Vector4d mu = models_[l].mean;
+    const Eigen::Matrix4d ic = models_[l].inv_cov;
     for (int y = 0; y < H; ++y) {
-      const cv::Vec3f* f = features.ptr<cv::Vec3f>(y);
+      const cv::Vec4f* f = features.ptr<cv::Vec4f>(y);
       float* d = dist[l].ptr<float>(y);
       for (int x = 0; x < W; ++x) {
-        const Eigen::Vector3d v = Eigen::Vector3d(f[x][0], f[x][1], f[x][2]) - mu;
+        const Eigen::Vector4d v = Eigen::Vector4d(f[x][0], f[x][1], f[x][2], f[x][3]) - mu;
         d[x] = static_cast<float>(std::sqrt(std::max(0.0, v.dot(ic * v))));
       }
     }
   }
-  const int bg_dims = 3 + (L - 1);
+  const int bg_dims = 4 + (L - 1);
   auto bg_feature = [&](int x, int y, Eigen::RowVectorXd& row) {
-    const cv::Vec3f f = features.at<cv::Vec3f>(y, x);
+    const cv::Vec4f f = features.at<cv::Vec4f>(y, x);
+    row(3) = f[3];
     row(0) = f[0];
     row(1) = f[1];
     row(2) = f[2];
     for (int l = 1; l < L; ++l)
-      row(2 + l) = std::min<double>(dist[l].at<float>(y, x), o.appearance_cap) / o.appearance_cap;
+      row(3 + l) = std::min<double>(dist[l].at<float>(y, x), o.appearance_cap) / o.appearance_cap;
   };
   {
     const Eigen::MatrixXd s = collect(0, bg_dims, bg_feature);

@@ -40,7 +40,11 @@ struct SegmenterOptions {
   double smoothness = 1.5;  // lambda
   int roi_margin_px = 12;
   bool rgb_features = false;  // baseline: Mahalanobis in RGB (no brightness invariance)
-  bool use_prior = true;      // baseline: appearance + smoothness only
+  // Weight of the relative brightness channel w log(V / median V) added to
+  // Phi (0 = Phi alone, as in SPEC.md): Phi maps every achromatic material
+  // (white shoes, dark hair, grey floor) to the same point.
+  double relative_brightness_weight = 0.3;
+  bool use_prior = true;  // baseline: appearance + smoothness only
   bool Check() const;
 };
 
