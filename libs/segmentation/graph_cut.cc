@@ -130,6 +130,7 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
     ++r.cycles;
     bool improved = false;
     for (int alpha = 0; alpha < E.num_labels; ++alpha) {
+      if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
       std::vector<std::uint8_t> trial = r.labels;
       Expand(E, alpha, false, &trial);
       const double e = E.Evaluate(trial);

@@ -24,7 +24,9 @@ struct GridEnergy {
 };
 
 struct GraphCutOptions {
-  int max_cycles = 4;  // alpha-expansion sweeps over all labels, >= 1
+  int max_cycles = 2;  // alpha-expansion sweeps over all labels, >= 1
+  // Labels never expanded (e.g. materials without an appearance model); empty = none.
+  std::vector<bool> skip_label;
   bool Check() const;
 };
 

@@ -227,7 +227,10 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
       E.vertical[y * W + x] =
           static_cast<float>(o.smoothness * std::exp(-diff2(x, y, x, y + 1) * inv2s2));
   }
-  const GraphCutResult gc = MinimizeGridEnergy(E, o.graph_cut);
+  GraphCutOptions gco = o.graph_cut;
+  gco.skip_label.assign(L, false);
+  for (int l = 1; l < L; ++l) gco.skip_label[l] = !models_[l].valid();  // nothing to expand
+  const GraphCutResult gc = MinimizeGridEnergy(E, gco);
   cv::Mat roi_labels(H, W, CV_8U, const_cast<std::uint8_t*>(gc.labels.data()));
   roi_labels.copyTo(result.labels(roi));
   result.ms_graph_cut = MsSince(t0);
