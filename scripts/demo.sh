@@ -4,4 +4,5 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$here/scripts/setup.sh"
-exec "${STAGECAP_BUILD_DIR:-$here/build}/bin/stagecap" demo "$@"
+build_dir="${STAGECAP_BUILD_DIR:-$here/build}"
+exec "$build_dir/bin/stagecap" demo --out "$build_dir/demo" "$@"

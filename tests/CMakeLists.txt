@@ -6,7 +6,7 @@ set(SHARED ${STAGECAP_SHARED_DATA_DIR})
 add_test(NAME "cli: version" COMMAND stagecap version)
 set_tests_properties("cli: version" PROPERTIES PASS_REGULAR_EXPRESSION "stagecap [0-9]+\\.[0-9]+\\.[0-9]+")
 
-add_test(NAME "cli: demo self-check" COMMAND stagecap demo)
+add_test(NAME "cli: demo self-check" COMMAND stagecap demo --frames 10 --out ${PROJECT_BINARY_DIR}/test_tmp/demo)
 set_tests_properties("cli: demo self-check" PROPERTIES PASS_REGULAR_EXPRESSION "self-check: PASSED")
 
 add_test(NAME "cli: usage error exits 2"
