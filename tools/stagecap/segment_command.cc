@@ -91,6 +91,14 @@ void RunSegment(const SegmentArgs& a) {
   so.use_prior = a.method != "noprior";
   PosePriorOptions po;
   po.seed = a.seed;
+  // The prior's spread follows the expected prediction error: a
+  // constant-velocity prediction 2 p1 - p2 from poses with error e has error
+  // sqrt(5) e per DOF.
+  po.rotation_sigma_deg = std::max(po.rotation_sigma_deg, std::sqrt(5.0) * a.pose_noise_deg);
+  po.translation_sigma_m =
+      std::max(po.translation_sigma_m, std::sqrt(5.0) * 0.01 * a.pose_noise_deg);
+  po.motion_gain =
+      a.pose_noise_deg > 0 ? 0.0 : po.motion_gain;  // the noisy velocity would double count
   std::ofstream quality(std::filesystem::path(a.out) / "quality.csv", std::ios::trunc);
   quality << "camera,frame,prior_iou,energy_per_pixel,max_area_change,ms\n";
   double total_ms = 0, ms_prior = 0, ms_features = 0, ms_appearance = 0, ms_cut = 0;
