@@ -41,7 +41,8 @@ void Expand(const GridEnergy& E, int alpha, bool binary, std::vector<std::uint8_
   std::vector<int> node(N, -1);
   int active = 0;
   for (int p = 0; p < N; ++p) {
-    if (binary || (*labels)[p] != alpha) node[p] = active++;
+    // Free: may switch to alpha. Fixed: already alpha, or alpha is forbidden here.
+    if (binary || ((*labels)[p] != alpha && E.Data(p, alpha) < kForbiddenCost)) node[p] = active++;
   }
   if (active == 0) return;
   cv::detail::GCGraph<float> g(active, 2 * 2 * active);
@@ -59,9 +60,12 @@ void Expand(const GridEnergy& E, int alpha, bool binary, std::vector<std::uint8_
   auto pair = [&](int p, int q, float w) {
     const int i = node[p], j = node[q];
     if (i < 0 && j < 0) return;
-    if (i < 0 || j < 0) {  // one end is fixed at alpha: unary on the other
+    if (i < 0 || j < 0) {  // one end is fixed (at alpha or at its own label): unary on the other
       const int k = i < 0 ? j : i;
-      cost_source[k] += w;  // keeping a label != alpha next to alpha costs w
+      const int fixed = (*labels)[i < 0 ? p : q];
+      const int keep = (*labels)[i < 0 ? q : p];
+      if (fixed != keep) cost_source[k] += w;  // keeping its label next to the fixed one
+      if (fixed != alpha) cost_sink[k] += w;   // switching to alpha next to the fixed one
       return;
     }
     const int lp = binary ? 1 - alpha : (*labels)[p], lq = binary ? 1 - alpha : (*labels)[q];

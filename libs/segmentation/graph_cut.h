@@ -14,6 +14,10 @@
 
 namespace stagecap {
 
+// A data cost at or above this marks a label as impossible at a pixel: the
+// expansion of that label never touches the pixel (smaller graphs).
+inline constexpr float kForbiddenCost = 1e9f;
+
 struct GridEnergy {
   int width = 0, height = 0, num_labels = 0;
   std::vector<float> data;        // (y * width + x) * num_labels + l

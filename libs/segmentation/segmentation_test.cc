@@ -91,6 +91,18 @@ TEST_CASE("graph cuts: exact for 2 labels, within 2x for more (vs exhaustive sea
     CHECK(r3.energy <= 2 * opt + 1e-6);
     worst_ratio = std::max(worst_ratio, r3.energy / opt);
   }
+  // Forbidden labels (data cost kForbiddenCost) are respected and the bound holds.
+  for (int trial = 0; trial < 15; ++trial) {
+    GridEnergy e = RandomEnergy(rng, 3, 3, 3);
+    for (int p = 0; p < 9; ++p) {
+      if (p % 2 == 0) e.data[p * 3 + 1] = kForbiddenCost;  // label 1 only on odd pixels
+    }
+    const double opt = Exhaustive(e);
+    const GraphCutResult r = MinimizeGridEnergy(e);
+    for (int p = 0; p < 9; p += 2) CHECK(r.labels[p] != 1);
+    CHECK(r.energy <= 2 * opt + 1e-6);
+    worst_ratio = std::max(worst_ratio, r.energy / opt);
+  }
   INFO("worst alpha-expansion / optimum " << worst_ratio);
   CHECK(worst_ratio < 1.2);  // in practice close to the optimum
 }

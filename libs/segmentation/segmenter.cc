@@ -227,6 +227,22 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
       E.vertical[y * W + x] =
           static_cast<float>(o.smoothness * std::exp(-diff2(x, y, x, y + 1) * inv2s2));
   }
+  // Materials are impossible far from where the prior puts them (support
+  // dilated by the ROI margin): their expansions only touch that support.
+  if (o.use_prior) {
+    const cv::Mat kernel = cv::getStructuringElement(
+        cv::MORPH_ELLIPSE, cv::Size(2 * o.roi_margin_px + 1, 2 * o.roi_margin_px + 1));
+    for (int l = 1; l < L; ++l) {
+      cv::Mat support;
+      cv::dilate(h[l] > 0.0f, support, kernel);
+      for (int y = 0; y < H; ++y) {
+        const std::uint8_t* sp = support.ptr<std::uint8_t>(y);
+        for (int x = 0; x < W; ++x) {
+          if (!sp[x]) E.data[static_cast<size_t>(y * W + x) * L + l] = kForbiddenCost;
+        }
+      }
+    }
+  }
   GraphCutOptions gco = o.graph_cut;
   gco.skip_label.assign(L, false);
   for (int l = 1; l < L; ++l) gco.skip_label[l] = !models_[l].valid();  // nothing to expand
