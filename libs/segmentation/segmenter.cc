@@ -164,12 +164,18 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
   }
   dist[0] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
   if (models_[0].valid()) {
+    // Per pixel without temporaries: d = phi_bg - mean, q = d^T C^-1 d.
     Eigen::RowVectorXd row(bg_dims);
+    Eigen::VectorXd d(bg_dims), cd(bg_dims);
+    const Eigen::VectorXd& mean = models_[0].mean;
+    const Eigen::MatrixXd& ic = models_[0].inv_cov;
     for (int y = 0; y < H; ++y) {
+      float* out = dist[0].ptr<float>(y);
       for (int x = 0; x < W; ++x) {
         bg_feature(x, y, row);
-        dist[0].at<float>(y, x) =
-            static_cast<float>(std::sqrt(std::max(0.0, models_[0].Distance2(row.transpose()))));
+        d.noalias() = row.transpose() - mean;
+        cd.noalias() = ic * d;
+        out[x] = static_cast<float>(std::sqrt(std::max(0.0, d.dot(cd))));
       }
     }
   }
