@@ -34,6 +34,16 @@ std::vector<Eigen::Vector3i> ClosedRingFaces(int rings, int n, int first_pole, i
   return faces;
 }
 
+// Makes `m` one part named `name` with these faces, all labelled skin (parts
+// relabel their faces afterwards).
+void SetPartFaces(const std::vector<Eigen::Vector3i>& faces, const std::string& name, Mesh* m) {
+  m->faces.resize(3, faces.size());
+  for (size_t f = 0; f < faces.size(); ++f) m->faces.col(f) = faces[f];
+  m->face_label.assign(faces.size(), kLabelSkin);
+  m->face_part.assign(faces.size(), 0);
+  m->part_names = {name};
+}
+
 // A closed tube along a polyline with radii (ax, ay) of a superellipse of
 // exponent `n` at the polyline's points, linearly interpolated. `side` is a
 // unit vector giving the ax direction at the start (transported along).
@@ -86,14 +96,9 @@ Mesh Tube(const std::vector<Vec3>& axis, const std::vector<Eigen::Vector2d>& rad
   m.vertices.col(top) = axis.back();
   m.uvs.col(bottom) = Eigen::Vector2d(0, 0);
   m.uvs.col(top) = Eigen::Vector2d(0, length);
-  const std::vector<Eigen::Vector3i> faces = ClosedRingFaces(rings, n, bottom, top);
-  m.faces.resize(3, faces.size());
-  for (size_t f = 0; f < faces.size(); ++f) m.faces.col(f) = faces[f];
   // Orientation: x_dir, y_dir, dir is right-handed, so (a, b, d) winds
   // counter-clockwise seen from outside.
-  m.face_label.assign(faces.size(), kLabelSkin);
-  m.face_part.assign(faces.size(), 0);
-  m.part_names = {name};
+  SetPartFaces(ClosedRingFaces(rings, n, bottom, top), name, &m);
   return m;
 }
 
@@ -127,11 +132,7 @@ Mesh Ellipsoid(const Vec3& center, const Eigen::Matrix3d& axes, const Vec3& radi
   if (axes.determinant() < 0) {
     for (auto& f : faces) std::swap(f[1], f[2]);
   }
-  m.faces.resize(3, faces.size());
-  for (size_t f = 0; f < faces.size(); ++f) m.faces.col(f) = faces[f];
-  m.face_label.assign(faces.size(), kLabelSkin);
-  m.face_part.assign(faces.size(), 0);
-  m.part_names = {name};
+  SetPartFaces(faces, name, &m);
   return m;
 }
 

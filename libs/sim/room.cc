@@ -12,10 +12,10 @@
 
 namespace stagecap {
 
-MeshView RoomSurface::View() const {
+MeshView RoomSurface::View(const PosedMesh* posed) const {
   MeshView v;
-  v.vertices_world = &mesh.vertices;
-  v.normals_world = &mesh.normals;
+  v.vertices_world = posed != nullptr ? &posed->vertices : &mesh.vertices;
+  v.normals_world = posed != nullptr ? &posed->normals : &mesh.normals;
   v.uvs_m = &mesh.uvs;
   v.faces = &mesh.faces;
   v.face_label = &mesh.face_label;

@@ -9,6 +9,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "body/actor.h"
 #include "body/mesh.h"
 #include "body/render.h"
 #include "sim/scenario.h"
@@ -19,7 +20,9 @@ struct RoomSurface {
   Mesh mesh;
   std::vector<cv::Mat> textures;  // index 0: this surface's texture (CV_32FC3, linear RGB)
   double texture_tile_m = 1.0;    // metres covered by one texture tile
-  MeshView View() const;
+  // The surface as drawn; `posed` replaces the vertices and normals of a
+  // surface that moves (distractors).
+  MeshView View(const PosedMesh* posed = nullptr) const;
 };
 
 // Throws ConfigError when an image cannot be read.

@@ -144,8 +144,9 @@ Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
     auto d = std::make_unique<Distractor>();
     d->spec = scenario.distractors[i];
     if (d->spec.type == "box") {
-      d->box = BoxMesh(d->spec.size_m);
-      d->box_texture = {GenerateSurfaceTexture(d->spec.surface, scenario.seed + 17 + i)};
+      d->box.mesh = BoxMesh(d->spec.size_m);
+      d->box.textures = {GenerateSurfaceTexture(d->spec.surface, scenario.seed + 17 + i)};
+      d->box.texture_tile_m = 1.0;
     } else {
       DefaultActorOptions o;
       o.colors = d->spec.colors;
@@ -198,20 +199,12 @@ Eigen::VectorXd Simulator::PoseAt(double t) const {
 }
 
 MeshView Simulator::Distractor::View(const PosedMesh& posed) const {
-  MeshView v;
   if (actor) {
-    v = actor->View(posed);
+    MeshView v = actor->View(posed);
     v.label_override = 0;  // a bystander is background
     return v;
   }
-  v.vertices_world = &posed.vertices;
-  v.normals_world = &posed.normals;
-  v.uvs_m = &box.uvs;
-  v.faces = &box.faces;
-  v.face_label = &box.face_label;
-  v.textures = &box_texture;
-  v.texture_tile_m = 1.0;
-  return v;
+  return box.View(&posed);
 }
 
 Simulator::FrameGeometry Simulator::Geometry(double t) const {
@@ -247,8 +240,8 @@ Simulator::FrameGeometry Simulator::Geometry(double t) const {
       }
       d->actor->PoseMesh(sk.ForwardKinematics(q), &posed);
     } else {
-      posed.vertices = d->box.vertices.colwise() + at;
-      posed.normals = d->box.normals;
+      posed.vertices = d->box.mesh.vertices.colwise() + at;
+      posed.normals = d->box.mesh.normals;
     }
     g.distractors.push_back(std::move(posed));
   }

@@ -101,8 +101,7 @@ class Simulator {
   std::vector<RenderTarget> room_gbuffer_;  // per camera: the static room, shaded per frame
   struct Distractor {
     ScenarioDistractor spec;
-    Mesh box;
-    std::vector<cv::Mat> box_texture;
+    RoomSurface box;               // a box distractor: its mesh at the origin, posed per frame
     std::unique_ptr<Actor> actor;  // bystander
     std::vector<Eigen::VectorXd> poses;
     double frame_time_s = 0;
