@@ -1,5 +1,8 @@
 #include "segmentation/appearance.h"
 
+#include <cmath>
+#include <limits>
+
 #include <Eigen/Dense>
 
 namespace stagecap {
@@ -64,6 +67,74 @@ AppearanceModel BlendAppearance(const AppearanceModel& prev, const AppearanceMod
   m.cov += 1e-12 * regularization * Eigen::MatrixXd::Identity(m.cov.rows(), m.cov.cols());
   m.inv_cov = m.cov.inverse();
   return m;
+}
+
+std::vector<AppearanceModel> FitMixture(const Eigen::MatrixXd& samples, int components,
+                                        const std::vector<AppearanceModel>& previous,
+                                        double regularization, int iterations) {
+  const int n = static_cast<int>(samples.rows()), d = static_cast<int>(samples.cols());
+  std::vector<AppearanceModel> out;
+  if (n == 0 || components < 1) return out;
+  const int k = std::min(components, n);
+  Eigen::MatrixXd centres(k, d);
+  if (static_cast<int>(previous.size()) == k && previous[0].mean.size() == d) {
+    for (int c = 0; c < k; ++c) centres.row(c) = previous[c].mean.transpose();
+  } else {
+    // Farthest-point seeding from the sample nearest the mean.
+    const Eigen::RowVectorXd mean = samples.colwise().mean();
+    int first = 0;
+    (samples.rowwise() - mean).rowwise().squaredNorm().minCoeff(&first);
+    centres.row(0) = samples.row(first);
+    Eigen::VectorXd nearest = (samples.rowwise() - centres.row(0)).rowwise().squaredNorm();
+    for (int c = 1; c < k; ++c) {
+      int far = 0;
+      nearest.maxCoeff(&far);
+      centres.row(c) = samples.row(far);
+      nearest = nearest.cwiseMin((samples.rowwise() - centres.row(c)).rowwise().squaredNorm());
+    }
+  }
+  std::vector<int> assign(n, 0);
+  for (int it = 0; it < iterations; ++it) {
+    for (int i = 0; i < n; ++i) {
+      (centres.rowwise() - samples.row(i)).rowwise().squaredNorm().minCoeff(&assign[i]);
+    }
+    Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(k, d);
+    Eigen::VectorXi count = Eigen::VectorXi::Zero(k);
+    for (int i = 0; i < n; ++i) {
+      sum.row(assign[i]) += samples.row(i);
+      ++count(assign[i]);
+    }
+    for (int c = 0; c < k; ++c) {
+      if (count(c) > 0) centres.row(c) = sum.row(c) / count(c);
+    }
+  }
+  for (int c = 0; c < k; ++c) {
+    std::vector<int> rows;
+    for (int i = 0; i < n; ++i) {
+      if (assign[i] == c) rows.push_back(i);
+    }
+    if (static_cast<int>(rows.size()) < 2 * d) continue;
+    Eigen::MatrixXd s(rows.size(), d);
+    for (size_t r = 0; r < rows.size(); ++r) s.row(r) = samples.row(rows[r]);
+    out.push_back(FitAppearance(s, regularization));
+  }
+  return out;
+}
+
+std::vector<AppearanceModel> BlendMixture(const std::vector<AppearanceModel>& previous,
+                                          const std::vector<AppearanceModel>& current,
+                                          double forget, double regularization) {
+  if (previous.size() != current.size()) return current;
+  std::vector<AppearanceModel> out(current.size());
+  for (size_t c = 0; c < current.size(); ++c)
+    out[c] = BlendAppearance(previous[c], current[c], forget, regularization);
+  return out;
+}
+
+double MixtureDistance(const std::vector<AppearanceModel>& mixture, const Eigen::VectorXd& f) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const AppearanceModel& m : mixture) best = std::min(best, m.Distance2(f));
+  return std::sqrt(std::max(0.0, best));
 }
 
 }  // namespace stagecap

@@ -33,4 +33,22 @@ AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularizat
 AppearanceModel BlendAppearance(const AppearanceModel& previous, const AppearanceModel& current,
                                 double forget, double regularization);
 
+// A mixture of K models for a multi-modal class (the cluttered background):
+// k-means (Lloyd) on the samples, seeded by `previous`'s centres when it has
+// K components (so components keep their identity between frames) or by
+// farthest-point sampling otherwise; then one FitAppearance per cluster.
+// Clusters with fewer than 2 x D samples are dropped. Deterministic.
+std::vector<AppearanceModel> FitMixture(const Eigen::MatrixXd& samples, int components,
+                                        const std::vector<AppearanceModel>& previous,
+                                        double regularization, int iterations = 8);
+
+// Component-wise BlendAppearance when both mixtures have the same size,
+// otherwise `current`.
+std::vector<AppearanceModel> BlendMixture(const std::vector<AppearanceModel>& previous,
+                                          const std::vector<AppearanceModel>& current,
+                                          double forget, double regularization);
+
+// min_k Mahalanobis distance (not squared) of f to the mixture; +inf if empty.
+double MixtureDistance(const std::vector<AppearanceModel>& mixture, const Eigen::VectorXd& f);
+
 }  // namespace stagecap

@@ -75,6 +75,48 @@ double Exhaustive(const GridEnergy& e) {
   return best;
 }
 
+TEST_CASE("background mixture: k-means recovers separated clusters, seeded by the previous") {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> n01(0, 1);
+  const Eigen::Vector3d truth[3] = {{0, 0, 0}, {1, 0, 0.5}, {0, 1, -0.5}};
+  const double sds[3] = {0.05, 0.1, 0.03};
+  Eigen::MatrixXd samples(900, 3);
+  for (int i = 0; i < 900; ++i) {
+    const int c = i % 3;
+    for (int d = 0; d < 3; ++d) samples(i, d) = truth[c](d) + sds[c] * n01(rng);
+  }
+  const auto mixture = FitMixture(samples, 3, {}, 1e-6);
+  REQUIRE(mixture.size() == 3);
+  for (const Eigen::Vector3d& t : truth) {
+    double best = 1e9, sd = 0;
+    for (const auto& m : mixture) {
+      if ((m.mean - t).norm() < best) {
+        best = (m.mean - t).norm();
+        sd = std::sqrt(m.cov(0, 0));
+      }
+    }
+    CHECK(best < 0.03);
+    CHECK(sd < 0.12);  // one cluster each: a merged pair would have sd ~0.5
+  }
+  // A point between the clusters is far from every component, a cluster
+  // centre is close; the single model cannot tell them apart as well.
+  const Eigen::Vector3d between = (truth[1] + truth[2]) / 2;
+  CHECK(MixtureDistance(mixture, truth[2]) < 1.0);
+  CHECK(MixtureDistance(mixture, between) > 8.0);
+  const AppearanceModel single = FitAppearance(samples, 1e-6);
+  CHECK(std::sqrt(single.Distance2(between)) < 3.0);
+  // Seeded by the previous mixture the components keep their order.
+  Eigen::MatrixXd shifted = samples;
+  shifted.col(0).array() += 0.05;
+  const auto next = FitMixture(shifted, 3, mixture, 1e-6);
+  REQUIRE(next.size() == 3);
+  for (int c = 0; c < 3; ++c) CHECK((next[c].mean - mixture[c].mean).norm() < 0.08);
+  // Blending moves each component part of the way.
+  const auto blended = BlendMixture(mixture, next, 0.5, 1e-6);
+  for (int c = 0; c < 3; ++c)
+    CHECK((blended[c].mean - (mixture[c].mean + next[c].mean) / 2).norm() < 1e-12);
+}
+
 TEST_CASE("graph cuts: exact for 2 labels, within 2x for more (vs exhaustive search)") {
   std::mt19937_64 rng(7);
   for (int trial = 0; trial < 30; ++trial) {

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
@@ -28,6 +29,9 @@ bool SegmenterOptions::Check() const {
   STAGECAP_CHECK_OPTION_LE(forget, 1.0);
   STAGECAP_CHECK_OPTION_GE(smoothness, 0.0);
   STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
+  STAGECAP_CHECK_OPTION_GE(background_components, 1);
+  STAGECAP_CHECK_OPTION_GT(solve_scale, 0.0);
+  STAGECAP_CHECK_OPTION_LE(solve_scale, 1.0);
   return true;
 }
 
@@ -42,6 +46,33 @@ MaterialSegmenter::MaterialSegmenter(int num_labels, const SegmenterOptions& opt
 SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
                                               const std::vector<cv::Mat>& prior) {
   CV_Assert(image.type() == CV_8UC3 && static_cast<int>(prior.size()) == num_labels_);
+  if (options_.solve_scale >= 1.0) return SegmentAtFullResolution(image, prior);
+  // Coarse: solve at solve_scale, labels back by nearest neighbour.
+  const auto t0 = std::chrono::steady_clock::now();
+  const double f = options_.solve_scale;
+  const cv::Size small(std::max(1, static_cast<int>(std::lround(image.cols * f))),
+                       std::max(1, static_cast<int>(std::lround(image.rows * f))));
+  cv::Mat small_image;
+  cv::resize(image, small_image, small, 0, 0, cv::INTER_AREA);
+  std::vector<cv::Mat> small_prior(prior.size());
+  for (size_t l = 0; l < prior.size(); ++l)
+    cv::resize(prior[l], small_prior[l], small, 0, 0, cv::INTER_AREA);
+  const double ms_resize = MsSince(t0);
+  SegmentationResult r = SegmentAtFullResolution(small_image, small_prior);
+  cv::Mat labels;
+  cv::resize(r.labels, labels, image.size(), 0, 0, cv::INTER_NEAREST);
+  r.labels = labels;
+  const double area_scale = static_cast<double>(image.total()) / small_image.total();
+  for (double& a : r.quality.area) a *= area_scale;
+  r.roi = cv::Rect(static_cast<int>(r.roi.x / f), static_cast<int>(r.roi.y / f),
+                   static_cast<int>(r.roi.width / f), static_cast<int>(r.roi.height / f)) &
+          cv::Rect(0, 0, image.cols, image.rows);
+  r.ms_features += ms_resize;
+  return r;
+}
+
+SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& image,
+                                                              const std::vector<cv::Mat>& prior) {
   const SegmenterOptions& o = options_;
   SegmentationResult result;
   const int L = num_labels_;
@@ -120,6 +151,7 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
     return Eigen::MatrixXd(samples.topRows(r));
   };
   for (int l = 1; l < L; ++l) {
+    if (!o.refit_models && models_[l].valid()) continue;
     const Eigen::MatrixXd s = collect(l, 4, [&](int x, int y, Eigen::RowVectorXd& row) {
       const cv::Vec4f f = features.at<cv::Vec4f>(y, x);
       row << f[0], f[1], f[2], f[3];
@@ -155,27 +187,32 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
     for (int l = 1; l < L; ++l)
       row(3 + l) = std::min<double>(dist[l].at<float>(y, x), o.appearance_cap) / o.appearance_cap;
   };
-  {
+  if (o.refit_models || background_.empty()) {
     const Eigen::MatrixXd s = collect(0, bg_dims, bg_feature);
     if (s.rows() >= 12) {
       models_[0] = BlendAppearance(models_[0], FitAppearance(s, o.regularization), o.forget,
                                    o.regularization);
+      background_ = BlendMixture(
+          background_, FitMixture(s, o.background_components, background_, o.regularization),
+          o.forget, o.regularization);
     }
   }
   dist[0] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
-  if (models_[0].valid()) {
-    // Per pixel without temporaries: d = phi_bg - mean, q = d^T C^-1 d.
+  if (!background_.empty()) {
+    // Per pixel without temporaries: d = phi_bg - mean_k, q = min_k d^T C_k^-1 d.
     Eigen::RowVectorXd row(bg_dims);
     Eigen::VectorXd d(bg_dims), cd(bg_dims);
-    const Eigen::VectorXd& mean = models_[0].mean;
-    const Eigen::MatrixXd& ic = models_[0].inv_cov;
     for (int y = 0; y < H; ++y) {
       float* out = dist[0].ptr<float>(y);
       for (int x = 0; x < W; ++x) {
         bg_feature(x, y, row);
-        d.noalias() = row.transpose() - mean;
-        cd.noalias() = ic * d;
-        out[x] = static_cast<float>(std::sqrt(std::max(0.0, d.dot(cd))));
+        double best = std::numeric_limits<double>::infinity();
+        for (const AppearanceModel& m : background_) {
+          d.noalias() = row.transpose() - m.mean;
+          cd.noalias() = m.inv_cov * d;
+          best = std::min(best, d.dot(cd));
+        }
+        out[x] = static_cast<float>(std::sqrt(std::max(0.0, best)));
       }
     }
   }
@@ -247,6 +284,16 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
           if (!sp[x]) E.data[static_cast<size_t>(y * W + x) * L + l] = kForbiddenCost;
         }
       }
+    }
+  }
+  result.roi = roi;
+  if (o.keep_costs) {
+    for (int l = 0; l < L; ++l) {
+      cv::Mat c(H, W, CV_32F);
+      for (int p = 0; p < N; ++p)
+        c.at<float>(p / W, p % W) = E.data[static_cast<size_t>(p) * L + l];
+      result.data_cost.push_back(c);
+      result.appearance_distance.push_back(dist[l].clone());
     }
   }
   GraphCutOptions gco = o.graph_cut;

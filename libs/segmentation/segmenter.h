@@ -37,7 +37,12 @@ struct SegmenterOptions {
   double prior_floor = 0.05;
   double appearance_floor = 0.5;
   double appearance_cap = 50.0;
-  double smoothness = 1.5;  // lambda
+  // lambda of the contrast-sensitive Potts term. Large: the term is
+  // exp(-|dI|^2 / 2 sigma^2), so across real edges a cut stays cheap while
+  // inside smooth regions label noise is suppressed (measured on stage_lights
+  // with 1 deg pose noise: mean material IoU 0.75 at 0.8, 0.77 at 1.5, 0.83
+  // at 8, 0.85 at 12-16).
+  double smoothness = 12.0;
   int roi_margin_px = 12;
   bool rgb_features = false;  // baseline: Mahalanobis in RGB (no brightness invariance)
   // Weight of the relative brightness channel w log(V / median V) added to
@@ -45,6 +50,21 @@ struct SegmenterOptions {
   // (white shoes, dark hair, grey floor) to the same point.
   double relative_brightness_weight = 0.3;
   bool use_prior = true;  // baseline: appearance + smoothness only
+  // Re-estimate the appearance models every frame (false: fit them on the
+  // first frame with a prior and keep them, the no-prior baseline).
+  bool refit_models = true;
+  // The background is cluttered: its model is a mixture of this many
+  // Gaussians in the augmented feature space (k-means seeded by the previous
+  // frame's centres; Ea = the smallest Mahalanobis distance). 1 = SPEC.md's
+  // single model.
+  int background_components = 4;
+  // Solve at this fraction of the image resolution (1 = full); the labels
+  // come back by nearest neighbour. Pixel options (roi_margin_px) apply at
+  // the solved resolution.
+  double solve_scale = 1.0;
+  // Keep the per-label data costs and appearance distances in the result
+  // (diagnostics; costs a copy per label).
+  bool keep_costs = false;
   bool Check() const;
 };
 
@@ -59,6 +79,10 @@ struct SegmentationResult {
   cv::Mat labels;  // CV_8U
   SegmentationQuality quality;
   double ms_features = 0, ms_appearance = 0, ms_graph_cut = 0;
+  cv::Rect roi;  // the solved region; outside it every pixel is background
+  // With options.keep_costs: per label, the data cost Ep x Ea and the
+  // appearance distance Ea over the ROI (CV_32F, roi.size()).
+  std::vector<cv::Mat> data_cost, appearance_distance;
 };
 
 // Stateful per view: appearance models and previous areas carry over.
@@ -69,12 +93,18 @@ class MaterialSegmenter {
   // image: CV_8UC3 BGR; prior: num_labels CV_32F maps (pose_prior.h).
   SegmentationResult Segment(const cv::Mat& image, const std::vector<cv::Mat>& prior);
 
+  // models()[0] is the background's single model (all its samples);
+  // background_mixture() its components.
   const std::vector<AppearanceModel>& models() const { return models_; }
+  const std::vector<AppearanceModel>& background_mixture() const { return background_; }
 
  private:
+  SegmentationResult SegmentAtFullResolution(const cv::Mat& image,
+                                             const std::vector<cv::Mat>& prior);
   int num_labels_;
   SegmenterOptions options_;
-  std::vector<AppearanceModel> models_;  // 0: background (augmented), 1..: materials
+  std::vector<AppearanceModel> models_;      // 0: background (augmented), 1..: materials
+  std::vector<AppearanceModel> background_;  // the background's mixture components
   std::vector<double> previous_area_;
 };
 

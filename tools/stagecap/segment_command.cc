@@ -52,6 +52,11 @@ std::vector<Eigen::VectorXd> ReadDofs(const std::filesystem::path& path, std::in
 struct SegmentArgs {
   std::string session, poses = "gt", out, method = "full";
   double pose_noise_deg = 0;
+  double noise_tau_s = 0.2;
+  double prior_sigma_deg = 0;  // 0: from the pose noise
+  double smoothness = -1;      // < 0: SegmenterOptions' default
+  int background_components = SegmenterOptions{}.background_components;
+  double solve_scale = 1.0;
   std::uint64_t seed = 1;
   int overlays = 3;
 };
@@ -78,25 +83,38 @@ void RunSegment(const SegmentArgs& a) {
   // Noisy "tracked" poses and their constant-velocity predictions.
   std::mt19937_64 rng(a.seed);
   std::normal_distribution<double> n01(0, 1);
+  // A tracker's error is correlated in time (it follows the same wrong
+  // local optimum for a while): per DOF a stationary AR(1) process with the
+  // given std and correlation rho = exp(-dt / tau); tau = 0 is white noise.
+  const double rho = a.noise_tau_s > 0 ? std::exp(-1.0 / (session.info().fps * a.noise_tau_s)) : 0;
   std::vector<Eigen::VectorXd> noisy(frames);
+  Eigen::VectorXd error = Eigen::VectorXd::Zero(sk.num_dofs());
   for (std::int64_t f = 0; f < frames; ++f) {
-    noisy[f] = dofs[f];
     for (int d = 0; d < sk.num_dofs(); ++d) {
       const bool rot = sk.dofs()[d].type == DofType::kRotation;
-      noisy[f](d) += (rot ? a.pose_noise_deg * M_PI / 180 : 0.01 * a.pose_noise_deg) * n01(rng);
+      const double sigma = rot ? a.pose_noise_deg * M_PI / 180 : 0.01 * a.pose_noise_deg;
+      error(d) =
+          f == 0 ? sigma * n01(rng) : rho * error(d) + std::sqrt(1 - rho * rho) * sigma * n01(rng);
     }
+    noisy[f] = dofs[f] + error;
   }
   SegmenterOptions so;
   so.rgb_features = a.method == "rgb";
   so.use_prior = a.method != "noprior";
+  so.refit_models = a.method != "noprior";  // no prior: models from the first frame
+  if (a.smoothness >= 0) so.smoothness = a.smoothness;
+  so.background_components = a.background_components;
+  so.solve_scale = a.solve_scale;
   PosePriorOptions po;
   po.seed = a.seed;
   // The prior's spread follows the expected prediction error: a
-  // constant-velocity prediction 2 p1 - p2 from poses with error e has error
-  // sqrt(5) e per DOF.
-  po.rotation_sigma_deg = std::max(po.rotation_sigma_deg, std::sqrt(5.0) * a.pose_noise_deg);
-  po.translation_sigma_m =
-      std::max(po.translation_sigma_m, std::sqrt(5.0) * 0.01 * a.pose_noise_deg);
+  // constant-velocity prediction 2 p1 - p2 from poses whose errors have std e
+  // and correlation rho between frames has error std sqrt(5 - 4 rho) e per DOF
+  // (sqrt(5) e for white noise).
+  const double gain = std::sqrt(5 - 4 * rho);
+  po.rotation_sigma_deg = std::max(2.0, gain * a.pose_noise_deg);
+  po.translation_sigma_m = std::max(po.translation_sigma_m, gain * 0.01 * a.pose_noise_deg);
+  if (a.prior_sigma_deg > 0) po.rotation_sigma_deg = a.prior_sigma_deg;
   po.motion_gain =
       a.pose_noise_deg > 0 ? 0.0 : po.motion_gain;  // the noisy velocity would double count
   std::ofstream quality(std::filesystem::path(a.out) / "quality.csv", std::ios::trunc);
@@ -206,6 +224,8 @@ void RunEvalSeg(const EvalSegArgs& a) {
   std::vector<std::vector<double>> inter(phases, std::vector<double>(L, 0)),
       uni(phases, std::vector<double>(L, 0));
   std::vector<double> fg_i(phases, 0), fg_u(phases, 0);
+  // confusion[gt][ours] in pixels, all phases.
+  std::vector<std::vector<double>> confusion(L, std::vector<double>(L, 0));
   for (int c = 0; c < static_cast<int>(session.cameras().size()); ++c) {
     const std::filesystem::path video =
         std::filesystem::path(a.labels) / "labels" / (session.cameras()[c].name + ".mkv");
@@ -221,6 +241,13 @@ void RunEvalSeg(const EvalSegArgs& a) {
       for (int l = 1; l < L; ++l) {
         inter[p][l] += cv::countNonZero((ours == l) & (gt == l));
         uni[p][l] += cv::countNonZero((ours == l) | (gt == l));
+      }
+      for (int g = 0; g < L; ++g) {
+        const cv::Mat is_g = gt == g;
+        for (int l = 0; l < L; ++l) {
+          if (g == 0 && l == 0) continue;
+          confusion[g][l] += cv::countNonZero(is_g & (ours == l));
+        }
       }
       fg_i[p] += cv::countNonZero((ours > 0) & (gt > 0));
       fg_u[p] += cv::countNonZero((ours > 0) | (gt > 0));
@@ -253,6 +280,19 @@ void RunEvalSeg(const EvalSegArgs& a) {
     report["phases"].push_back(j);
     fmt::print("{} {:>10.3f} {:>8.3f}\n", row, n ? sum / n : 0, fg);
   }
+  fmt::print("confusion (rows: truth, columns: ours, share of the truth's pixels):\n{:<10}", "");
+  for (int l = 0; l < L; ++l) fmt::print(" {:>10}", kNames[l]);
+  fmt::print("\n");
+  for (int g = 1; g < L; ++g) {
+    double total = 0;
+    for (int l = 0; l < L; ++l) total += confusion[g][l];
+    fmt::print("{:<10}", kNames[g]);
+    for (int l = 0; l < L; ++l) {
+      fmt::print(" {:>10.3f}", total > 0 ? confusion[g][l] / total : 0.0);
+      report["confusion"][kNames[g]][kNames[l]] = confusion[g][l];
+    }
+    fmt::print("\n");
+  }
   if (!a.json.empty()) {
     std::ofstream(a.json) << report.dump(2) << "\n";
     fmt::print("wrote {}\n", a.json);
@@ -272,6 +312,19 @@ void RegisterSegmentCommands(CLI::App& app) {
   seg->add_option(
       "--pose-noise", s->pose_noise_deg,
       "std of the pose error added to every DOF, degrees (1 cm per degree for translations)");
+  seg->add_option("--noise-tau", s->noise_tau_s,
+                  "correlation time of the pose error, seconds (0 = independent per frame)")
+      ->capture_default_str();
+  seg->add_option("--prior-sigma", s->prior_sigma_deg,
+                  "per-DOF std of the prior's pose samples, degrees (default: max(2, the "
+                  "expected prediction error))");
+  seg->add_option("--smoothness", s->smoothness, "lambda of the Potts term (default 12)");
+  seg->add_option("--background-components", s->background_components,
+                  "Gaussians in the background model (1 = a single model)")
+      ->capture_default_str();
+  seg->add_option("--solve-scale", s->solve_scale, "solve at this fraction of the resolution")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 1.0));
   seg->add_option("--method", s->method, "full | rgb (RGB appearance) | noprior | grabcut")
       ->capture_default_str();
   seg->add_option("--out", s->out, "output folder (labels/<cam>.mkv, overlays/, quality.csv)")
