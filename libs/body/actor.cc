@@ -53,6 +53,11 @@ bool DefaultActorOptions::Check() const {
   STAGECAP_CHECK_OPTION(skinning.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION_GT(height_scale, 0.0);
+  if (skeleton) {  // the generated mesh is built around the default's joints
+    STAGECAP_CHECK_OPTION_EQ(skeleton->num_joints(), Skeleton::Default().num_joints());
+    for (const Joint& j : Skeleton::Default().joints())
+      STAGECAP_CHECK_OPTION_GE(skeleton->JointIndex(j.name), 0);
+  }
   return true;
 }
 
@@ -60,7 +65,7 @@ Actor BuildDefaultActor(const DefaultActorOptions& o) {
   ThrowIfInvalid(o, "DefaultActorOptions");
   Actor a;
   a.name = "default";
-  a.skeleton = Skeleton::Default();
+  a.skeleton = o.skeleton ? *o.skeleton : Skeleton::Default();
   if (o.height_scale != 1.0) a.skeleton.Scale(o.height_scale);
   a.materials = DefaultMaterials();
   if (!o.colors.empty()) ApplyColorOverrides(o.colors, &a.materials);

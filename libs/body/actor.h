@@ -13,6 +13,7 @@
 // the materials' seeds on load.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,7 +60,10 @@ struct DefaultActorOptions {
   SkinningOptions skinning;
   SogFitOptions sog;
   double height_scale = 1.0;  // scales the default skeleton (1.0 = 1.77 m to the head top), > 0
-  std::string colors;         // "skin=#c89a7a,shirt=#3050a0"
+  // Replaces the default skeleton (e.g. bone lengths fitted to a person);
+  // height_scale applies on top. Must have the default's joints and DOFs.
+  std::optional<Skeleton> skeleton;
+  std::string colors;  // "skin=#c89a7a,shirt=#3050a0"
   bool Check() const;
 };
 

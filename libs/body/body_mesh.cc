@@ -155,6 +155,8 @@ bool BodyMeshOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(girth_scale, 0.0);
   STAGECAP_CHECK_OPTION_GE(sleeve_fraction, 0.0);
   STAGECAP_CHECK_OPTION_LE(sleeve_fraction, 2.0);
+  STAGECAP_CHECK_OPTION_GE(trouser_fraction, 0.0);
+  STAGECAP_CHECK_OPTION_LE(trouser_fraction, 1.0);
   return true;
 }
 
@@ -184,6 +186,7 @@ Mesh GenerateBodyMesh(const Skeleton& skeleton, const BodyMeshOptions& o) {
   Mesh body;
   // Torso from the crotch to the base of the neck.
   {
+    const bool trouser_fraction_ok = o.trouser_fraction > 0;
     const Vec3 crotch = pelvis - Vec3(0, 0, 0.10) * (pelvis.z() - P("l_knee").z()) / 0.42;
     const Vec3 shoulders = neck - Vec3(0, 0.01, 0.035);
     std::vector<Vec3> axis = {crotch, pelvis, spine, chest, shoulders, neck + Vec3(0, 0, 0.01)};
@@ -191,8 +194,10 @@ Mesh GenerateBodyMesh(const Skeleton& skeleton, const BodyMeshOptions& o) {
         {hip_half + 0.05, 0.095},      {hip_half + 0.075, 0.11},      {hip_half + 0.05, 0.10},
         {shoulder_half - 0.02, 0.115}, {shoulder_half - 0.01, 0.085}, {0.06, 0.055}};
     Mesh torso = Tube(axis, radii, X, 3.0, o, "torso");
-    LabelFaces(&torso,
-               [&](const Vec3& c) { return c.z() > waist_z ? kLabelShirt : kLabelTrousers; });
+    LabelFaces(&torso, [&](const Vec3& c) {
+      if (c.z() <= waist_z) return trouser_fraction_ok ? kLabelTrousers : kLabelSkin;
+      return o.shirt ? kLabelShirt : kLabelSkin;
+    });
     body.Append(torso);
   }
   // Neck.
@@ -229,7 +234,8 @@ Mesh GenerateBodyMesh(const Skeleton& skeleton, const BodyMeshOptions& o) {
     const double upper = (el - sh).norm();
     const Vec3 arm_dir = (el - sh).normalized();
     LabelFaces(&arm, [&](const Vec3& c) {
-      return (c - sh).dot(arm_dir) < o.sleeve_fraction * upper ? kLabelShirt : kLabelSkin;
+      return o.shirt && (c - sh).dot(arm_dir) < o.sleeve_fraction * upper ? kLabelShirt
+                                                                          : kLabelSkin;
     });
     body.Append(arm);
     const Vec3 dir = (hand - wr).normalized();
@@ -249,7 +255,11 @@ Mesh GenerateBodyMesh(const Skeleton& skeleton, const BodyMeshOptions& o) {
     Mesh leg =
         Tube({hip + Vec3(0, 0, 0.05), hip, knee, ankle + Vec3(0, 0, 0.02)},
              {{0.08, 0.08}, {0.085, 0.085}, {0.052, 0.055}, {0.038, 0.04}}, X, 2.0, o, s + "_leg");
-    LabelFaces(&leg, [](const Vec3&) { return kLabelTrousers; });
+    // Trousers from the hip down to trouser_fraction of the hip-ankle length.
+    const double hem_z = hip.z() - o.trouser_fraction * (hip.z() - ankle.z()) - 1e-9;
+    LabelFaces(&leg, [&](const Vec3& c) {
+      return o.trouser_fraction > 0 && c.z() >= hem_z ? kLabelTrousers : kLabelSkin;
+    });
     body.Append(leg);
     // The shoe: from behind the heel to the toe tip, sole on the floor.
     const Vec3 heel(ankle.x(), ankle.y() - 0.06, 0.0);
@@ -262,7 +272,7 @@ Mesh GenerateBodyMesh(const Skeleton& skeleton, const BodyMeshOptions& o) {
     if (axes.determinant() < 0) axes.col(0) *= -1.0;
     Mesh shoe = Ellipsoid(centre, axes, Vec3(0.05, 0.5 * (tip - heel).norm(), 0.5 * top), 3.0, o,
                           s + "_shoe");
-    LabelFaces(&shoe, [](const Vec3&) { return kLabelShoes; });
+    LabelFaces(&shoe, [&](const Vec3&) { return o.shoes ? kLabelShoes : kLabelSkin; });
     body.Append(shoe);
   }
   body.ComputeNormals();

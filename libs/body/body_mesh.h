@@ -17,6 +17,11 @@ struct BodyMeshOptions {
   double samples_per_m = 60;      // rings per metre along limbs and torso, > 0
   double girth_scale = 1.0;       // all radii, > 0 (heavier / slimmer actor)
   double sleeve_fraction = 0.55;  // shirt covers this fraction of the upper arm, [0, 2]
+  // Clothing layout (which faces get which material label):
+  bool shirt = true;              // false: bare torso and arms (skin)
+  double trouser_fraction = 1.0;  // trousers cover this fraction of the leg from the hip, [0, 1]
+                                  // (0.35 = shorts; the rest of the leg is skin)
+  bool shoes = true;              // false: barefoot (feet are skin)
   bool Check() const;
 };
 

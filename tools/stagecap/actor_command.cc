@@ -1,4 +1,7 @@
 // stagecap actor build [--makehuman DIR] --out actor.yaml [--colors ...]
+#include <fstream>
+#include <sstream>
+
 #include <fmt/format.h>
 
 #include "body/actor.h"
@@ -15,6 +18,9 @@ struct ActorBuildArgs {
   std::string colors;
   std::vector<std::string> assets;
   double height_scale = 1.0;
+  std::string skeleton;
+  bool no_shirt = false, barefoot = false;
+  double trousers = 1.0;
 };
 
 void Build(const ActorBuildArgs& args) {
@@ -23,6 +29,18 @@ void Build(const ActorBuildArgs& args) {
     DefaultActorOptions o;
     o.colors = args.colors;
     o.height_scale = args.height_scale;
+    for (BodyMeshOptions* m : {&o.mesh, &o.low_res_mesh}) {
+      m->shirt = !args.no_shirt;
+      m->shoes = !args.barefoot;
+      m->trouser_fraction = args.trousers;
+    }
+    if (!args.skeleton.empty()) {
+      std::ifstream in(args.skeleton);
+      if (!in) throw std::runtime_error(args.skeleton + ": cannot open");
+      std::stringstream text;
+      text << in.rdbuf();
+      o.skeleton = Skeleton::FromYaml(text.str(), args.skeleton);
+    }
     actor = BuildDefaultActor(o);
   } else {
     MakeHumanOptions o;
@@ -73,6 +91,17 @@ void RegisterActorCommand(CLI::App& app) {
                     "material colours, e.g. shirt=#3050a0,trousers=#202020");
   build->add_option("--height-scale", args->height_scale, "default actor: scale of the skeleton")
       ->capture_default_str();
+  build->add_option("--skeleton", args->skeleton,
+                    "default actor: skeleton YAML with the person's bone lengths (layout of "
+                    "config/actor/skeleton.yaml, e.g. from `stagecap fit-skeleton`)");
+  build->add_flag("--no-shirt", args->no_shirt, "default actor: bare torso and arms");
+  build
+      ->add_option("--trousers", args->trousers,
+                   "default actor: trousers cover this fraction of the leg (0.35 = shorts, "
+                   "0 = bare legs)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  build->add_flag("--barefoot", args->barefoot, "default actor: no shoes");
   build->callback([args] { Build(*args); });
 }
 
