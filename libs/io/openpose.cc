@@ -90,4 +90,20 @@ KeypointLayout ParseKeypointLayout(const std::string& name) {
       fmt::format("unknown keypoint layout '{}' (expected body25 or body25b)", name));
 }
 
+std::optional<CanonicalJoint> CanonicalJointFromKeypointName(const std::string& name) {
+  static const std::pair<const char*, CanonicalJoint> kMap[] = {
+      {"Neck", CanonicalJoint::kNeck},           {"RShoulder", CanonicalJoint::kRShoulder},
+      {"RElbow", CanonicalJoint::kRElbow},       {"RWrist", CanonicalJoint::kRWrist},
+      {"LShoulder", CanonicalJoint::kLShoulder}, {"LElbow", CanonicalJoint::kLElbow},
+      {"LWrist", CanonicalJoint::kLWrist},       {"RHip", CanonicalJoint::kRHip},
+      {"RKnee", CanonicalJoint::kRKnee},         {"RAnkle", CanonicalJoint::kRAnkle},
+      {"RBigToe", CanonicalJoint::kRToe},        {"LHip", CanonicalJoint::kLHip},
+      {"LKnee", CanonicalJoint::kLKnee},         {"LAnkle", CanonicalJoint::kLAnkle},
+      {"LBigToe", CanonicalJoint::kLToe}};
+  for (const auto& [n, j] : kMap) {
+    if (name == n) return j;
+  }
+  return std::nullopt;
+}
+
 }  // namespace stagecap

@@ -5,11 +5,13 @@
 // coordinates; a keypoint with confidence 0 is "not detected".
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "core/joints.h"
 #include "io/trc.h"  // FormatError
 
 namespace stagecap {
@@ -41,5 +43,11 @@ enum class KeypointLayout { kBody25, kBody25B };
 // indexed like the JSON arrays.
 const std::vector<std::string>& KeypointNames(KeypointLayout layout);
 KeypointLayout ParseKeypointLayout(const std::string& name);  // "body25" | "body25b"
+
+// The canonical joint (core/joints.h) a keypoint or marker name of OpenPose /
+// Pose2Sim stands for: Neck -> neck (the shoulders' midpoint), RShoulder ->
+// r_shoulder, ..., RBigToe -> r_toe; nullopt for names without a canonical
+// counterpart (Nose, eyes, ears, heels, small toes, MidHip, Pose2Sim's Head).
+std::optional<CanonicalJoint> CanonicalJointFromKeypointName(const std::string& name);
 
 }  // namespace stagecap

@@ -5,6 +5,7 @@ add_executable(stagecap
   actor_command.cc
   calib_check_command.cc
   demo_command.cc
+  import_command.cc
   render_command.cc
   segment_command.cc
   simulate_command.cc
