@@ -141,6 +141,10 @@ bool Camera::ProjectWithJacobian(const Eigen::Vector3d& p_world, Eigen::Vector2d
                                  Eigen::Matrix<double, 2, 3>* J_uv_wrt_p_world) const {
   const Eigen::Vector3d p_cam = cam_from_world * p_world;
   if (p_cam.z() <= kMinDepthM) return false;
+  if (!J_uv_wrt_p_world) {
+    *uv = ImageFromCam(p_cam);
+    return true;
+  }
   Eigen::Matrix<double, 2, 3> J_cam;
   *uv = ImageFromCam(p_cam, &J_cam);
   *J_uv_wrt_p_world = J_cam * cam_from_world.RotationMatrix();

@@ -81,8 +81,9 @@ class Camera {
 
   // World point -> pixel; nullopt when the point is not in front of the camera.
   std::optional<Eigen::Vector2d> Project(const Eigen::Vector3d& p_world) const;
-  // Same with the 2x3 Jacobian d(uv)/d(p_world); returns false (and leaves the
-  // outputs untouched) when the point is not in front of the camera.
+  // Same with the 2x3 Jacobian d(uv)/d(p_world) (may be null); returns false
+  // (and leaves the outputs untouched) when the point is not in front of the
+  // camera.
   bool ProjectWithJacobian(const Eigen::Vector3d& p_world, Eigen::Vector2d* uv,
                            Eigen::Matrix<double, 2, 3>* J_uv_wrt_p_world) const;
 
