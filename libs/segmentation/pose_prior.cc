@@ -4,6 +4,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "body/render.h"
 #include "core/options.h"
 
 namespace stagecap {
@@ -48,6 +49,9 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
   cv::Mat labels(small.height, small.width, CV_8U);
   std::vector<Gaussian2d> g2;
   const float inc = 1.0f / o.samples;
+  const bool use_mesh = o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0;
+  PosedMesh posed;
+  RenderTarget target;
   for (int s = 0; s < o.samples; ++s) {
     Eigen::VectorXd q = predicted;
     for (int d = 0; d < sk.num_dofs(); ++d) {
@@ -58,8 +62,16 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
       q(d) += sigma * n01(rng);
     }
     q = sk.ClampToLimits(q);
-    ProjectSog(actor.sog, sk.ForwardKinematics(q), small, &g2);
-    SplatSogLabels(g2, &labels);
+    const SkeletonState state = sk.ForwardKinematics(q);
+    if (use_mesh) {
+      actor.PoseMesh(state, &posed, /*low_res=*/true);
+      target.Reset(small.width, small.height, false, true);
+      RenderMesh(small, actor.View(posed, /*low_res=*/true), Lighting{}, &target);
+      labels = target.labels;
+    } else {
+      ProjectSog(actor.sog, state, small, &g2);
+      SplatSogLabels(g2, &labels);
+    }
     for (int y = 0; y < small.height; ++y) {
       const std::uint8_t* l = labels.ptr<std::uint8_t>(y);
       for (int x = 0; x < small.width; ++x) {

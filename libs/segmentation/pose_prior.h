@@ -16,7 +16,13 @@
 
 namespace stagecap {
 
+// How the label map of a sampled pose is drawn: splatting the SoG body
+// (fast; blobby, so thin or small parts like the hair cap come out coarse) or
+// rasterising the actor's reduced mesh (its true label layout).
+enum class PriorRenderer { kSogSplat, kMesh };
+
 struct PosePriorOptions {
+  PriorRenderer renderer = PriorRenderer::kMesh;
   int samples = 50;               // > 0
   double rotation_sigma_deg = 4;  // per rotation DOF, >= 0
   double translation_sigma_m = 0.02;

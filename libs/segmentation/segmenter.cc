@@ -31,6 +31,7 @@ bool SegmenterOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
   STAGECAP_CHECK_OPTION_GE(background_components, 1);
   STAGECAP_CHECK_OPTION_GT(solve_scale, 0.0);
+  STAGECAP_CHECK_OPTION_GE(feature_blur_sigma_px, 0.0);
   STAGECAP_CHECK_OPTION_LE(solve_scale, 1.0);
   return true;
 }
@@ -87,7 +88,15 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   roi.width += 2 * o.roi_margin_px;
   roi.height += 2 * o.roi_margin_px;
   roi &= cv::Rect(0, 0, image.cols, image.rows);
-  const cv::Mat img = image(roi);
+  // Features from a lightly denoised copy (sensor noise makes hue random in
+  // dark pixels); the smoothness term keeps the raw image's edges.
+  cv::Mat img = image(roi);
+  if (o.feature_blur_sigma_px > 0) {
+    cv::Mat blurred;
+    cv::GaussianBlur(img, blurred, cv::Size(0, 0), o.feature_blur_sigma_px);
+    img = blurred;
+  }
+  const cv::Mat raw = image(roi);
   cv::Mat colour_features;
   if (o.rgb_features) {
     img.convertTo(colour_features, CV_32FC3, 1.0 / 255);
@@ -238,7 +247,7 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     }
   }
   cv::Mat imgf;
-  img.convertTo(imgf, CV_32FC3);
+  raw.convertTo(imgf, CV_32FC3);
   double sum2 = 0;
   int count = 0;
   auto diff2 = [&](int x0, int y0, int x1, int y1) {

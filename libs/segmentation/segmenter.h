@@ -62,6 +62,8 @@ struct SegmenterOptions {
   // come back by nearest neighbour. Pixel options (roi_margin_px) apply at
   // the solved resolution.
   double solve_scale = 1.0;
+  // Gaussian blur of the image before the features (0 = none).
+  double feature_blur_sigma_px = 0.0;
   // Keep the per-label data costs and appearance distances in the result
   // (diagnostics; costs a copy per label).
   bool keep_costs = false;

@@ -16,6 +16,7 @@
 #include "segmentation/pose_prior.h"
 #include "segmentation/segmenter.h"
 #include "tools/stagecap/commands.h"
+#include "tracking/skeleton_fit.h"
 
 namespace stagecap::cli {
 namespace {
@@ -50,30 +51,39 @@ std::vector<Eigen::VectorXd> ReadDofs(const std::filesystem::path& path, std::in
 }
 
 struct SegmentArgs {
-  std::string session, poses = "gt", out, method = "full";
+  std::string session, poses = "gt", out, method = "full", actor;
   double pose_noise_deg = 0;
   double noise_tau_s = 0.2;
   double prior_sigma_deg = 0;  // 0: from the pose noise
   double smoothness = -1;      // < 0: SegmenterOptions' default
   int background_components = SegmenterOptions{}.background_components;
   double solve_scale = 1.0;
+  double feature_blur_sigma_px = 0.0;
+  std::string prior_renderer = "mesh";
   std::uint64_t seed = 1;
   int overlays = 3;
 };
 
 void RunSegment(const SegmentArgs& a) {
-  if (a.poses != "gt") {
-    throw std::runtime_error(
-        "--poses: only 'gt' (the session's gt/dofs.jsonl) is supported until the tracker lands");
-  }
   if (a.method != "full" && a.method != "rgb" && a.method != "noprior" && a.method != "grabcut") {
     throw std::runtime_error("--method: expected full, rgb, noprior or grabcut, got '" + a.method +
                              "'");
   }
   SessionReader session(a.session);
   const std::filesystem::path dir(a.session);
-  const Actor actor = LoadActor(dir / "actor/actor.yaml");
-  const auto dofs = ReadDofs(dir / "gt/dofs.jsonl", session.num_frames());
+  const Actor actor =
+      LoadActor(a.actor.empty() ? dir / "actor/actor.yaml" : std::filesystem::path(a.actor));
+  std::vector<Eigen::VectorXd> dofs;
+  if (a.poses == "gt") {
+    dofs = ReadDofs(dir / "gt/dofs.jsonl", session.num_frames());
+  } else {
+    // A pose file with 3D joints (SPEC.md): the actor's skeleton fitted per frame.
+    double rms = 0;
+    dofs = FitSkeletonToPoseSequence(actor.skeleton, ReadPoseFile(a.poses), session.num_frames(),
+                                     {}, &rms);
+    fmt::print("{}: skeleton fitted to {} frames, median joint RMS {:.1f} mm\n", a.poses,
+               dofs.size(), 1000 * rms);
+  }
   const int L = actor.MaxLabel() + 1;
   const Skeleton& sk = actor.skeleton;
   const int nc = static_cast<int>(session.cameras().size());
@@ -105,6 +115,7 @@ void RunSegment(const SegmentArgs& a) {
   if (a.smoothness >= 0) so.smoothness = a.smoothness;
   so.background_components = a.background_components;
   so.solve_scale = a.solve_scale;
+  so.feature_blur_sigma_px = a.feature_blur_sigma_px;
   PosePriorOptions po;
   po.seed = a.seed;
   // The prior's spread follows the expected prediction error: a
@@ -115,6 +126,14 @@ void RunSegment(const SegmentArgs& a) {
   po.rotation_sigma_deg = std::max(2.0, gain * a.pose_noise_deg);
   po.translation_sigma_m = std::max(po.translation_sigma_m, gain * 0.01 * a.pose_noise_deg);
   if (a.prior_sigma_deg > 0) po.rotation_sigma_deg = a.prior_sigma_deg;
+  if (a.prior_renderer == "mesh") {
+    po.renderer = PriorRenderer::kMesh;
+  } else if (a.prior_renderer == "sog") {
+    po.renderer = PriorRenderer::kSogSplat;
+  } else {
+    throw std::runtime_error("--prior-renderer: expected mesh or sog, got '" + a.prior_renderer +
+                             "'");
+  }
   po.motion_gain =
       a.pose_noise_deg > 0 ? 0.0 : po.motion_gain;  // the noisy velocity would double count
   std::ofstream quality(std::filesystem::path(a.out) / "quality.csv", std::ios::trunc);
@@ -176,8 +195,26 @@ void RunSegment(const SegmentArgs& a) {
       cv::cvtColor(labels, bgr, cv::COLOR_GRAY2BGR);
       writer.write(bgr);
       if (a.overlays > 0 && (f == frames / 6 || f == frames / 2 || f == 5 * frames / 6)) {
-        cv::Mat overlay;
-        cv::addWeighted(image, 0.5, ColorizeLabels(labels), 0.5, 0, overlay);
+        // Left: the labels over the image; right: the prior's most likely
+        // label (what the pose predicted), so prior errors and segmentation
+        // errors can be told apart.
+        cv::Mat most_likely(image.size(), CV_8U, cv::Scalar(0));
+        for (int y = 0; y < image.rows; ++y) {
+          for (int x = 0; x < image.cols; ++x) {
+            int best = 0;
+            for (int l = 1; l < L; ++l) {
+              if (prior[l].at<float>(y, x) > prior[best].at<float>(y, x)) best = l;
+            }
+            most_likely.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(best);
+          }
+        }
+        cv::Mat left, right, overlay;
+        cv::addWeighted(image, 0.5, ColorizeLabels(labels), 0.5, 0, left);
+        cv::addWeighted(image, 0.5, ColorizeLabels(most_likely), 0.5, 0, right);
+        cv::putText(left, "labels", {8, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.7, {255, 255, 255}, 2);
+        cv::putText(right, "prior (most likely)", {8, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.7,
+                    {255, 255, 255}, 2);
+        cv::hconcat(left, right, overlay);
         cv::imwrite(
             (std::filesystem::path(a.out) / "overlays" / fmt::format("{}_{:05d}.png", cam.name, f))
                 .string(),
@@ -307,7 +344,8 @@ void RegisterSegmentCommands(CLI::App& app) {
       "segment", "Material segmentation of every view of a session (label videos, overlays)");
   seg->add_option("--session", s->session, "session directory")->required();
   seg->add_option("--poses", s->poses,
-                  "pose source for the prior: gt (the session's gt/dofs.jsonl)")
+                  "pose source for the prior: gt (the session's gt/dofs.jsonl) or a pose file "
+                  "with 3D joints (SPEC.md JSONL; the actor's skeleton is fitted per frame)")
       ->capture_default_str();
   seg->add_option(
       "--pose-noise", s->pose_noise_deg,
@@ -325,6 +363,14 @@ void RegisterSegmentCommands(CLI::App& app) {
   seg->add_option("--solve-scale", s->solve_scale, "solve at this fraction of the resolution")
       ->capture_default_str()
       ->check(CLI::Range(0.1, 1.0));
+  seg->add_option("--actor", s->actor, "actor file (default: the session's actor/actor.yaml)");
+  seg->add_option("--feature-blur", s->feature_blur_sigma_px,
+                  "Gaussian blur (sigma, px) of the image before the colour features")
+      ->capture_default_str();
+  seg->add_option("--prior-renderer", s->prior_renderer,
+                  "label maps of the prior's samples: mesh (the actor's reduced mesh) or sog "
+                  "(splatted SoG, faster, blobby)")
+      ->capture_default_str();
   seg->add_option("--method", s->method, "full | rgb (RGB appearance) | noprior | grabcut")
       ->capture_default_str();
   seg->add_option("--out", s->out, "output folder (labels/<cam>.mkv, overlays/, quality.csv)")

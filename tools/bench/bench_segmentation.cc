@@ -1,0 +1,109 @@
+// Material segmentation speed per view and frame, single thread, split into
+// prior, features, appearance and graph cut; OpenCV grabCut (initialised
+// from the predicted silhouette's box, 3 iterations) on the same frames, and
+// the ratio. Frames are rendered in-process from a built-in scenario at the
+// requested resolution; the prior uses the exact pose (timing does not depend
+// on its accuracy). Printed, never asserted.
+//
+//   build/bin/bench_segmentation [--scenario stage_lights] [--size 640x480]
+//                                [--frames 20] [--no-grabcut]
+#include <chrono>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "segmentation/pose_prior.h"
+#include "segmentation/segmenter.h"
+#include "sim/simulator.h"
+
+using namespace stagecap;
+
+namespace {
+double Ms(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_segmentation: ms per view of the material segmentation"};
+  std::string scenario_name = "stage_lights", size = "640x480";
+  int frames = 20;
+  bool no_grabcut = false;
+  app.add_option("--scenario", scenario_name)->capture_default_str();
+  app.add_option("--size", size, "WxH")->capture_default_str();
+  app.add_option("--frames", frames)->capture_default_str();
+  app.add_flag("--no-grabcut", no_grabcut);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    cv::setNumThreads(1);
+    Scenario sc = LoadScenario(scenario_name);
+    int w = 0, h = 0;
+    if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0)
+      throw std::runtime_error("--size: expected WxH, got '" + size + "'");
+    sc.cameras.width = w;
+    sc.cameras.height = h;
+    const Simulator sim(sc);
+    const Actor& actor = sim.actor();
+    const int L = actor.MaxLabel() + 1;
+    const int nc = static_cast<int>(sim.cameras().size());
+    std::vector<MaterialSegmenter> segmenters(nc, MaterialSegmenter(L));
+    PosePriorOptions po;
+    double prior = 0, feat = 0, app_ms = 0, cut = 0, grab = 0;
+    double grab_fg_iou = 0, our_fg_iou = 0;
+    int views = 0, grab_views = 0;
+    const int warmup = 2;  // models settle
+    for (int f = 0; f < frames + warmup; ++f) {
+      const double t = f / sc.cameras.fps;
+      const Eigen::VectorXd q = sim.PoseAt(t), q1 = sim.PoseAt(t - 1 / sc.cameras.fps);
+      for (int c = 0; c < nc; ++c) {
+        const Simulator::CameraFrame frame = sim.RenderSessionFrame(c, f, 1);
+        auto t0 = std::chrono::steady_clock::now();
+        const auto h_prior = ComputePosePrior(actor, q, q - q1, sim.cameras()[c], L, po, f);
+        const double ms_prior = Ms(t0);
+        const SegmentationResult r = segmenters[c].Segment(frame.image, h_prior);
+        if (f < warmup) continue;
+        prior += ms_prior;
+        feat += r.ms_features;
+        app_ms += r.ms_appearance;
+        cut += r.ms_graph_cut;
+        ++views;
+        const cv::Mat gt_fg = frame.labels > 0;
+        auto iou = [&](const cv::Mat& fg) {
+          const double u = cv::countNonZero(fg | gt_fg);
+          return u > 0 ? cv::countNonZero(fg & gt_fg) / u : 1.0;
+        };
+        our_fg_iou += iou(r.labels > 0);
+        if (no_grabcut) continue;
+        t0 = std::chrono::steady_clock::now();
+        cv::Rect box = cv::boundingRect(h_prior[0] < 0.999f);
+        box.x -= 12;
+        box.y -= 12;
+        box.width += 24;
+        box.height += 24;
+        box &= cv::Rect(0, 0, w, h);
+        cv::Mat mask, bgd, fgd;
+        cv::grabCut(frame.image, mask, box, bgd, fgd, 3, cv::GC_INIT_WITH_RECT);
+        grab += Ms(t0);
+        grab_fg_iou += iou((mask == cv::GC_FGD) | (mask == cv::GC_PR_FGD));
+        ++grab_views;
+      }
+    }
+    const double ours = (prior + feat + app_ms + cut) / views;
+    fmt::print("{} {}x{}, {} views (1 thread), ms per view:\n", scenario_name, w, h, views);
+    fmt::print(
+        "  stagecap: {:.2f} = prior {:.2f} + features {:.2f} + appearance {:.2f} + graph "
+        "cut {:.2f}   (foreground IoU {:.3f})\n",
+        ours, prior / views, feat / views, app_ms / views, cut / views, our_fg_iou / views);
+    if (grab_views > 0) {
+      fmt::print("  grabCut:  {:.2f} (3 iterations from the prior's box; foreground IoU {:.3f})\n",
+                 grab / grab_views, grab_fg_iou / grab_views);
+      fmt::print("  ratio grabCut / stagecap: {:.2f}\n", (grab / grab_views) / ours);
+    }
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "bench_segmentation: {}\n", e.what());
+    return 1;
+  }
+  return 0;
+}
