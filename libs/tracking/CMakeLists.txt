@@ -1,5 +1,6 @@
 stagecap_add_library(NAME tracking
-  SRCS skeleton_fit.cc
-  DEPS core body)
+  SRCS energy.cc image_sog.cc skeleton_fit.cc
+  DEPS core body io)
 
 stagecap_add_test(NAME tracking_skeleton_fit SRCS skeleton_fit_test.cc DEPS tracking)
+stagecap_add_test(NAME tracking_energy SRCS energy_test.cc image_sog_test.cc DEPS tracking)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <random>
 #include <stdexcept>
 
@@ -202,6 +203,77 @@ SkeletonFitResult FitSkeletonFromScratch(const Skeleton& sk, const CanonicalTarg
     if (r.rms_m < best.rms_m) best = r;
   }
   return best;
+}
+
+CanonicalTargets TargetsFromPoseFrame(const PoseFrame& pose) {
+  CanonicalTargets t;
+  for (const auto& [name, p] : pose.joints) {
+    const auto j = CanonicalJointFromName(name);
+    if (!j) continue;
+    t[static_cast<int>(*j)].p_world = p;
+    t[static_cast<int>(*j)].weight = 1;
+  }
+  return t;
+}
+
+std::vector<Eigen::VectorXd> FitSkeletonToPoseSequence(const Skeleton& sk,
+                                                       const std::vector<PoseFrame>& poses,
+                                                       std::int64_t num_frames,
+                                                       const SkeletonFitOptions& o,
+                                                       double* median_rms_m) {
+  std::vector<const PoseFrame*> by_frame(std::max<std::int64_t>(0, num_frames), nullptr);
+  for (const PoseFrame& p : poses) {
+    if (p.frame >= 0 && p.frame < num_frames) by_frame[p.frame] = &p;
+  }
+  std::vector<Eigen::VectorXd> out(by_frame.size());
+  std::vector<double> rms;
+  std::optional<Eigen::VectorXd> previous;
+  auto fittable = [](const CanonicalTargets& t) {
+    int n = 0;
+    for (const PointTarget& p : t) n += p.weight > 0;
+    const bool root =
+        (t[static_cast<int>(CJ::kLHip)].weight > 0 && t[static_cast<int>(CJ::kRHip)].weight > 0) ||
+        t[static_cast<int>(CJ::kPelvis)].weight > 0;
+    return root && n >= 6;
+  };
+  for (size_t f = 0; f < by_frame.size(); ++f) {
+    if (!by_frame[f]) continue;
+    const CanonicalTargets t = TargetsFromPoseFrame(*by_frame[f]);
+    if (!fittable(t)) continue;
+    SkeletonFitResult r;
+    if (previous) {
+      r = FitSkeletonToTargets(sk, t, *previous, o);
+      if (r.rms_m > 4 * o.restart_above_m) {
+        const SkeletonFitResult fresh = FitSkeletonFromScratch(sk, t, o);
+        if (fresh.rms_m < r.rms_m) r = fresh;
+      }
+    } else {
+      r = FitSkeletonFromScratch(sk, t, o);
+    }
+    out[f] = r.dofs;
+    previous = r.dofs;
+    rms.push_back(r.rms_m);
+  }
+  if (!previous) throw std::invalid_argument("skeleton fit: no frame has enough joints to fit");
+  // Fill gaps: before the first fitted frame with it, later ones with the previous.
+  Eigen::VectorXd last;
+  for (size_t f = 0; f < out.size(); ++f) {
+    if (out[f].size() == 0) continue;
+    last = out[f];
+    break;
+  }
+  for (auto& q : out) {
+    if (q.size() == 0) {
+      q = last;
+    } else {
+      last = q;
+    }
+  }
+  if (median_rms_m) {
+    std::nth_element(rms.begin(), rms.begin() + rms.size() / 2, rms.end());
+    *median_rms_m = rms[rms.size() / 2];
+  }
+  return out;
 }
 
 Skeleton FitBoneLengthsToTargets(const Skeleton& skeleton,

@@ -17,12 +17,15 @@
 // triangulation noise is not).
 
 #include <array>
+#include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "body/skeleton.h"
 #include "core/joints.h"
+#include "io/pose_jsonl.h"
 
 namespace stagecap {
 
@@ -66,6 +69,21 @@ SkeletonFitResult FitSkeletonToTargets(const Skeleton& skeleton, const Canonical
 // above options.restart_above_m, random restarts of the worst joint's chain.
 SkeletonFitResult FitSkeletonFromScratch(const Skeleton& skeleton, const CanonicalTargets& targets,
                                          const SkeletonFitOptions& options = {});
+
+// Targets from a pose file frame (io/pose_jsonl.h): every canonical joint
+// name present gets weight 1; other names are ignored.
+CanonicalTargets TargetsFromPoseFrame(const PoseFrame& pose);
+
+// DOFs for frames 0..num_frames-1 of a pose file: the first frame with
+// targets from scratch, later ones warm-started from the previous result
+// (from scratch again when the warm start ends above restart_above_m x 4).
+// Frames the file lacks, or with too few targets, repeat the previous pose.
+// Throws std::invalid_argument when no frame can be fitted.
+std::vector<Eigen::VectorXd> FitSkeletonToPoseSequence(const Skeleton& skeleton,
+                                                       const std::vector<PoseFrame>& poses,
+                                                       std::int64_t num_frames,
+                                                       const SkeletonFitOptions& options = {},
+                                                       double* median_rms_m = nullptr);
 
 struct BoneLengthReport {
   // Per measured segment: name ("l_shoulder-l_elbow"), rest and fitted

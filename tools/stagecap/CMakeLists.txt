@@ -9,6 +9,7 @@ add_executable(stagecap
   render_command.cc
   segment_command.cc
   simulate_command.cc
+  skeleton_command.cc
   version_command.cc)
-target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
+target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation stagecap_tracking CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
 target_include_directories(stagecap PRIVATE ${PROJECT_SOURCE_DIR})

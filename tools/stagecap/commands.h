@@ -20,6 +20,7 @@ void RegisterActorCommand(CLI::App& app);
 void RegisterSimulateCommand(CLI::App& app);
 void RegisterSegmentCommands(CLI::App& app);
 void RegisterImportCommand(CLI::App& app);
+void RegisterFitSkeletonCommand(CLI::App& app);
 
 // Sets the process exit code for a command that completed but failed a check.
 void SetExitCode(int code);

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterSimulateCommand(app);
   stagecap::cli::RegisterSegmentCommands(app);
   stagecap::cli::RegisterImportCommand(app);
+  stagecap::cli::RegisterFitSkeletonCommand(app);
 
   try {
     app.parse(argc, argv);

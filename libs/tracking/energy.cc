@@ -1,0 +1,163 @@
+#include "tracking/energy.h"
+
+#include <cmath>
+
+#include "core/options.h"
+
+namespace stagecap {
+
+bool SogEnergyOptions::Check() const {
+  STAGECAP_CHECK_OPTION_GT(cutoff, 0.0);
+  STAGECAP_CHECK_OPTION_GT(color_radius, 0.0);
+  return true;
+}
+
+bool ViewDetections::empty() const {
+  for (double c : confidence) {
+    if (c > 0) return false;
+  }
+  return true;
+}
+
+namespace {
+
+double Wendland(double r) {
+  if (r >= 1) return 0;
+  const double a = 1 - r;
+  return a * a * a * a * (4 * r + 1);
+}
+
+// A visible model Gaussian in one view.
+struct ProjectedBlob {
+  int index = 0;
+  Eigen::Vector3d c_world, p_cam;
+  Eigen::Vector2d m;
+  double s = 0;
+  Eigen::Matrix<double, 2, 3> J_uv_cam;
+};
+
+}  // namespace
+
+double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonState& state,
+                        const Camera& camera, const std::vector<ImageGaussian>& image,
+                        SogSimilarity similarity, const SogEnergyOptions& o,
+                        Eigen::VectorXd* gradient) {
+  if (gradient) gradient->setZero(sk.num_dofs());
+  if (image.empty()) return 0;
+  const double f = 0.5 * (camera.fx + camera.fy);
+  std::vector<ProjectedBlob> blobs;
+  blobs.reserve(sog.size());
+  for (int i = 0; i < sog.size(); ++i) {
+    const SogGaussian& g = sog.gaussians[i];
+    ProjectedBlob b;
+    b.index = i;
+    b.c_world = state.world_p[g.joint] + state.world_R[g.joint] * g.offset_m;
+    b.p_cam = camera.cam_from_world * b.c_world;
+    if (b.p_cam.z() <= Camera::kMinDepthM) continue;
+    b.m = camera.ImageFromCam(b.p_cam, gradient ? &b.J_uv_cam : nullptr);
+    b.s = g.sigma_m * f / b.p_cam.z();
+    blobs.push_back(b);
+  }
+  double total_self = 0, energy = 0;
+  // Per blob: dE/dm (2) and dE/ds, before normalisation.
+  std::vector<Eigen::Vector2d> g_m(blobs.size(), Eigen::Vector2d::Zero());
+  std::vector<double> g_s(blobs.size(), 0.0);
+  struct Term {
+    int blob;
+    double w;  // sim x D_ij
+    double a, b, d2;
+    Eigen::Vector2d diff;
+  };
+  std::vector<Term> terms;
+  const double cutoff2 = o.cutoff * o.cutoff;
+  for (const ImageGaussian& img : image) {
+    const double b = img.sigma_px * img.sigma_px;
+    const double self = M_PI * b;  // D_jj = 2 pi b^2 / (2 b)
+    total_self += self;
+    double sum = 0;
+    terms.clear();
+    for (size_t k = 0; k < blobs.size(); ++k) {
+      const ProjectedBlob& mb = blobs[k];
+      const SogGaussian& g = sog.gaussians[mb.index];
+      double sim = 0;
+      if (similarity == SogSimilarity::kLabel) {
+        sim = g.label == img.label ? 1.0 : 0.0;
+      } else {
+        sim = Wendland((g.color_rgb - img.color).norm() / o.color_radius);
+      }
+      if (sim <= 0) continue;
+      const double a = mb.s * mb.s;
+      const Eigen::Vector2d diff = mb.m - img.mean_px;
+      const double d2 = diff.squaredNorm();
+      if (d2 > cutoff2 * (a + b)) continue;
+      const double D = 2 * M_PI * a * b / (a + b) * std::exp(-d2 / (2 * (a + b)));
+      sum += sim * D;
+      if (gradient) terms.push_back({static_cast<int>(k), sim * D, a, b, d2, diff});
+    }
+    if (sum < self) {
+      energy += sum;
+      for (const Term& t : terms) {
+        // dD/dm_i = -D (m_i - m_j) / (a + b); dD/da = D (b / (a (a + b)) + d2 / (2 (a + b)^2)).
+        const double ab = t.a + t.b;
+        g_m[t.blob] += -t.w * t.diff / ab;
+        const double dDda = t.w * (t.b / (t.a * ab) + t.d2 / (2 * ab * ab));
+        g_s[t.blob] += dDda * 2 * std::sqrt(t.a);
+      }
+    } else {
+      energy += self;
+    }
+  }
+  if (total_self <= 0) return 0;
+  if (gradient) {
+    const Eigen::Matrix3d R_cw = camera.cam_from_world.rotation.toRotationMatrix();
+    Eigen::Matrix<double, 3, Eigen::Dynamic> J;
+    for (size_t k = 0; k < blobs.size(); ++k) {
+      if (g_m[k].isZero() && g_s[k] == 0) continue;
+      const ProjectedBlob& mb = blobs[k];
+      const SogGaussian& g = sog.gaussians[mb.index];
+      // s = sigma f / z: ds/dp_cam = (0, 0, -sigma f / z^2).
+      Eigen::Vector3d g_cam = mb.J_uv_cam.transpose() * g_m[k];
+      g_cam.z() += g_s[k] * (-g.sigma_m * f / (mb.p_cam.z() * mb.p_cam.z()));
+      const Eigen::Vector3d g_world = R_cw.transpose() * g_cam;
+      sk.PointJacobian(state, g.joint, mb.c_world, &J);
+      gradient->noalias() += J.transpose() * g_world;
+    }
+    *gradient /= total_self;
+  }
+  return energy / total_self;
+}
+
+double DetectionEnergy(const Skeleton& sk, const SkeletonState& state, const Camera& camera,
+                       const ViewDetections& det, double tau_px, Eigen::VectorXd* gradient) {
+  if (gradient) gradient->setZero(sk.num_dofs());
+  double total_c = 0, energy = 0;
+  const double tau2 = tau_px * tau_px;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> J;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    const double c = det.confidence[k];
+    if (c <= 0) continue;
+    const int joint = sk.CanonicalIndex(static_cast<CanonicalJoint>(k));
+    const Eigen::Vector3d& p = state.world_p[joint];
+    Eigen::Vector2d uv;
+    Eigen::Matrix<double, 2, 3> J_uv;
+    total_c += c;
+    if (!camera.ProjectWithJacobian(p, &uv, gradient ? &J_uv : nullptr)) {
+      energy += c;  // behind the camera: the worst a detection can cost
+      continue;
+    }
+    const Eigen::Vector2d r = uv - det.uv[k];
+    const double e2 = r.squaredNorm();
+    energy += c * e2 / (e2 + tau2);
+    if (gradient) {
+      const double drho = tau2 / ((e2 + tau2) * (e2 + tau2));  // d rho / d e2
+      const Eigen::Vector3d g_world = J_uv.transpose() * (c * drho * 2 * r);
+      sk.PointJacobian(state, joint, p, &J);
+      gradient->noalias() += J.transpose() * g_world;
+    }
+  }
+  if (total_c <= 0) return 0;
+  if (gradient) *gradient /= total_c;
+  return energy / total_c;
+}
+
+}  // namespace stagecap

@@ -1,0 +1,67 @@
+#pragma once
+// Energy terms of the pose tracker (SPEC.md "Pose tracking"; Stoll et al.
+// 2011 with material labels), each with its analytic gradient w.r.t. the
+// skeleton DOFs (radians, metres).
+//
+// SoG overlap of one view: the projected model Gaussians i (centre = the
+// camera projection of the 3D centre, sigma_px = sigma_m f / depth, f =
+// (fx + fy) / 2) against the image Gaussians j (image_sog.h). The overlap of
+// two 2D Gaussians is
+//   D_ij = 2 pi s_i^2 s_j^2 / (s_i^2 + s_j^2) exp(-|m_i - m_j|^2 / (2 (s_i^2 + s_j^2)))
+// and the view's energy, normalised to [0, 1],
+//   E = sum_j min(sum_i sim_ij D_ij, D_jj) / sum_j D_jj
+// (the clamp keeps one image Gaussian from paying several model Gaussians,
+// e.g. the front and back of the torso). sim = [label_i == label_j] for
+// label images, a Wendland kernel of the RGB distance for colour images (the
+// BT baseline). The clamp makes E piecewise smooth: where an image Gaussian
+// is saturated its terms carry no gradient.
+//
+// Detections of one view: for each canonical joint with a detection,
+//   E = sum_k c_k rho(|uv_k(theta) - d_k|^2) / sum_k c_k,
+//   rho(e2) = e2 / (e2 + tau^2)  (Geman-McClure, tau in pixels)
+// so an outlier costs at most its confidence.
+
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "body/skeleton.h"
+#include "body/sog.h"
+#include "core/camera.h"
+#include "core/joints.h"
+#include "tracking/image_sog.h"
+
+namespace stagecap {
+
+enum class SogSimilarity { kLabel, kColor };
+
+struct SogEnergyOptions {
+  // Pairs farther apart than cutoff x sqrt(s_i^2 + s_j^2) are skipped
+  // (their overlap is below exp(-cutoff^2 / 2)).
+  double cutoff = 3.5;
+  // Colour similarity (BT): Wendland phi(r) = (1 - r)^4 (4 r + 1), r = |rgb_i -
+  // rgb_j| / color_radius, 0 beyond.
+  double color_radius = 0.35;
+  bool Check() const;
+};
+
+// Returns E in [0, 1] (0 when the image has no Gaussians). `gradient`, when
+// non-null, receives dE/dtheta (size num_dofs, overwritten).
+double SogOverlapEnergy(const SogBody& sog, const Skeleton& skeleton, const SkeletonState& state,
+                        const Camera& camera, const std::vector<ImageGaussian>& image,
+                        SogSimilarity similarity, const SogEnergyOptions& options,
+                        Eigen::VectorXd* gradient);
+
+// 2D joint detections of one view (pixels, distorted image coordinates).
+struct ViewDetections {
+  std::array<Eigen::Vector2d, kNumCanonicalJoints> uv;
+  std::array<double, kNumCanonicalJoints> confidence{};  // 0 = not detected
+  bool empty() const;
+};
+
+// Returns E in [0, 1); gradient as above.
+double DetectionEnergy(const Skeleton& skeleton, const SkeletonState& state, const Camera& camera,
+                       const ViewDetections& detections, double tau_px, Eigen::VectorXd* gradient);
+
+}  // namespace stagecap

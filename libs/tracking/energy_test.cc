@@ -1,0 +1,149 @@
+#include "tracking/energy.h"
+
+#include <random>
+
+#include <catch2/catch.hpp>
+
+#include "body/actor.h"
+#include "body/render.h"
+#include "core/camera_ring.h"
+
+namespace stagecap {
+namespace {
+
+const Actor& TestActor() {
+  static const Actor actor = BuildDefaultActor();
+  return actor;
+}
+
+Camera TestCamera(double distortion = -0.08) {
+  CameraRingOptions o;
+  o.num_cameras = 3;
+  o.look_at_world = {0, 0, 0.95};
+  o.distortion = {distortion, 0.01, 0, 0, 0};
+  return MakeCameraRing(o)[1];
+}
+
+Eigen::VectorXd RandomPose(const Skeleton& sk, std::mt19937_64& rng, double spread) {
+  std::normal_distribution<double> n01(0, 1);
+  Eigen::VectorXd q = sk.RestPose();
+  for (int d = 0; d < sk.num_dofs(); ++d) {
+    q(d) = sk.dofs()[d].type == DofType::kRotation ? spread * n01(rng) : 0.05 * n01(rng);
+  }
+  // Arms down-ish so the body is not a T.
+  q(sk.joint(sk.JointIndex("l_shoulder")).dofs[0]) -= 1.0;
+  q(sk.joint(sk.JointIndex("r_shoulder")).dofs[0]) += 1.0;
+  return sk.ClampToLimits(q);
+}
+
+cv::Mat RenderLabels(const Actor& actor, const Eigen::VectorXd& q, const Camera& cam) {
+  PosedMesh posed;
+  actor.PoseMesh(actor.skeleton.ForwardKinematics(q), &posed);
+  RenderTarget t;
+  t.Reset(cam.width, cam.height, false, true);
+  RenderMesh(cam, actor.View(posed), Lighting{}, &t);
+  return t.labels;
+}
+
+// Central differences of f over every DOF.
+template <typename F>
+Eigen::VectorXd NumericGradient(const Eigen::VectorXd& q, F&& f, double h) {
+  Eigen::VectorXd g(q.size());
+  for (int d = 0; d < q.size(); ++d) {
+    Eigen::VectorXd a = q, b = q;
+    a(d) += h;
+    b(d) -= h;
+    g(d) = (f(a) - f(b)) / (2 * h);
+  }
+  return g;
+}
+
+TEST_CASE("SoG overlap energy: analytic gradient equals finite differences") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const Camera cam = TestCamera();
+  std::mt19937_64 rng(7);
+  for (int trial = 0; trial < 4; ++trial) {
+    const Eigen::VectorXd truth = RandomPose(sk, rng, 0.15);
+    const cv::Mat labels = RenderLabels(actor, truth, cam);
+    const auto image = BuildLabelSog(labels, cv::Rect(0, 0, cam.width, cam.height));
+    REQUIRE(image.size() > 50);
+    // Evaluate away from the truth so many pairs are partial overlaps.
+    Eigen::VectorXd q = truth;
+    for (int d = 0; d < q.size(); ++d) q(d) += 0.05 * std::normal_distribution<double>(0, 1)(rng);
+    for (SogSimilarity sim : {SogSimilarity::kLabel, SogSimilarity::kColor}) {
+      std::vector<ImageGaussian> img = image;
+      if (sim == SogSimilarity::kColor) {
+        for (auto& g : img) g.color = actor.sog.gaussians[0].color_rgb * (g.label == 3 ? 1.0 : 0.9);
+      }
+      auto energy = [&](const Eigen::VectorXd& x) {
+        return SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(x), cam, img, sim, {}, nullptr);
+      };
+      Eigen::VectorXd analytic;
+      const double e =
+          SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(q), cam, img, sim, {}, &analytic);
+      CHECK(e > 0.05);
+      CHECK(e < 1.0);
+      const Eigen::VectorXd numeric = NumericGradient(q, energy, 1e-6);
+      INFO("trial " << trial << " |numeric| " << numeric.norm() << " |analytic| "
+                    << analytic.norm());
+      CHECK((analytic - numeric).norm() <= 1e-5 * numeric.norm() + 1e-9);
+    }
+  }
+}
+
+TEST_CASE("detection energy: gradient equals finite differences; outliers are bounded") {
+  const Skeleton& sk = TestActor().skeleton;
+  const Camera cam = TestCamera(-0.12);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0, 6.0);
+  const Eigen::VectorXd truth = RandomPose(sk, rng, 0.2);
+  const SkeletonState st = sk.ForwardKinematics(truth);
+  ViewDetections det;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    det.uv[k] = *cam.Project(st.world_p[sk.CanonicalIndex(static_cast<CanonicalJoint>(k))]) +
+                Eigen::Vector2d(noise(rng), noise(rng));
+    det.confidence[k] = 0.3 + 0.7 * (k % 3) / 2.0;
+  }
+  det.uv[4] += Eigen::Vector2d(300, -200);  // an outlier
+  Eigen::VectorXd q = truth;
+  for (int d = 0; d < q.size(); ++d) q(d) += 0.03 * std::normal_distribution<double>(0, 1)(rng);
+  auto energy = [&](const Eigen::VectorXd& x) {
+    return DetectionEnergy(sk, sk.ForwardKinematics(x), cam, det, 8.0, nullptr);
+  };
+  Eigen::VectorXd analytic;
+  const double e = DetectionEnergy(sk, sk.ForwardKinematics(q), cam, det, 8.0, &analytic);
+  CHECK(e > 0);
+  CHECK(e < 1);
+  const Eigen::VectorXd numeric = NumericGradient(q, energy, 1e-6);
+  CHECK((analytic - numeric).norm() <= 1e-5 * numeric.norm() + 1e-12);
+  // The outlier costs at most its confidence share, however far it is.
+  ViewDetections far = det;
+  far.uv[4] += Eigen::Vector2d(5000, 0);
+  const double e_far = DetectionEnergy(sk, sk.ForwardKinematics(q), cam, far, 8.0, nullptr);
+  double total_c = 0;
+  for (double c : det.confidence) total_c += c;
+  CHECK(e_far - e < det.confidence[4] / total_c);
+}
+
+TEST_CASE("SoG overlap is highest at the true pose (clean labels)") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const Camera cam = TestCamera();
+  std::mt19937_64 rng(11);
+  const Eigen::VectorXd truth = RandomPose(sk, rng, 0.1);
+  const auto image =
+      BuildLabelSog(RenderLabels(actor, truth, cam), cv::Rect(0, 0, cam.width, cam.height));
+  const double at_truth = SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(truth), cam, image,
+                                           SogSimilarity::kLabel, {}, nullptr);
+  for (int trial = 0; trial < 10; ++trial) {
+    Eigen::VectorXd q = truth;
+    for (int d = 0; d < q.size(); ++d) q(d) += 0.1 * std::normal_distribution<double>(0, 1)(rng);
+    const double perturbed = SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(q), cam, image,
+                                              SogSimilarity::kLabel, {}, nullptr);
+    CHECK(perturbed < at_truth);
+  }
+}
+
+}  // namespace
+}  // namespace stagecap
