@@ -49,7 +49,13 @@ packages=(
   nlohmann-json3-dev     # JSON: pose files (jsonl), OpenPose keypoints
   pkg-config
   protobuf-compiler
+  python3-flatbuffers    # tools/models: reads the TFLite flatbuffers
+  python3-numpy          # tools/models: weights, reference interpreter
+  python3-onnx           # tools/models: writes the ONNX models
 )
+# npm fetches the BlazePose model package (tools/models/fetch_models.sh);
+# Debian's npm only where the machine has none (e.g. from Node.js).
+command -v npm >/dev/null || packages+=(npm)
 
 if [[ $do_install -eq 1 ]]; then
   missing=()

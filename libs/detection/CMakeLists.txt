@@ -1,0 +1,36 @@
+# 2D joint detectors (BlazePose on OpenCV DNN, recorded detections).
+#
+# The BlazePose models are not in the repository: the detection_models target
+# fetches @mediapipe/pose with npm (checksum in tools/models/mediapipe_pose.lock)
+# and converts it to ONNX into ${STAGECAP_MODEL_DIR} once. Without network the
+# step prints "SKIPPED:" and the tests that need the models skip.
+option(STAGECAP_FETCH_MODELS "Fetch and convert the BlazePose models at build time" ON)
+set(STAGECAP_MODEL_DIR "${PROJECT_BINARY_DIR}/models/mediapipe_pose" CACHE PATH
+  "Converted BlazePose ONNX models (default for --model-dir)")
+
+stagecap_add_library(NAME detection
+  SRCS joint_detector.cc blazepose.cc file_detector.cc
+  DEPS core io
+  LINK opencv_dnn opencv_imgproc
+  PRIVATE_LINK fmt::fmt)
+target_compile_definitions(stagecap_detection PRIVATE
+  STAGECAP_DEFAULT_MODEL_DIR="${STAGECAP_MODEL_DIR}")
+
+if(STAGECAP_FETCH_MODELS)
+  set(models_dir ${PROJECT_SOURCE_DIR}/tools/models)
+  add_custom_command(OUTPUT ${STAGECAP_MODEL_DIR}/stamp
+    COMMAND bash ${models_dir}/fetch_models.sh ${STAGECAP_MODEL_DIR}
+    DEPENDS ${models_dir}/fetch_models.sh ${models_dir}/mediapipe_pose.lock
+            ${models_dir}/tflite_reader.py ${models_dir}/tflite_to_onnx.py
+            ${models_dir}/tflite_reference.py ${models_dir}/make_reference.py
+    COMMENT "BlazePose models: npm pack, verify, convert to ONNX"
+    VERBATIM)
+  add_custom_target(detection_models ALL DEPENDS ${STAGECAP_MODEL_DIR}/stamp)
+endif()
+
+stagecap_add_test(NAME detection
+  SRCS blazepose_test.cc file_detector_test.cc onnx_reference_test.cc
+  DEPS detection
+  LINK opencv_imgcodecs opencv_videoio)
+target_compile_definitions(test_detection PRIVATE
+  STAGECAP_MODEL_DIR_FOR_TESTS="${STAGECAP_MODEL_DIR}")
