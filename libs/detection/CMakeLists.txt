@@ -9,7 +9,7 @@ set(STAGECAP_MODEL_DIR "${PROJECT_BINARY_DIR}/models/mediapipe_pose" CACHE PATH
   "Converted BlazePose ONNX models (default for --model-dir)")
 
 stagecap_add_library(NAME detection
-  SRCS joint_detector.cc blazepose.cc file_detector.cc
+  SRCS joint_detector.cc blazepose.cc file_detector.cc overlay.cc
   DEPS core io
   LINK opencv_dnn opencv_imgproc
   PRIVATE_LINK fmt::fmt)

@@ -44,14 +44,15 @@ std::string FirstLine(const std::string& text) {
 cv::dnn::Net LoadNet(const std::filesystem::path& path, const char* what) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    throw DetectorError(fmt::format(
-        "{} model '{}': file not found (run the build's detection_models target, or "
-        "set STAGECAP_MODEL_DIR / --model-dir; see README \"2D detections\")",
-        what, path.string()));
+    throw DetectorError(
+        fmt::format("{} model '{}': file not found (run the build's detection_models target, or "
+                    "set STAGECAP_MODEL_DIR / --model-dir; see README \"2D detections\")",
+                    what, path.string()));
   }
   try {
     cv::dnn::Net net = cv::dnn::readNetFromONNX(path.string());
-    if (net.empty()) throw DetectorError(fmt::format("{} model '{}': empty network", what, path.string()));
+    if (net.empty())
+      throw DetectorError(fmt::format("{} model '{}': empty network", what, path.string()));
     net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
     net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
     return net;
@@ -151,10 +152,10 @@ BlazePoseDetector::BlazePoseDetector(const BlazePoseOptions& options)
     try {
       return Run(net, blob, {"Identity", "Identity_1"});
     } catch (const cv::Exception& e) {
-      throw DetectorError(fmt::format(
-          "{} model '{}': does not run on input [1, 3, {}, {}] with outputs Identity, "
-          "Identity_1 (wrong input size or not a BlazePose-style model?): {}",
-          what, path.string(), side, side, FirstLine(e.what())));
+      throw DetectorError(
+          fmt::format("{} model '{}': does not run on input [1, 3, {}, {}] with outputs Identity, "
+                      "Identity_1 (wrong input size or not a BlazePose-style model?): {}",
+                      what, path.string(), side, side, FirstLine(e.what())));
     }
   };
   auto lm = dry_run(nets_->landmark, s, options_.landmark_model_path, "landmark");
@@ -196,10 +197,10 @@ std::optional<PersonRoi> BlazePoseDetector::DetectPerson(const cv::Mat& image) {
   boxes = blazepose::WeightedNms(std::move(boxes), options_.nms_iou);
   if (boxes.empty()) return std::nullopt;
   const auto& best = boxes.front();
-  const Eigen::Vector2d kp0 = Apply(to_image, best.keypoints[0].x() * d - 0.5,
-                                    best.keypoints[0].y() * d - 0.5);
-  const Eigen::Vector2d kp1 = Apply(to_image, best.keypoints[1].x() * d - 0.5,
-                                    best.keypoints[1].y() * d - 0.5);
+  const Eigen::Vector2d kp0 =
+      Apply(to_image, best.keypoints[0].x() * d - 0.5, best.keypoints[0].y() * d - 0.5);
+  const Eigen::Vector2d kp1 =
+      Apply(to_image, best.keypoints[1].x() * d - 0.5, best.keypoints[1].y() * d - 0.5);
   return blazepose::RoiFromAlignmentPoints(kp0, kp1, options_.roi_scale);
 }
 
@@ -218,7 +219,9 @@ JointDetection BlazePoseDetector::Landmarks(const cv::Mat& image, const PersonRo
   last_roi_ = roi;
   if (!(presence >= options_.min_presence)) return result;
   // Crop outputs are continuous crop coordinates (0..s); pixel index = x - 0.5.
-  auto point = [&](int k) { return Apply(to_image, v[k * kValuesPerPoint] - 0.5, v[k * kValuesPerPoint + 1] - 0.5); };
+  auto point = [&](int k) {
+    return Apply(to_image, v[k * kValuesPerPoint] - 0.5, v[k * kValuesPerPoint + 1] - 0.5);
+  };
   for (int k = 0; k < kNumPoints; ++k) {
     last_landmarks_[k] = {point(k), Sigmoid(v[k * kValuesPerPoint + 3])};
   }
@@ -248,13 +251,13 @@ JointDetection BlazePoseDetector::Detect(const DetectionRequest& request) {
 namespace blazepose {
 
 const std::array<const char*, 33> kPointNames = {
-    "nose",           "left_eye_inner", "left_eye",        "left_eye_outer",   "right_eye_inner",
-    "right_eye",      "right_eye_outer", "left_ear",       "right_ear",        "mouth_left",
-    "mouth_right",    "left_shoulder",  "right_shoulder",  "left_elbow",       "right_elbow",
-    "left_wrist",     "right_wrist",    "left_pinky",      "right_pinky",      "left_index",
-    "right_index",    "left_thumb",     "right_thumb",     "left_hip",         "right_hip",
-    "left_knee",      "right_knee",     "left_ankle",      "right_ankle",      "left_heel",
-    "right_heel",     "left_foot_index", "right_foot_index"};
+    "nose",        "left_eye_inner",  "left_eye",        "left_eye_outer", "right_eye_inner",
+    "right_eye",   "right_eye_outer", "left_ear",        "right_ear",      "mouth_left",
+    "mouth_right", "left_shoulder",   "right_shoulder",  "left_elbow",     "right_elbow",
+    "left_wrist",  "right_wrist",     "left_pinky",      "right_pinky",    "left_index",
+    "right_index", "left_thumb",      "right_thumb",     "left_hip",       "right_hip",
+    "left_knee",   "right_knee",      "left_ankle",      "right_ankle",    "left_heel",
+    "right_heel",  "left_foot_index", "right_foot_index"};
 
 std::vector<Eigen::Vector2d> GenerateAnchors(int input_px) {
   // MediaPipe SsdAnchorsCalculator, pose detection options: 5 layers, strides
@@ -376,8 +379,7 @@ cv::Matx23d LetterboxToImage(const cv::Size& image_size, int input_px) {
   return ContinuousToIndex(a, cv::Vec2d(-k * pad_x, -k * pad_y));
 }
 
-std::array<Joint2d, kNumCanonicalJoints> CanonicalFromBlazePose(
-    const std::array<Joint2d, 33>& p) {
+std::array<Joint2d, kNumCanonicalJoints> CanonicalFromBlazePose(const std::array<Joint2d, 33>& p) {
   auto mix = [](const Joint2d& a, const Joint2d& b, double t) {
     return Joint2d{(1 - t) * a.uv_px + t * b.uv_px, std::min(a.confidence, b.confidence)};
   };

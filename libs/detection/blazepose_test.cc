@@ -1,11 +1,10 @@
 #include "detection/blazepose.h"
 
-#include <catch2/catch.hpp>
-
 #include <cmath>
 #include <fstream>
 #include <numbers>
 
+#include <catch2/catch.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "core/options.h"
@@ -58,7 +57,7 @@ TEST_CASE("boxes decode relative to their anchor and merge by weighted NMS") {
     raw[i * 12 + 0] = dx;
     raw[i * 12 + 2] = 40;
     raw[i * 12 + 3] = 40;
-    raw[i * 12 + 4] = dx;  // keypoint 0 at the box centre
+    raw[i * 12 + 4] = dx;   // keypoint 0 at the box centre
     raw[i * 12 + 7] = -30;  // keypoint 1 above it
   };
   fire(100, 2, 3.f);
@@ -126,7 +125,7 @@ TEST_CASE("BlazePose points map to canonical joints") {
   CHECK(neck.confidence == Approx(0.3));
   CHECK(j[static_cast<int>(CanonicalJoint::kLWrist)].uv_px.x() == 15);
   CHECK(j[static_cast<int>(CanonicalJoint::kRAnkle)].uv_px.x() == 28);
-  CHECK(j[static_cast<int>(CanonicalJoint::kLToe)].uv_px.x() == 31);  // left foot index
+  CHECK(j[static_cast<int>(CanonicalJoint::kLToe)].uv_px.x() == 31);           // left foot index
   CHECK(j[static_cast<int>(CanonicalJoint::kHead)].uv_px.x() == Approx(7.5));  // mid-ear
   CHECK(j[static_cast<int>(CanonicalJoint::kPelvis)].uv_px.x() == Approx(23.5));
 }

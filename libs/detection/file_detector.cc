@@ -58,9 +58,8 @@ std::array<Joint2d, kNumCanonicalJoints> CanonicalFromOpenPose(
   auto mix = [](const Joint2d& a, const Joint2d& b, double t) {
     return Joint2d{(1 - t) * a.uv_px + t * b.uv_px, std::min(a.confidence, b.confidence)};
   };
-  const Joint2d pelvis = get("MidHip").confidence > 0
-                             ? get("MidHip")
-                             : mix(get("LHip"), get("RHip"), 0.5);
+  const Joint2d pelvis =
+      get("MidHip").confidence > 0 ? get("MidHip") : mix(get("LHip"), get("RHip"), 0.5);
   // BODY_25B's "Neck" is the upper neck, not the mid-shoulder point.
   const Joint2d neck = layout == KeypointLayout::kBody25 && get("Neck").confidence > 0
                            ? get("Neck")

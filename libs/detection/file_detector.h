@@ -35,8 +35,8 @@ class FileDetector : public JointDetector {
 
 // Canonical joints from OpenPose BODY_25 / BODY_25B keypoints (pixels):
 // pelvis = MidHip (BODY_25) or mid-hip, neck = Neck (BODY_25) or
-// mid-shoulder (BODY_25B, whose Neck is the upper neck), head = mid-ear, toe = big toe; spine / chest at 1/3 and 2/3
-// from pelvis to neck. Missing sources (confidence 0) give confidence 0.
+// mid-shoulder (BODY_25B, whose Neck is the upper neck), head = mid-ear, toe = big toe; spine /
+// chest at 1/3 and 2/3 from pelvis to neck. Missing sources (confidence 0) give confidence 0.
 std::array<Joint2d, kNumCanonicalJoints> CanonicalFromOpenPose(
     const std::vector<Keypoint2d>& keypoints, KeypointLayout layout);
 

@@ -59,9 +59,9 @@ struct JointDetection {
 };
 
 struct DetectionRequest {
-  int camera = 0;           // view index in the session's calibration order
-  std::int64_t frame = 0;   // 0-based frame number
-  cv::Mat image;            // CV_8UC3 BGR; may be empty for recorded backends
+  int camera = 0;                // view index in the session's calibration order
+  std::int64_t frame = 0;        // 0-based frame number
+  cv::Mat image;                 // CV_8UC3 BGR; may be empty for recorded backends
   std::optional<PersonRoi> roi;  // e.g. the tracker's predicted projection
 };
 

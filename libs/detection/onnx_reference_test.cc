@@ -2,8 +2,6 @@
 // interpreter of the original TFLite graphs (tools/models/make_reference.py):
 // the reference's input and outputs are stored next to the models by the
 // build's detection_models step.
-#include <catch2/catch.hpp>
-
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -12,6 +10,7 @@
 #include <map>
 #include <string>
 
+#include <catch2/catch.hpp>
 #include <opencv2/dnn.hpp>
 
 namespace {

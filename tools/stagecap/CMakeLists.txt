@@ -5,9 +5,10 @@ add_executable(stagecap
   actor_command.cc
   calib_check_command.cc
   demo_command.cc
+  detect_command.cc
   render_command.cc
   segment_command.cc
   simulate_command.cc
   version_command.cc)
-target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
+target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation stagecap_detection CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
 target_include_directories(stagecap PRIVATE ${PROJECT_SOURCE_DIR})

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterActorCommand(app);
   stagecap::cli::RegisterSimulateCommand(app);
   stagecap::cli::RegisterSegmentCommands(app);
+  stagecap::cli::RegisterDetectCommand(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,168 @@
+// stagecap detect --session DIR --out DIR [--model lite|full|heavy] [--model-dir DIR]
+//                 [--landmark-model FILE --detector-model FILE] [--frames N]
+//                 [--detector-every-frame] [--overlay-every K]
+//
+// Runs the BlazePose detector on every view of a session and writes
+// OUT/detections/<cam>.jsonl in the session's layout ([u, v, confidence] per
+// canonical joint; docs/session_format.md). With gt/joints2d in the session it
+// prints the per-joint 2D error against the ground truth. The models are
+// loaded and checked before the first frame: a missing, corrupt or wrong-size
+// model stops the command at start-up with the file named.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "detection/blazepose.h"
+#include "detection/overlay.h"
+#include "io/session.h"
+#include "tools/stagecap/commands.h"
+
+namespace stagecap::cli {
+namespace {
+
+struct DetectArgs {
+  std::string session;
+  std::string out;
+  std::string model = "full";
+  std::string model_dir;
+  std::string landmark_model;
+  std::string detector_model;
+  int landmark_input_px = 256;
+  int detector_input_px = 224;
+  std::int64_t frames = 0;
+  bool detector_every_frame = false;
+  int overlay_every = 0;
+};
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+void Run(const DetectArgs& args) {
+  BlazePoseOptions options = BlazePoseOptionsFor(
+      ParseBlazePoseModel(args.model),
+      args.model_dir.empty() ? DefaultBlazePoseModelDir() : std::filesystem::path(args.model_dir));
+  if (!args.landmark_model.empty()) options.landmark_model_path = args.landmark_model;
+  if (!args.detector_model.empty()) options.detector_model_path = args.detector_model;
+  options.landmark_input_px = args.landmark_input_px;
+  options.detector_input_px = args.detector_input_px;
+  BlazePoseDetector detector(options);  // throws before any output is written
+
+  SessionReader session(args.session);
+  const auto& cameras = session.cameras();
+  const std::int64_t n =
+      args.frames > 0 ? std::min(args.frames, session.num_frames()) : session.num_frames();
+  const std::filesystem::path out = args.out;
+  std::filesystem::create_directories(out / "detections");
+  if (args.overlay_every > 0) std::filesystem::create_directories(out / "overlays");
+
+  struct Errors {
+    std::vector<double> px;
+    int visible = 0, detected = 0;
+  };
+  std::vector<Errors> errors(kNumCanonicalJoints);
+  bool have_gt = false;
+  double seconds = 0;
+  int runs = 0, detector_runs = 0, found = 0;
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    const int cam = static_cast<int>(c);
+    PoseFileWriter writer(out / "detections" / (cameras[c].name + ".jsonl"));
+    const auto& gt = session.GroundTruth2d(cam);
+    ViewTracker view(detector);
+    for (std::int64_t f = 0; f < n; ++f) {
+      const auto& entry = session.index(cam)[f];
+      if (entry.status != FrameStatus::kOk) continue;
+      cv::Mat image = session.ReadFrame(cam, f);
+      if (args.detector_every_frame) view.Reset();
+      const auto t0 = std::chrono::steady_clock::now();
+      const JointDetection d = view.Detect({cam, f, image, std::nullopt});
+      seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      ++runs;
+      detector_runs += d.used_person_detector;
+      found += d.person_found;
+      writer.Write(ToPoseFrame(d, f, entry.timestamp_ns));
+      if (static_cast<std::size_t>(f) < gt.size() && gt[f].frame == f) {
+        have_gt = true;
+        for (int j = 0; j < kNumCanonicalJoints; ++j) {
+          auto it = gt[f].joints.find(std::string(kCanonicalJointNames[j]));
+          if (it == gt[f].joints.end() || it->second.z() <= 0) continue;
+          ++errors[j].visible;
+          if (!d.person_found || d.joints[j].confidence <= 0) continue;
+          ++errors[j].detected;
+          errors[j].px.push_back((d.joints[j].uv_px - it->second.head<2>()).norm());
+        }
+      }
+      if (args.overlay_every > 0 && f % args.overlay_every == 0) {
+        cv::Mat overlay = image.clone();
+        if (static_cast<std::size_t>(f) < gt.size() && gt[f].frame == f) {
+          DrawJoints(overlay, FromPoseFrame(gt[f]).joints, cv::Scalar(0, 200, 0), 3);
+        }
+        if (detector.last_roi()) DrawRoi(overlay, *detector.last_roi(), cv::Scalar(255, 160, 0));
+        if (d.person_found) DrawJoints(overlay, d.joints, cv::Scalar(0, 0, 255));
+        cv::imwrite((out / "overlays" / fmt::format("{}_{:05d}.png", cameras[c].name, f)).string(),
+                    overlay);
+      }
+    }
+  }
+  fmt::print(
+      "detect: {} views x {} frames -> {}/detections; person found in {}/{} ({} person "
+      "detector runs); {:.1f} ms per view\n",
+      cameras.size(), n, out.string(), found, runs, detector_runs,
+      runs ? 1000 * seconds / runs : 0.0);
+  if (!have_gt) return;
+  fmt::print("2D error vs gt/joints2d (px), over visible joints:\n");
+  fmt::print("{:<11} {:>8} {:>8} {:>8} {:>9}\n", "joint", "median", "mean", "p90", "detected");
+  std::vector<double> all;
+  for (int j = 0; j < kNumCanonicalJoints; ++j) {
+    const auto& e = errors[j];
+    std::vector<double> s = e.px;
+    double mean = 0;
+    for (double v : s) mean += v;
+    mean = s.empty() ? NAN : mean / s.size();
+    std::sort(s.begin(), s.end());
+    const double p90 = s.empty() ? NAN : s[std::min(s.size() - 1, s.size() * 9 / 10)];
+    fmt::print("{:<11} {:>8.1f} {:>8.1f} {:>8.1f} {:>8.0f}%\n", kCanonicalJointNames[j],
+               Median(e.px), mean, p90, e.visible ? 100.0 * e.detected / e.visible : 0.0);
+    all.insert(all.end(), e.px.begin(), e.px.end());
+  }
+  fmt::print("{:<11} {:>8.1f}\n", "all", Median(all));
+}
+
+}  // namespace
+
+void RegisterDetectCommand(CLI::App& app) {
+  auto args = std::make_shared<DetectArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "detect", "Detect 2D joints in every view of a session with BlazePose (ONNX, OpenCV DNN)");
+  cmd->add_option("--session", args->session, "session directory to read")->required();
+  cmd->add_option("--out", args->out, "output directory (gets detections/<cam>.jsonl)")->required();
+  cmd->add_option("--model", args->model, "BlazePose landmark variant: lite|full|heavy")
+      ->capture_default_str();
+  cmd->add_option("--model-dir", args->model_dir,
+                  "folder of the converted models (default: $STAGECAP_MODEL_DIR or the build "
+                  "tree's models/mediapipe_pose)");
+  cmd->add_option("--landmark-model", args->landmark_model,
+                  "another ONNX landmark model (BlazePose contract, libs/detection/blazepose.h)");
+  cmd->add_option("--detector-model", args->detector_model, "another ONNX person detector");
+  cmd->add_option("--landmark-input", args->landmark_input_px, "landmark model input side, px")
+      ->capture_default_str();
+  cmd->add_option("--detector-input", args->detector_input_px, "detector model input side, px")
+      ->capture_default_str();
+  cmd->add_option("--frames", args->frames, "only the first N frames");
+  cmd->add_flag("--detector-every-frame", args->detector_every_frame,
+                "run the person detector on every frame instead of tracking the ROI");
+  cmd->add_option("--overlay-every", args->overlay_every,
+                  "write overlays/<cam>_<frame>.png every K frames (red: detections, green: "
+                  "ground truth, blue: ROI)");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace stagecap::cli
