@@ -1,4 +1,5 @@
-# 2D joint detectors (BlazePose on OpenCV DNN, recorded detections).
+# 2D joint detectors (BlazePose on OpenCV DNN, recorded detections, external
+# detections over ZeroMQ).
 #
 # The BlazePose models are not in the repository: the detection_models target
 # fetches @mediapipe/pose with npm (checksum in tools/models/mediapipe_pose.lock)
@@ -9,10 +10,10 @@ set(STAGECAP_MODEL_DIR "${PROJECT_BINARY_DIR}/models/mediapipe_pose" CACHE PATH
   "Converted BlazePose ONNX models (default for --model-dir)")
 
 stagecap_add_library(NAME detection
-  SRCS joint_detector.cc blazepose.cc file_detector.cc overlay.cc
+  SRCS joint_detector.cc blazepose.cc file_detector.cc overlay.cc external_detector.cc
   DEPS core io
   LINK opencv_dnn opencv_imgproc
-  PRIVATE_LINK fmt::fmt)
+  PRIVATE_LINK fmt::fmt cppzmq nlohmann_json::nlohmann_json)
 target_compile_definitions(stagecap_detection PRIVATE
   STAGECAP_DEFAULT_MODEL_DIR="${STAGECAP_MODEL_DIR}")
 
@@ -29,8 +30,8 @@ if(STAGECAP_FETCH_MODELS)
 endif()
 
 stagecap_add_test(NAME detection
-  SRCS blazepose_test.cc file_detector_test.cc onnx_reference_test.cc
+  SRCS blazepose_test.cc file_detector_test.cc onnx_reference_test.cc external_detector_test.cc
   DEPS detection
-  LINK opencv_imgcodecs opencv_videoio)
+  LINK opencv_imgcodecs opencv_videoio cppzmq)
 target_compile_definitions(test_detection PRIVATE
   STAGECAP_MODEL_DIR_FOR_TESTS="${STAGECAP_MODEL_DIR}")

@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
     // [joint] -> distances (px, fraction of torso), all cameras; and per camera.
     std::vector<std::vector<double>> px(kNumCanonicalJoints), rel(kNumCanonicalJoints);
     std::vector<std::vector<double>> cam_rel;
+    // [camera][joint] -> fraction of torso; torso lengths in px.
+    std::vector<std::vector<std::vector<double>>> cam_joint_rel;
+    std::vector<double> torso_px;
     std::vector<std::string> cam_names;
     int compared = 0, missed = 0;
     for (int cam = 1;; ++cam) {
@@ -71,6 +74,7 @@ int main(int argc, char** argv) {
       if (!video.isOpened()) throw std::runtime_error("cannot open " + video_path.string());
       ViewTracker view(detector);
       std::vector<double> this_cam;
+      std::vector<std::vector<double>> this_cam_joint(kNumCanonicalJoints);
       cv::Mat image;
       for (int f = 0; f < frames && f < static_cast<int>(openpose.frames.size()); ++f) {
         if (!video.read(image)) break;
@@ -82,6 +86,7 @@ int main(int argc, char** argv) {
         const auto& pelvis = op[static_cast<int>(CanonicalJoint::kPelvis)];
         if (neck.confidence <= 0 || pelvis.confidence <= 0) continue;
         const double torso = (neck.uv_px - pelvis.uv_px).norm();
+        torso_px.push_back(torso);
         ++compared;
         if (!d.person_found) {
           ++missed;
@@ -93,6 +98,7 @@ int main(int argc, char** argv) {
           px[j].push_back(e);
           rel[j].push_back(e / torso);
           this_cam.push_back(e / torso);
+          this_cam_joint[j].push_back(e / torso);
         }
         if (overlay_every > 0 && f % overlay_every == 0) {
           cv::Mat overlay = image.clone();
@@ -104,6 +110,7 @@ int main(int argc, char** argv) {
         }
       }
       cam_rel.push_back(this_cam);
+      cam_joint_rel.push_back(this_cam_joint);
       cam_names.push_back(name);
       std::fprintf(stderr, "%s: %zu comparisons\n", name.c_str(), this_cam.size());
     }
@@ -128,6 +135,16 @@ int main(int argc, char** argv) {
     for (std::size_t c = 0; c < cam_names.size(); ++c) {
       fmt::print("{}: median/torso {:.3f} over {} joints\n", cam_names[c], Median(cam_rel[c]),
                  cam_rel[c].size());
+    }
+    fmt::print("median torso length (OpenPose mid-shoulder to mid-hip): {:.0f} px\n",
+               Median(torso_px));
+    fmt::print("median/torso per camera and joint:\n{:<11}", "joint");
+    for (const auto& n : cam_names) fmt::print(" {:>6}", n);
+    fmt::print("\n");
+    for (int j = 0; j < kNumCanonicalJoints; ++j) {
+      fmt::print("{:<11}", kCanonicalJointNames[j]);
+      for (const auto& c : cam_joint_rel) fmt::print(" {:>6.3f}", Median(c[j]));
+      fmt::print("\n");
     }
     fmt::print("overlays: {}\n", out);
   } catch (const std::exception& e) {

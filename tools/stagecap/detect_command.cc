@@ -18,6 +18,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "detection/blazepose.h"
+#include "detection/file_detector.h"
 #include "detection/overlay.h"
 #include "io/session.h"
 #include "tools/stagecap/commands.h"
@@ -68,7 +69,9 @@ void Run(const DetectArgs& args) {
     std::vector<double> px;
     int visible = 0, detected = 0;
   };
-  std::vector<Errors> errors(kNumCanonicalJoints);
+  // Ours, and the session's own detections/ (simulated detections) on the same frames.
+  std::vector<Errors> errors(kNumCanonicalJoints), recorded_errors(kNumCanonicalJoints);
+  bool have_recorded = false;
   bool have_gt = false;
   double seconds = 0;
   int runs = 0, detector_runs = 0, found = 0;
@@ -76,6 +79,7 @@ void Run(const DetectArgs& args) {
     const int cam = static_cast<int>(c);
     PoseFileWriter writer(out / "detections" / (cameras[c].name + ".jsonl"));
     const auto& gt = session.GroundTruth2d(cam);
+    FileDetector recorded(std::vector<std::vector<PoseFrame>>{session.Detections(cam)});
     ViewTracker view(detector);
     for (std::int64_t f = 0; f < n; ++f) {
       const auto& entry = session.index(cam)[f];
@@ -91,13 +95,19 @@ void Run(const DetectArgs& args) {
       writer.Write(ToPoseFrame(d, f, entry.timestamp_ns));
       if (static_cast<std::size_t>(f) < gt.size() && gt[f].frame == f) {
         have_gt = true;
+        const JointDetection r = recorded.Detect({0, f, {}, {}});
+        have_recorded = have_recorded || r.person_found;
         for (int j = 0; j < kNumCanonicalJoints; ++j) {
           auto it = gt[f].joints.find(std::string(kCanonicalJointNames[j]));
           if (it == gt[f].joints.end() || it->second.z() <= 0) continue;
-          ++errors[j].visible;
-          if (!d.person_found || d.joints[j].confidence <= 0) continue;
-          ++errors[j].detected;
-          errors[j].px.push_back((d.joints[j].uv_px - it->second.head<2>()).norm());
+          auto add = [&](const JointDetection& det, Errors& e) {
+            ++e.visible;
+            if (!det.person_found || det.joints[j].confidence <= 0) return;
+            ++e.detected;
+            e.px.push_back((det.joints[j].uv_px - it->second.head<2>()).norm());
+          };
+          add(d, errors[j]);
+          add(r, recorded_errors[j]);
         }
       }
       if (args.overlay_every > 0 && f % args.overlay_every == 0) {
@@ -118,22 +128,33 @@ void Run(const DetectArgs& args) {
       cameras.size(), n, out.string(), found, runs, detector_runs,
       runs ? 1000 * seconds / runs : 0.0);
   if (!have_gt) return;
-  fmt::print("2D error vs gt/joints2d (px), over visible joints:\n");
-  fmt::print("{:<11} {:>8} {:>8} {:>8} {:>9}\n", "joint", "median", "mean", "p90", "detected");
-  std::vector<double> all;
-  for (int j = 0; j < kNumCanonicalJoints; ++j) {
-    const auto& e = errors[j];
+  fmt::print("2D error vs gt/joints2d (px) over visible joints{}:\n",
+             have_recorded ? "; right: the session's detections/ on the same frames" : "");
+  fmt::print("{:<11} {:>8} {:>8} {:>8} {:>9}", "joint", "median", "mean", "p90", "detected");
+  if (have_recorded) fmt::print(" | {:>8} {:>8} {:>8} {:>9}", "median", "mean", "p90", "detected");
+  fmt::print("\n");
+  auto stats = [](const Errors& e) {
     std::vector<double> s = e.px;
+    std::sort(s.begin(), s.end());
     double mean = 0;
     for (double v : s) mean += v;
     mean = s.empty() ? NAN : mean / s.size();
-    std::sort(s.begin(), s.end());
     const double p90 = s.empty() ? NAN : s[std::min(s.size() - 1, s.size() * 9 / 10)];
-    fmt::print("{:<11} {:>8.1f} {:>8.1f} {:>8.1f} {:>8.0f}%\n", kCanonicalJointNames[j],
-               Median(e.px), mean, p90, e.visible ? 100.0 * e.detected / e.visible : 0.0);
-    all.insert(all.end(), e.px.begin(), e.px.end());
+    return fmt::format("{:>8.1f} {:>8.1f} {:>8.1f} {:>8.0f}%", Median(e.px), mean, p90,
+                       e.visible ? 100.0 * e.detected / e.visible : 0.0);
+  };
+  std::vector<double> all, all_recorded;
+  for (int j = 0; j < kNumCanonicalJoints; ++j) {
+    fmt::print("{:<11} {}", kCanonicalJointNames[j], stats(errors[j]));
+    if (have_recorded) fmt::print(" | {}", stats(recorded_errors[j]));
+    fmt::print("\n");
+    all.insert(all.end(), errors[j].px.begin(), errors[j].px.end());
+    all_recorded.insert(all_recorded.end(), recorded_errors[j].px.begin(),
+                        recorded_errors[j].px.end());
   }
-  fmt::print("{:<11} {:>8.1f}\n", "all", Median(all));
+  fmt::print("{:<11} {:>8.1f}", "all", Median(all));
+  if (have_recorded) fmt::print(" {:>29}   {:>8.1f}", "|", Median(all_recorded));
+  fmt::print("\n");
 }
 
 }  // namespace
