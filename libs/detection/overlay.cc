@@ -32,6 +32,13 @@ void DrawJoints(cv::Mat& image, const std::array<Joint2d, kNumCanonicalJoints>& 
     const int thickness = name.starts_with("r_") ? 2 : cv::FILLED;
     cv::circle(image, pt(static_cast<J>(j)), radius_px, bgr, thickness, cv::LINE_AA);
   }
+  // Side letters at the wrists and ankles.
+  for (J j : {J::kLWrist, J::kRWrist, J::kLAnkle, J::kRAnkle}) {
+    if (!ok(j)) continue;
+    const bool left = kCanonicalJointNames[static_cast<int>(j)].starts_with("l_");
+    cv::putText(image, left ? "L" : "R", pt(j) + cv::Point(radius_px + 2, -radius_px - 2),
+                cv::FONT_HERSHEY_SIMPLEX, 0.3 + 0.1 * radius_px, bgr, 2, cv::LINE_AA);
+  }
 }
 
 void DrawRoi(cv::Mat& image, const PersonRoi& roi, const cv::Scalar& bgr) {
