@@ -49,3 +49,24 @@ add_test(NAME "cli: simulate rejects an unknown scenario key"
     -DCMD=$<TARGET_FILE:stagecap>\;simulate\;--scenario\;${CMAKE_CURRENT_SOURCE_DIR}/data/bad_scenario_typo.yaml\;--out\;${PROJECT_BINARY_DIR}/test_tmp/bad_scenario
     -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/bad_scenario_typo.expect
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+# stagecap detect: a bad model stops the command at start-up, naming the file.
+add_test(NAME "cli: detection rejects a missing model"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;detect\;--session\;${PROJECT_BINARY_DIR}/test_tmp/none\;--out\;${PROJECT_BINARY_DIR}/test_tmp/detect_bad\;--model-dir\;${PROJECT_BINARY_DIR}/test_tmp/no_models
+    -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/detect_missing_model.expect
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME "cli: detection rejects a corrupt model"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;detect\;--session\;${PROJECT_BINARY_DIR}/test_tmp/none\;--out\;${PROJECT_BINARY_DIR}/test_tmp/detect_bad\;--landmark-model\;${CMAKE_CURRENT_SOURCE_DIR}/data/not_a_model.onnx
+    -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/detect_corrupt_model.expect
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+# BlazePose on the simulated test session (skipped when the models could not be fetched).
+add_test(NAME "cli: detection on the simulated session"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;detect\;--session\;${PROJECT_BINARY_DIR}/test_fixtures/sim_switch\;--out\;${PROJECT_BINARY_DIR}/test_tmp/detect_sim\;--model\;lite\;--frames\;5
+    -DREQUIRE_PATH=${STAGECAP_MODEL_DIR}/pose_landmark_lite.onnx -DEXPECT_CODE=0
+    "-DEXPECT_STDOUT=person found in [0-9]+/[0-9]+.*l_wrist"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: detection on the simulated session" PROPERTIES
+  FIXTURES_REQUIRED sim_session SKIP_REGULAR_EXPRESSION "SKIPPED:")

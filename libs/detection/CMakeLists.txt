@@ -10,7 +10,7 @@ set(STAGECAP_MODEL_DIR "${PROJECT_BINARY_DIR}/models/mediapipe_pose" CACHE PATH
   "Converted BlazePose ONNX models (default for --model-dir)")
 
 stagecap_add_library(NAME detection
-  SRCS joint_detector.cc blazepose.cc file_detector.cc overlay.cc external_detector.cc
+  SRCS joint_detector.cc blazepose.cc file_detector.cc overlay.cc external_detector.cc schedule.cc
   DEPS core io
   LINK opencv_dnn opencv_imgproc
   PRIVATE_LINK fmt::fmt cppzmq nlohmann_json::nlohmann_json)
@@ -31,6 +31,7 @@ endif()
 
 stagecap_add_test(NAME detection
   SRCS blazepose_test.cc file_detector_test.cc onnx_reference_test.cc external_detector_test.cc
+    schedule_test.cc
   DEPS detection
   LINK opencv_imgcodecs opencv_videoio cppzmq)
 target_compile_definitions(test_detection PRIVATE

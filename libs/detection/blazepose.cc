@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -149,9 +150,15 @@ BlazePoseDetector::BlazePoseDetector(const BlazePoseOptions& options)
                     const char* what) {
     const int shape[] = {1, 3, side, side};
     cv::Mat blob(4, shape, CV_32F, cv::Scalar(0.5));
+    // OpenCV logs its own multi-line shape dump on failure; the one error
+    // below says what matters.
+    const auto level = cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
     try {
-      return Run(net, blob, {"Identity", "Identity_1"});
+      auto outputs = Run(net, blob, {"Identity", "Identity_1"});
+      cv::utils::logging::setLogLevel(level);
+      return outputs;
     } catch (const cv::Exception& e) {
+      cv::utils::logging::setLogLevel(level);
       throw DetectorError(
           fmt::format("{} model '{}': does not run on input [1, 3, {}, {}] with outputs Identity, "
                       "Identity_1 (wrong input size or not a BlazePose-style model?): {}",
