@@ -58,7 +58,7 @@ add_test(NAME "cli: detection rejects a missing model"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 add_test(NAME "cli: detection rejects a corrupt model"
   COMMAND ${CMAKE_COMMAND}
-    -DCMD=$<TARGET_FILE:stagecap>\;detect\;--session\;${PROJECT_BINARY_DIR}/test_tmp/none\;--out\;${PROJECT_BINARY_DIR}/test_tmp/detect_bad\;--landmark-model\;${CMAKE_CURRENT_SOURCE_DIR}/data/not_a_model.onnx
+    -DCMD=$<TARGET_FILE:stagecap>\;detect\;--session\;${PROJECT_BINARY_DIR}/test_tmp/none\;--out\;${PROJECT_BINARY_DIR}/test_tmp/detect_bad\;--landmark-model\;${CMAKE_CURRENT_SOURCE_DIR}/data/not_a_model.txt
     -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/detect_corrupt_model.expect
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 # BlazePose on the simulated test session (skipped when the models could not be fetched).
