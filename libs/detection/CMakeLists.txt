@@ -36,3 +36,11 @@ stagecap_add_test(NAME detection
   LINK opencv_imgcodecs opencv_videoio cppzmq)
 target_compile_definitions(test_detection PRIVATE
   STAGECAP_MODEL_DIR_FOR_TESTS="${STAGECAP_MODEL_DIR}")
+
+# The TFLite tooling's unit tests (reference interpreter ops, densify, reader).
+if(STAGECAP_BUILD_TESTS)
+  add_test(NAME "detection: tflite tools (python unittest)"
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/models/test_tflite_tools.py)
+  set_tests_properties("detection: tflite tools (python unittest)" PROPERTIES
+    ENVIRONMENT PYTHONDONTWRITEBYTECODE=1 LABELS unit)
+endif()

@@ -367,6 +367,22 @@ PersonRoi RoiFromAlignmentPoints(const Eigen::Vector2d& center_px, const Eigen::
   return roi;
 }
 
+std::optional<PersonRoi> RoiFromJoints(const std::array<Joint2d, kNumCanonicalJoints>& joints,
+                                       double roi_scale) {
+  const Joint2d& pelvis = joints[static_cast<int>(CanonicalJoint::kPelvis)];
+  const Joint2d& neck = joints[static_cast<int>(CanonicalJoint::kNeck)];
+  if (pelvis.confidence <= 0 || neck.confidence <= 0) return std::nullopt;
+  double radius = 0;
+  for (const auto& j : joints) {
+    if (j.confidence > 0) radius = std::max(radius, (j.uv_px - pelvis.uv_px).norm());
+  }
+  const Eigen::Vector2d up = neck.uv_px - pelvis.uv_px;
+  if (up.norm() < 1e-6) return std::nullopt;
+  // A point straight "up" from the pelvis at the body's radius, as the
+  // detector's scale keypoint.
+  return RoiFromAlignmentPoints(pelvis.uv_px, pelvis.uv_px + up.normalized() * radius, roi_scale);
+}
+
 cv::Matx23d CropToImage(const PersonRoi& roi, int crop_px) {
   // Continuous coordinates: image = c + R(theta) (crop / crop_px - 0.5) side.
   const double c = std::cos(roi.rotation_rad), s = std::sin(roi.rotation_rad);

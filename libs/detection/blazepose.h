@@ -44,7 +44,7 @@ struct BlazePoseOptions {
   double nms_iou = 0.3;                       // weighted NMS overlap, (0, 1]
   double min_presence = 0.5;                  // landmark presence to accept, [0, 1]
   double roi_scale = 1.25;                    // ROI side = 2 |kp1 - kp0| * roi_scale, > 0
-  int num_threads = 2;                        // OpenCV threads; 0 = leave as is
+  int num_threads = 0;  // > 0: cv::setNumThreads (process-wide!); 0 = leave as is
   bool Check() const;
 };
 
@@ -122,6 +122,13 @@ std::vector<PersonBox> WeightedNms(std::vector<PersonBox> boxes, double iou_thre
 // scale_px lies straight above center_px in the crop.
 PersonRoi RoiFromAlignmentPoints(const Eigen::Vector2d& center_px, const Eigen::Vector2d& scale_px,
                                  double roi_scale);
+
+// The ROI for a skeleton projected into the view (e.g. the tracker's
+// prediction, canonical joints in image pixels): centre at the pelvis,
+// rotated so the neck is straight up, side = 2 x the largest pelvis-to-joint
+// distance x roi_scale. nullopt without a confident pelvis and neck.
+std::optional<PersonRoi> RoiFromJoints(const std::array<Joint2d, kNumCanonicalJoints>& joints,
+                                       double roi_scale = 1.25);
 
 // Affine map (2x3) from crop pixel coordinates (pixel centres at integers,
 // crop of side crop_px) to image pixel coordinates, for `roi`.

@@ -97,6 +97,25 @@ TEST_CASE("ROI from alignment points: centre, side, upright rotation") {
   CHECK(std::abs(down.rotation_rad) == Approx(std::numbers::pi));
 }
 
+TEST_CASE("ROI from a projected skeleton covers it, upright along pelvis -> neck") {
+  std::array<Joint2d, kNumCanonicalJoints> j{};
+  auto set = [&](CanonicalJoint c, double u, double v) {
+    j[static_cast<int>(c)] = {Eigen::Vector2d(u, v), 1.0};
+  };
+  CHECK_FALSE(RoiFromJoints(j).has_value());
+  // Lying on its side, head to the image's left.
+  set(CanonicalJoint::kPelvis, 300, 200);
+  set(CanonicalJoint::kNeck, 200, 200);
+  set(CanonicalJoint::kLAnkle, 480, 210);  // farthest joint: 180 px away
+  const auto roi = RoiFromJoints(j, 1.25);
+  REQUIRE(roi);
+  CHECK(roi->center_px.x() == 300);
+  CHECK(roi->side_px == Approx(2 * std::hypot(180, 10) * 1.25));
+  CHECK(roi->rotation_rad == Approx(-std::numbers::pi / 2));
+  const Eigen::Vector2d top = Apply(CropToImage(*roi, 256), 127.5, 0);
+  CHECK(top.x() < 200);  // the crop's top is towards the head
+}
+
 TEST_CASE("crop and letterbox maps keep pixel centres") {
   PersonRoi roi{{100, 50}, 256, 0};
   const auto m = CropToImage(roi, 256);  // 1:1, no rotation

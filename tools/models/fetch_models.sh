@@ -21,7 +21,9 @@ package="$(get package)@$(get version)"
 tarball="$(get tarball)"
 want_sha="$(get sha256)"
 stamp="$out/stamp"
-stamp_text="$package $want_sha $(cat "$here"/*.py | sha256sum | cut -c1-16)"
+converter=("$here"/tflite_reader.py "$here"/tflite_to_onnx.py "$here"/tflite_reference.py
+           "$here"/make_reference.py)
+stamp_text="$package $want_sha $(cat "${converter[@]}" | sha256sum | cut -c1-16)"
 
 if [[ -f "$stamp" && "$(cat "$stamp")" == "$stamp_text" ]]; then
   exit 0
