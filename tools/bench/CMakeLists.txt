@@ -4,7 +4,7 @@ target_link_libraries(bench_body PRIVATE stagecap_body)
 add_executable(bench_session bench_session.cc)
 target_link_libraries(bench_session PRIVATE stagecap_io)
 add_executable(bench_detection bench_detection.cc)
-target_link_libraries(bench_detection PRIVATE stagecap_detection CLI11::CLI11)
+target_link_libraries(bench_detection PRIVATE stagecap_detection CLI11::CLI11 Threads::Threads)
 # Agreement with OpenPose on the Pose2Sim demo footage (a measurement, not a test).
 add_executable(detection_agreement detection_agreement.cc)
 target_link_libraries(detection_agreement PRIVATE stagecap_detection CLI11::CLI11 opencv_imgcodecs opencv_videoio)

@@ -6,10 +6,14 @@
 // ROI tracking (landmark model only, the ROI from the previous frame) and with
 // the person detector on every frame (detector + landmark model), over the
 // first camera of a session that shows the actor (e.g. `stagecap simulate
-// --scenario stage_lights --out DIR`). Also the bare network times.
+// --scenario stage_lights --out DIR`). Then the service's layout: one detector
+// per view, all views in parallel threads (OpenCV single-threaded inside each),
+// with ROI tracking: wall time per frameset of all views.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <memory>
+#include <thread>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -39,6 +43,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "OpenCV threads")->capture_default_str();
   app.add_option("--camera", camera, "camera index")->capture_default_str();
   app.add_option("--models", models, "landmark variants")->capture_default_str();
+  bool parallel = true;
+  app.add_option("--parallel", parallel, "also time all views in parallel")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     SessionReader session(session_dir);
@@ -71,6 +77,41 @@ int main(int argc, char** argv) {
       const double track = measure(false, &found);
       const double every = measure(true, nullptr);
       fmt::print("{:<6} {:>16.1f} {:>22.1f} {:>10}/{}\n", m, track, every, found, images.size());
+    }
+    if (parallel) {
+      const int views = static_cast<int>(session.cameras().size());
+      std::vector<std::vector<cv::Mat>> frames(views);
+      for (int c = 0; c < views; ++c) {
+        for (int f = 0; f < static_cast<int>(std::min<std::size_t>(images.size(), 30)); ++f) {
+          frames[c].push_back(session.ReadFrame(c, f));
+        }
+      }
+      fmt::print(
+          "all {} views in parallel threads, one detector each, ROI tracking, OpenCV 1 "
+          "thread per detector:\n",
+          views);
+      fmt::print("{:<6} {:>20} {:>16}\n", "model", "ms per frameset", "views per s");
+      for (const auto& m : models) {
+        BlazePoseOptions o = BlazePoseOptionsFor(ParseBlazePoseModel(m));
+        o.num_threads = 1;
+        std::vector<std::unique_ptr<BlazePoseDetector>> detectors;
+        for (int c = 0; c < views; ++c) detectors.push_back(std::make_unique<BlazePoseDetector>(o));
+        auto run_view = [&](int c) {
+          ViewTracker view(*detectors[c]);
+          for (std::size_t f = 0; f < frames[c].size(); ++f) {
+            view.Detect({c, static_cast<std::int64_t>(f), frames[c][f], std::nullopt});
+          }
+        };
+        for (int c = 0; c < views; ++c) detectors[c]->Detect({c, 0, frames[c][0], std::nullopt});
+        const auto t0 = std::chrono::steady_clock::now();
+        std::vector<std::thread> threads;
+        for (int c = 0; c < views; ++c) threads.emplace_back(run_view, c);
+        for (auto& t : threads) t.join();
+        const double s =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const double n = static_cast<double>(frames[0].size());
+        fmt::print("{:<6} {:>20.1f} {:>16.1f}\n", m, 1000 * s / n, views * n / s);
+      }
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_detection: error: %s\n", e.what());
