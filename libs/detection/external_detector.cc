@@ -1,5 +1,6 @@
 #include "detection/external_detector.h"
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 
@@ -85,7 +86,15 @@ void ExternalDetector::Accept(const std::string& payload) {
     if (auto it = last_served_.find(camera); it != last_served_.end() && pose.frame <= it->second) {
       return;  // too late for its frame
     }
-    if (static_cast<int>(pending_.size()) >= options_.max_pending) pending_.erase(pending_.begin());
+    if (static_cast<int>(pending_.size()) >= options_.max_pending) {
+      // Full: give up the message furthest ahead (it can be sent again; the
+      // ones due next are needed first).
+      auto furthest = std::max_element(
+          pending_.begin(), pending_.end(),
+          [](const auto& a, const auto& b) { return a.first.second < b.first.second; });
+      if (furthest->first.second <= pose.frame) return;
+      pending_.erase(furthest);
+    }
     pending_[{camera, pose.frame}] = FromPoseFrame(pose);
   } catch (const std::invalid_argument& e) {
     ++malformed_;

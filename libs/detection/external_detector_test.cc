@@ -38,6 +38,30 @@ TEST_CASE("external detections arrive over ZeroMQ and are matched to camera and 
   CHECK_FALSE(detector.Detect({0, 4, {}, {}}).person_found);
 }
 
+TEST_CASE("a full buffer gives up the messages furthest ahead, not the ones due next") {
+  ExternalDetectorOptions options;
+  options.endpoint = "tcp://127.0.0.1:*";
+  options.timeout_ms = 300;
+  options.max_pending = 3;
+  ExternalDetector detector(options);
+  zmq::context_t context;
+  zmq::socket_t push(context, zmq::socket_type::push);
+  push.set(zmq::sockopt::linger, 0);
+  push.connect(detector.bound_endpoint());
+  // Camera 0 runs ahead (frames 1..5) before camera 1 sends frame 0.
+  for (int f = 1; f <= 5; ++f) {
+    const std::string m =
+        R"({"camera": 0, "frame": )" + std::to_string(f) + R"(, "joints": {"neck": [1, 1, 1]}})";
+    push.send(zmq::buffer(m), zmq::send_flags::none);
+  }
+  push.send(zmq::buffer(std::string(R"({"camera": 1, "frame": 0, "joints": {"neck": [2, 2, 1]}})")),
+            zmq::send_flags::none);
+  CHECK(detector.Detect({1, 0, {}, {}}).person_found);
+  CHECK(detector.Detect({0, 1, {}, {}}).person_found);
+  CHECK(detector.Detect({0, 2, {}, {}}).person_found);
+  CHECK_FALSE(detector.Detect({0, 5, {}, {}}).person_found);  // given up when full
+}
+
 TEST_CASE("external detection messages are validated field by field") {
   const std::vector<std::string> names = {"cam_01"};
   CHECK(ParseExternalDetection(R"({"camera": "cam_01", "frame": 5, "joints": {}})", names)

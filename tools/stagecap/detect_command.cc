@@ -1,8 +1,10 @@
-// stagecap detect --session DIR --out DIR [--model lite|full|heavy] [--model-dir DIR]
+// stagecap detect --session DIR --out DIR [--source blazepose|external] [--endpoint E]
+//                 [--model lite|full|heavy] [--model-dir DIR]
 //                 [--landmark-model FILE --detector-model FILE] [--frames N]
 //                 [--detector-every-frame] [--overlay-every K]
 //
-// Runs the BlazePose detector on every view of a session and writes
+// Runs the BlazePose detector (or records an external detector's messages,
+// --source external) on every view of a session and writes
 // OUT/detections/<cam>.jsonl in the session's layout ([u, v, confidence] per
 // canonical joint; docs/session_format.md). With gt/joints2d in the session it
 // prints the per-joint 2D error against the ground truth. The models are
@@ -18,6 +20,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "detection/blazepose.h"
+#include "detection/external_detector.h"
 #include "detection/file_detector.h"
 #include "detection/overlay.h"
 #include "io/session.h"
@@ -27,6 +30,9 @@ namespace stagecap::cli {
 namespace {
 
 struct DetectArgs {
+  std::string source = "blazepose";
+  std::string endpoint = "tcp://*:5557";
+  int timeout_ms = 1000;
   std::string session;
   std::string out;
   std::string model = "full";
@@ -48,17 +54,35 @@ double Median(std::vector<double> v) {
 }
 
 void Run(const DetectArgs& args) {
-  BlazePoseOptions options = BlazePoseOptionsFor(
-      ParseBlazePoseModel(args.model),
-      args.model_dir.empty() ? DefaultBlazePoseModelDir() : std::filesystem::path(args.model_dir));
-  if (!args.landmark_model.empty()) options.landmark_model_path = args.landmark_model;
-  if (!args.detector_model.empty()) options.detector_model_path = args.detector_model;
-  options.landmark_input_px = args.landmark_input_px;
-  options.detector_input_px = args.detector_input_px;
-  BlazePoseDetector detector(options);  // throws before any output is written
-
   SessionReader session(args.session);
   const auto& cameras = session.cameras();
+  // The detector is set up (models loaded and dry-run, or the socket bound)
+  // before any output is written.
+  std::unique_ptr<JointDetector> detector;
+  BlazePoseDetector* blazepose = nullptr;
+  if (args.source == "blazepose") {
+    BlazePoseOptions options =
+        BlazePoseOptionsFor(ParseBlazePoseModel(args.model),
+                            args.model_dir.empty() ? DefaultBlazePoseModelDir()
+                                                   : std::filesystem::path(args.model_dir));
+    if (!args.landmark_model.empty()) options.landmark_model_path = args.landmark_model;
+    if (!args.detector_model.empty()) options.detector_model_path = args.detector_model;
+    options.landmark_input_px = args.landmark_input_px;
+    options.detector_input_px = args.detector_input_px;
+    auto b = std::make_unique<BlazePoseDetector>(options);
+    blazepose = b.get();
+    detector = std::move(b);
+  } else if (args.source == "external") {
+    ExternalDetectorOptions options;
+    options.endpoint = args.endpoint;
+    options.timeout_ms = args.timeout_ms;
+    for (const auto& c : cameras) options.camera_names.push_back(c.name);
+    detector = std::make_unique<ExternalDetector>(options);
+  } else {
+    throw std::invalid_argument("--source: unknown source '" + args.source +
+                                "' (blazepose|external)");
+  }
+
   const std::int64_t n =
       args.frames > 0 ? std::min(args.frames, session.num_frames()) : session.num_frames();
   const std::filesystem::path out = args.out;
@@ -75,16 +99,25 @@ void Run(const DetectArgs& args) {
   bool have_gt = false;
   double seconds = 0;
   int runs = 0, detector_runs = 0, found = 0;
-  for (std::size_t c = 0; c < cameras.size(); ++c) {
-    const int cam = static_cast<int>(c);
-    PoseFileWriter writer(out / "detections" / (cameras[c].name + ".jsonl"));
-    const auto& gt = session.GroundTruth2d(cam);
-    FileDetector recorded(std::vector<std::vector<PoseFrame>>{session.Detections(cam)});
-    ViewTracker view(detector);
-    for (std::int64_t f = 0; f < n; ++f) {
+  std::vector<std::unique_ptr<PoseFileWriter>> writers;
+  std::vector<ViewTracker> views;
+  std::vector<FileDetector> recorded;
+  for (const auto& c : cameras) {
+    writers.push_back(std::make_unique<PoseFileWriter>(out / "detections" / (c.name + ".jsonl")));
+    views.emplace_back(*detector);
+    recorded.emplace_back(
+        std::vector<std::vector<PoseFrame>>{session.Detections(static_cast<int>(recorded.size()))});
+  }
+  const bool need_images = blazepose != nullptr || args.overlay_every > 0;
+  // Frame by frame, all views of a frame together (as external senders send them).
+  for (std::int64_t f = 0; f < n; ++f) {
+    for (std::size_t c = 0; c < cameras.size(); ++c) {
+      const int cam = static_cast<int>(c);
+      const auto& gt = session.GroundTruth2d(cam);
+      ViewTracker& view = views[c];
       const auto& entry = session.index(cam)[f];
       if (entry.status != FrameStatus::kOk) continue;
-      cv::Mat image = session.ReadFrame(cam, f);
+      cv::Mat image = need_images ? session.ReadFrame(cam, f) : cv::Mat();
       if (args.detector_every_frame) view.Reset();
       const auto t0 = std::chrono::steady_clock::now();
       const JointDetection d = view.Detect({cam, f, image, std::nullopt});
@@ -92,10 +125,10 @@ void Run(const DetectArgs& args) {
       ++runs;
       detector_runs += d.used_person_detector;
       found += d.person_found;
-      writer.Write(ToPoseFrame(d, f, entry.timestamp_ns));
+      writers[c]->Write(ToPoseFrame(d, f, entry.timestamp_ns));
       if (static_cast<std::size_t>(f) < gt.size() && gt[f].frame == f) {
         have_gt = true;
-        const JointDetection r = recorded.Detect({0, f, {}, {}});
+        const JointDetection r = recorded[c].Detect({0, f, {}, {}});
         have_recorded = have_recorded || r.person_found;
         for (int j = 0; j < kNumCanonicalJoints; ++j) {
           auto it = gt[f].joints.find(std::string(kCanonicalJointNames[j]));
@@ -115,7 +148,9 @@ void Run(const DetectArgs& args) {
         if (static_cast<std::size_t>(f) < gt.size() && gt[f].frame == f) {
           DrawJoints(overlay, FromPoseFrame(gt[f]).joints, cv::Scalar(0, 200, 0), 3);
         }
-        if (detector.last_roi()) DrawRoi(overlay, *detector.last_roi(), cv::Scalar(255, 160, 0));
+        if (blazepose && blazepose->last_roi()) {
+          DrawRoi(overlay, *blazepose->last_roi(), cv::Scalar(255, 160, 0));
+        }
         if (d.person_found) DrawJoints(overlay, d.joints, cv::Scalar(0, 0, 255));
         cv::imwrite((out / "overlays" / fmt::format("{}_{:05d}.png", cameras[c].name, f)).string(),
                     overlay);
@@ -123,9 +158,9 @@ void Run(const DetectArgs& args) {
     }
   }
   fmt::print(
-      "detect: {} views x {} frames -> {}/detections; person found in {}/{} ({} person "
+      "detect ({}): {} views x {} frames -> {}/detections; person found in {}/{} ({} person "
       "detector runs); {:.1f} ms per view\n",
-      cameras.size(), n, out.string(), found, runs, detector_runs,
+      detector->Name(), cameras.size(), n, out.string(), found, runs, detector_runs,
       runs ? 1000 * seconds / runs : 0.0);
   if (!have_gt) return;
   fmt::print("2D error vs gt/joints2d (px) over visible joints{}:\n",
@@ -162,9 +197,20 @@ void Run(const DetectArgs& args) {
 void RegisterDetectCommand(CLI::App& app) {
   auto args = std::make_shared<DetectArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "detect", "Detect 2D joints in every view of a session with BlazePose (ONNX, OpenCV DNN)");
+      "detect",
+      "Detect 2D joints in every view of a session with BlazePose (ONNX, OpenCV DNN), or record "
+      "an external detector's joints sent over ZeroMQ");
   cmd->add_option("--session", args->session, "session directory to read")->required();
   cmd->add_option("--out", args->out, "output directory (gets detections/<cam>.jsonl)")->required();
+  cmd->add_option("--source", args->source,
+                  "blazepose (in-process) | external (JSON messages over ZeroMQ PUSH -> our "
+                  "PULL socket; libs/detection/external_detector.h)")
+      ->capture_default_str();
+  cmd->add_option("--endpoint", args->endpoint, "--source external: ZeroMQ endpoint to bind")
+      ->capture_default_str();
+  cmd->add_option("--timeout-ms", args->timeout_ms,
+                  "--source external: wait per view and frame before giving up on it")
+      ->capture_default_str();
   cmd->add_option("--model", args->model, "BlazePose landmark variant: lite|full|heavy")
       ->capture_default_str();
   cmd->add_option("--model-dir", args->model_dir,
