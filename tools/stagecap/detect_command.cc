@@ -54,10 +54,10 @@ double Median(std::vector<double> v) {
 }
 
 void Run(const DetectArgs& args) {
-  SessionReader session(args.session);
-  const auto& cameras = session.cameras();
   // The detector is set up (models loaded and dry-run, or the socket bound)
-  // before any output is written.
+  // before any output is written; BlazePose even before the session is read,
+  // so a bad model is reported first.
+  std::unique_ptr<SessionReader> reader;
   std::unique_ptr<JointDetector> detector;
   BlazePoseDetector* blazepose = nullptr;
   if (args.source == "blazepose") {
@@ -72,16 +72,20 @@ void Run(const DetectArgs& args) {
     auto b = std::make_unique<BlazePoseDetector>(options);
     blazepose = b.get();
     detector = std::move(b);
+    reader = std::make_unique<SessionReader>(args.session);
   } else if (args.source == "external") {
+    reader = std::make_unique<SessionReader>(args.session);
     ExternalDetectorOptions options;
     options.endpoint = args.endpoint;
     options.timeout_ms = args.timeout_ms;
-    for (const auto& c : cameras) options.camera_names.push_back(c.name);
+    for (const auto& c : reader->cameras()) options.camera_names.push_back(c.name);
     detector = std::make_unique<ExternalDetector>(options);
   } else {
     throw std::invalid_argument("--source: unknown source '" + args.source +
                                 "' (blazepose|external)");
   }
+  SessionReader& session = *reader;
+  const auto& cameras = session.cameras();
 
   const std::int64_t n =
       args.frames > 0 ? std::min(args.frames, session.num_frames()) : session.num_frames();
