@@ -31,6 +31,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)
+find_package(Ceres REQUIRED)  # libceres-dev: L-BFGS of the tracker, bundle adjustment
 find_package(cppzmq REQUIRED)  # cppzmq-dev: header-only C++ binding of libzmq
 
 include(cmake/stagecap_helpers.cmake)

@@ -21,6 +21,7 @@ void RegisterSimulateCommand(CLI::App& app);
 void RegisterSegmentCommands(CLI::App& app);
 void RegisterImportCommand(CLI::App& app);
 void RegisterFitSkeletonCommand(CLI::App& app);
+void RegisterTrackCommands(CLI::App& app);
 void RegisterDetectCommand(CLI::App& app);
 
 // Sets the process exit code for a command that completed but failed a check.

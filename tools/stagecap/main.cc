@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterSegmentCommands(app);
   stagecap::cli::RegisterImportCommand(app);
   stagecap::cli::RegisterFitSkeletonCommand(app);
+  stagecap::cli::RegisterTrackCommands(app);
   stagecap::cli::RegisterDetectCommand(app);
 
   try {

@@ -1,0 +1,333 @@
+#include "tracking/tracker.h"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+#include <tbb/parallel_for.h>
+
+#include "core/logging.h"
+#include "core/options.h"
+
+namespace stagecap {
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// F(theta) of tracker.h for Ceres' L-BFGS.
+class TrackingObjective : public ceres::FirstOrderFunction {
+ public:
+  TrackingObjective(const Actor& actor, const std::vector<Camera>& cameras, const TrackerOptions& o,
+                    const Eigen::VectorXd& predicted,
+                    const std::vector<std::vector<ImageGaussian>>& image_sog,
+                    SogSimilarity similarity, const std::vector<ViewDetections>& detections,
+                    const std::vector<double>& w_s, const std::vector<double>& w_d)
+      : actor_(actor),
+        cameras_(cameras),
+        o_(o),
+        predicted_(predicted),
+        image_sog_(image_sog),
+        similarity_(similarity),
+        detections_(detections),
+        w_s_(w_s),
+        w_d_(w_d) {}
+
+  int NumParameters() const override { return actor_.skeleton.num_dofs(); }
+
+  bool Evaluate(const double* parameters, double* cost, double* gradient) const override {
+    const Skeleton& sk = actor_.skeleton;
+    const int D = sk.num_dofs();
+    const Eigen::Map<const Eigen::VectorXd> q(parameters, D);
+    const SkeletonState state = sk.ForwardKinematics(q);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(D), gv(D);
+    double f = 0;
+    for (size_t v = 0; v < cameras_.size(); ++v) {
+      if (v < image_sog_.size() && w_s_[v] > 0 && !image_sog_[v].empty()) {
+        const double e = SogOverlapEnergy(actor_.sog, sk, state, cameras_[v], image_sog_[v],
+                                          similarity_, o_.sog, gradient ? &gv : nullptr);
+        f -= w_s_[v] * e;
+        if (gradient) g -= w_s_[v] * gv;
+      }
+      if (v < detections_.size() && w_d_[v] > 0 && !detections_[v].empty()) {
+        const double e = DetectionEnergy(sk, state, cameras_[v], detections_[v],
+                                         o_.detection_tau_px, gradient ? &gv : nullptr);
+        f += w_d_[v] * e;
+        if (gradient) g += w_d_[v] * gv;
+      }
+    }
+    for (int d = 0; d < D; ++d) {
+      const Dof& dof = sk.dofs()[d];
+      const double over = q(d) > dof.max ? q(d) - dof.max : (q(d) < dof.min ? q(d) - dof.min : 0);
+      f += o_.limit_weight * over * over;
+      g(d) += 2 * o_.limit_weight * over;
+      const double dp = q(d) - predicted_(d);
+      f += o_.smooth_weight * dp * dp;
+      g(d) += 2 * o_.smooth_weight * dp;
+    }
+    *cost = f;
+    if (gradient) Eigen::Map<Eigen::VectorXd>(gradient, D) = g;
+    return std::isfinite(f);
+  }
+
+ private:
+  const Actor& actor_;
+  const std::vector<Camera>& cameras_;
+  const TrackerOptions& o_;
+  const Eigen::VectorXd& predicted_;
+  const std::vector<std::vector<ImageGaussian>>& image_sog_;
+  SogSimilarity similarity_;
+  const std::vector<ViewDetections>& detections_;
+  const std::vector<double>& w_s_;
+  const std::vector<double>& w_d_;
+};
+
+// Bounding box of the projected model Gaussians (their 2-sigma discs) plus a margin.
+cv::Rect ProjectedBox(const Actor& actor, const Eigen::VectorXd& q, const Camera& cam, int margin) {
+  std::vector<Gaussian2d> g2;
+  ProjectSog(actor.sog, actor.skeleton.ForwardKinematics(q), cam, &g2);
+  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+  for (const Gaussian2d& g : g2) {
+    x0 = std::min(x0, g.mean_px.x() - 2 * g.sigma_px);
+    y0 = std::min(y0, g.mean_px.y() - 2 * g.sigma_px);
+    x1 = std::max(x1, g.mean_px.x() + 2 * g.sigma_px);
+    y1 = std::max(y1, g.mean_px.y() + 2 * g.sigma_px);
+  }
+  if (g2.empty()) return {};
+  cv::Rect r(static_cast<int>(x0) - margin, static_cast<int>(y0) - margin,
+             static_cast<int>(x1 - x0) + 2 * margin, static_cast<int>(y1 - y0) + 2 * margin);
+  return r & cv::Rect(0, 0, cam.width, cam.height);
+}
+
+}  // namespace
+
+TrackingMethod ParseTrackingMethod(const std::string& name) {
+  if (name == "bt") return TrackingMethod::kBt;
+  if (name == "bt_det") return TrackingMethod::kBtDet;
+  if (name == "full") return TrackingMethod::kFull;
+  throw std::invalid_argument("unknown tracking method '" + name + "' (bt, bt_det, full)");
+}
+
+const char* TrackingMethodName(TrackingMethod m) {
+  switch (m) {
+    case TrackingMethod::kBt:
+      return "bt";
+    case TrackingMethod::kBtDet:
+      return "bt_det";
+    case TrackingMethod::kFull:
+      return "full";
+  }
+  return "?";
+}
+
+bool AdaptiveWeightOptions::Check() const {
+  STAGECAP_CHECK_OPTION_GT(drop_rate, 0.0);
+  STAGECAP_CHECK_OPTION_LE(drop_rate, 1.0);
+  STAGECAP_CHECK_OPTION_GT(recover_rate, 0.0);
+  STAGECAP_CHECK_OPTION_LE(recover_rate, 1.0);
+  STAGECAP_CHECK_OPTION_GT(area_change_scale, 0.0);
+  STAGECAP_CHECK_OPTION_GT(iou_drop_scale, 0.0);
+  STAGECAP_CHECK_OPTION_GT(usual_rate, 0.0);
+  STAGECAP_CHECK_OPTION_GE(detection_boost, 0.0);
+  STAGECAP_CHECK_OPTION_GE(min_weight, 0.0);
+  return true;
+}
+
+bool TrackerOptions::Check() const {
+  STAGECAP_CHECK_OPTION_GE(rounds, 1);
+  STAGECAP_CHECK_OPTION_GE(iterations, 1);
+  STAGECAP_CHECK_OPTION_GE(sog_weight, 0.0);
+  STAGECAP_CHECK_OPTION_GE(detection_weight, 0.0);
+  STAGECAP_CHECK_OPTION_GT(detection_tau_px, 0.0);
+  STAGECAP_CHECK_OPTION_GE(smooth_weight, 0.0);
+  STAGECAP_CHECK_OPTION_GE(limit_weight, 0.0);
+  STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
+  STAGECAP_CHECK_OPTION(image_sog.Check());
+  STAGECAP_CHECK_OPTION(sog.Check());
+  STAGECAP_CHECK_OPTION(segmenter.Check());
+  STAGECAP_CHECK_OPTION(prior.Check());
+  STAGECAP_CHECK_OPTION_GT(refined_prior_sigma_deg, 0.0);
+  STAGECAP_CHECK_OPTION(adaptive.Check());
+  STAGECAP_CHECK_OPTION(triangulation.Check());
+  return true;
+}
+
+PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
+                         const TrackerOptions& options)
+    : actor_(actor),
+      cameras_(cameras),
+      options_(options),
+      num_labels_(actor.MaxLabel() + 1),
+      w_s_(cameras.size(), 1.0),
+      usual_iou_(cameras.size(), -1.0),
+      previous_area_(cameras.size()) {
+  ThrowIfInvalid(options_, "TrackerOptions");
+  for (size_t v = 0; v < cameras.size(); ++v)
+    segmenters_.push_back(std::make_unique<MaterialSegmenter>(num_labels_, options_.segmenter));
+}
+
+PoseTracker::~PoseTracker() = default;
+
+void PoseTracker::Initialize(const Eigen::VectorXd& dofs) {
+  if (dofs.size() != actor_.skeleton.num_dofs())
+    throw std::invalid_argument("PoseTracker::Initialize: wrong number of DOFs");
+  history_ = {dofs};
+}
+
+Eigen::VectorXd PoseTracker::Fit(const Eigen::VectorXd& start, const Eigen::VectorXd& predicted,
+                                 const std::vector<std::vector<ImageGaussian>>& image_sog,
+                                 SogSimilarity similarity,
+                                 const std::vector<ViewDetections>& detections,
+                                 const std::vector<double>& w_s, const std::vector<double>& w_d,
+                                 double* final_cost) const {
+  ceres::GradientProblem problem(new TrackingObjective(
+      actor_, cameras_, options_, predicted, image_sog, similarity, detections, w_s, w_d));
+  ceres::GradientProblemSolver::Options so;
+  so.line_search_direction_type = ceres::LBFGS;
+  so.max_num_iterations = options_.iterations;
+  so.function_tolerance = 1e-10;
+  so.gradient_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-10;
+  so.logging_type = ceres::SILENT;
+  ceres::GradientProblemSolver::Summary summary;
+  Eigen::VectorXd x = start;
+  ceres::Solve(so, problem, x.data(), &summary);
+  if (final_cost) *final_cost = summary.final_cost;
+  return actor_.skeleton.ClampToLimits(x);
+}
+
+TrackerResult PoseTracker::Track(const TrackerInput& in) {
+  const TrackerOptions& o = options_;
+  const int V = static_cast<int>(cameras_.size());
+  TrackerResult result;
+  ++frame_;
+  if (!initialised()) {
+    if (static_cast<int>(in.detections.size()) != V)
+      throw std::runtime_error("tracker: no track and no detections to start from");
+    const auto tri = TriangulateFrame(cameras_, in.detections, o.triangulation);
+    CanonicalTargets targets;
+    int n = 0;
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      if (!tri[k]) continue;
+      targets[k].p_world = tri[k]->p_world;
+      targets[k].weight = 1;
+      ++n;
+    }
+    if (n < 8) {
+      throw std::runtime_error(
+          fmt::format("tracker: only {} joints triangulated, cannot start the track", n));
+    }
+    const SkeletonFitResult fit = FitSkeletonFromScratch(actor_.skeleton, targets);
+    GetLogger("tracking")
+        ->info("track started from {} triangulated joints (fit RMS {:.1f} mm)", n,
+               1000 * fit.rms_m);
+    history_ = {fit.dofs};
+    result.initialised_now = true;
+  }
+  const Eigen::VectorXd& p1 = history_.back();
+  const Eigen::VectorXd& p2 = history_.size() >= 2 ? history_[history_.size() - 2] : p1;
+  const Eigen::VectorXd predicted = history_.size() >= 2 ? PredictPose(p1, p2) : p1;
+  const Eigen::VectorXd velocity = p1 - p2;
+  Eigen::VectorXd current = actor_.skeleton.ClampToLimits(predicted);
+  const bool full = o.method == TrackingMethod::kFull;
+  const bool use_det = o.method != TrackingMethod::kBt;
+  std::vector<ViewDetections> detections = in.detections;
+  detections.resize(V);
+  std::vector<double> w_s(V, 0.0), w_d(V, 0.0);
+  std::vector<std::vector<ImageGaussian>> image_sog(V);
+  result.quality.resize(V);
+  result.reliability.assign(V, 1.0);
+  result.labels.resize(V);
+  const int rounds = full ? o.rounds : 1;
+  for (int round = 0; round < rounds; ++round) {
+    auto t0 = std::chrono::steady_clock::now();
+    std::vector<double> seg_ms(V, 0), sog_ms(V, 0);
+    tbb::parallel_for(0, V, [&](int v) {
+      image_sog[v].clear();
+      if (v >= static_cast<int>(in.images.size()) || in.images[v].empty()) return;
+      const Camera& cam = cameras_[v];
+      auto t1 = std::chrono::steady_clock::now();
+      if (full) {
+        PosePriorOptions po = o.prior;
+        if (round > 0) {
+          po.rotation_sigma_deg = o.refined_prior_sigma_deg;
+          po.motion_gain = 0;
+        }
+        const auto prior =
+            ComputePosePrior(actor_, current, round == 0 ? velocity : Eigen::VectorXd(), cam,
+                             num_labels_, po, frame_ * 7 + round);
+        const SegmentationResult seg = segmenters_[v]->Segment(in.images[v], prior);
+        if (round == 0) result.quality[v] = seg.quality;
+        result.labels[v] = seg.labels;
+        seg_ms[v] = MsSince(t1);
+        t1 = std::chrono::steady_clock::now();
+        image_sog[v] = BuildLabelSog(
+            seg.labels, ProjectedBox(actor_, current, cam, o.roi_margin_px), o.image_sog);
+      } else {
+        image_sog[v] = BuildColorSog(
+            in.images[v], ProjectedBox(actor_, current, cam, o.roi_margin_px), o.image_sog);
+      }
+      sog_ms[v] = MsSince(t1);
+    });
+    for (int v = 0; v < V; ++v) {
+      result.ms_segmentation += seg_ms[v];
+      result.ms_image_sog += sog_ms[v];
+    }
+    (void)t0;
+    // Weights: the adaptive scheme on round 1's quality signals.
+    if (round == 0) {
+      for (int v = 0; v < V; ++v) {
+        const bool has_image = v < static_cast<int>(in.images.size()) && !in.images[v].empty();
+        double r = has_image ? 1.0 : 0.0;
+        if (full && has_image && o.adaptive.enabled) {
+          // Reliability: the share of the foreground whose label changed
+          // since the previous frame, and the drop of the agreement with the
+          // prior below this view's usual level (a running mean).
+          const SegmentationQuality& q = result.quality[v];
+          double changed = 0, previous = 0;
+          if (previous_area_[v].size() == q.area.size()) {
+            for (size_t l = 1; l < q.area.size(); ++l) {
+              changed += std::abs(q.area[l] - previous_area_[v][l]);
+              previous += previous_area_[v][l];
+            }
+          }
+          previous_area_[v] = q.area;
+          const double change = previous > 0 ? changed / previous : 0.0;
+          if (usual_iou_[v] < 0) usual_iou_[v] = q.prior_iou;
+          const double drop = std::max(0.0, usual_iou_[v] - q.prior_iou);
+          usual_iou_[v] += o.adaptive.usual_rate * (q.prior_iou - usual_iou_[v]);
+          r = std::clamp(
+              1.0 - drop / o.adaptive.iou_drop_scale - change / o.adaptive.area_change_scale, 0.0,
+              1.0);
+          result.reliability[v] = r;
+          const double rate = r < w_s_[v] ? o.adaptive.drop_rate : o.adaptive.recover_rate;
+          w_s_[v] = std::max(o.adaptive.min_weight, w_s_[v] + rate * (r - w_s_[v]));
+        } else {
+          w_s_[v] = r;
+        }
+        w_s[v] = o.sog_weight * w_s_[v];
+        w_d[v] =
+            use_det ? o.detection_weight * (full && o.adaptive.enabled
+                                                ? 1.0 + o.adaptive.detection_boost * (1.0 - w_s_[v])
+                                                : 1.0)
+                    : 0.0;
+      }
+    }
+    const auto t2 = std::chrono::steady_clock::now();
+    current =
+        Fit(current, predicted, image_sog, full ? SogSimilarity::kLabel : SogSimilarity::kColor,
+            detections, w_s, w_d, &result.final_cost);
+    result.ms_optimisation += MsSince(t2);
+  }
+  result.w_s = w_s;
+  result.w_d = w_d;
+  result.dofs = current;
+  history_.push_back(current);
+  if (history_.size() > 2) history_.erase(history_.begin());
+  return result;
+}
+
+}  // namespace stagecap

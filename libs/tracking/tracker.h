@@ -1,0 +1,136 @@
+#pragma once
+// The pose tracker (SPEC.md "Pose tracking"): per frame,
+//   predict (constant velocity) -> segment every view with the pose prior of
+//   the current estimate -> image SoG per view -> fit the skeleton ->
+//   re-segment with the refined pose -> fit again (K rounds),
+// fusing per view the SoG overlap of the material labels (weight w_s) and the
+// 2D joint detections (weight w_d), with joint-limit and temporal
+// (acceleration) penalties:
+//
+//   F(theta) = sum_v [ -w_s,v E_sog,v(theta) + w_d,v E_det,v(theta) ]
+//              + limit_weight sum_d excess_d(theta)^2
+//              + smooth_weight sum_d (theta_d - predicted_d)^2
+//
+// minimised by L-BFGS (Ceres GradientProblemSolver, Wolfe line search) from
+// the current estimate with a fixed iteration budget: the SoG term is not a
+// sum of squares (min clamp), so Gauss-Newton does not apply to it; all
+// gradients are analytic (energy.h). The result is clamped to the limits.
+//
+// Methods: kBt (colour image SoG only, Stoll's tracker), kBtDet (+ detections),
+// kFull (material labels + detections + adaptive weights, K rounds).
+//
+// Adaptive weights: per view a reliability r in [0, 1] from the
+// segmentation's quality signals (agreement with the prior, label-area
+// change); w_s follows r (falls fast, recovers slowly) and w_d rises as w_s
+// falls: w_d = 1 + detection_boost (1 - w_s).
+//
+// Not thread-safe; views are segmented in parallel (oneTBB) inside Track.
+
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "body/actor.h"
+#include "core/camera.h"
+#include "segmentation/pose_prior.h"
+#include "segmentation/segmenter.h"
+#include "tracking/energy.h"
+#include "tracking/image_sog.h"
+#include "tracking/skeleton_fit.h"
+#include "tracking/triangulate.h"
+
+namespace stagecap {
+
+enum class TrackingMethod { kBt, kBtDet, kFull };
+TrackingMethod ParseTrackingMethod(const std::string& name);  // bt | bt_det | full; throws
+const char* TrackingMethodName(TrackingMethod m);
+
+struct AdaptiveWeightOptions {
+  bool enabled = true;
+  double drop_rate = 0.6;      // w_s <- w_s + rate (r - w_s) when r < w_s
+  double recover_rate = 0.15;  // ... when r > w_s
+  // r = 1 - (usual prior IoU - prior IoU)+ / iou_drop_scale
+  //       - (changed label area / foreground area) / area_change_scale
+  double iou_drop_scale = 0.15;
+  double area_change_scale = 0.3;
+  double usual_rate = 0.05;  // running mean of the view's prior IoU
+  double detection_boost = 2.0;
+  double min_weight = 0.05;
+  bool Check() const;
+};
+
+struct TrackerOptions {
+  TrackingMethod method = TrackingMethod::kFull;
+  int rounds = 2;           // K (full); bt / bt_det fit once
+  int iterations = 25;      // L-BFGS iterations per fit
+  double sog_weight = 1.0;  // global w_s
+  double detection_weight = 1.0;
+  double detection_tau_px = 8.0;
+  double smooth_weight = 0.05;
+  double limit_weight = 100.0;
+  int roi_margin_px = 40;  // image SoG region around the predicted projection
+  ImageSogOptions image_sog;
+  SogEnergyOptions sog;
+  SegmenterOptions segmenter;
+  PosePriorOptions prior;                // round 1 (around the prediction)
+  double refined_prior_sigma_deg = 2.0;  // rounds 2.. (around the refined pose)
+  AdaptiveWeightOptions adaptive;
+  RobustTriangulationOptions triangulation;
+  bool Check() const;
+};
+
+struct TrackerInput {
+  std::vector<cv::Mat> images;             // per view, CV_8UC3 BGR; empty = view missing
+  std::vector<ViewDetections> detections;  // per view (may be empty vector)
+};
+
+struct TrackerResult {
+  Eigen::VectorXd dofs;
+  bool initialised_now = false;              // this frame started the track
+  std::vector<double> w_s, w_d;              // per view
+  std::vector<SegmentationQuality> quality;  // per view, round 1 (full)
+  std::vector<double> reliability;           // per view, r of the adaptive weights
+  std::vector<cv::Mat> labels;               // per view, last round (full)
+  double ms_segmentation = 0, ms_image_sog = 0, ms_optimisation = 0;
+  double final_cost = 0;
+};
+
+class PoseTracker {
+ public:
+  // `actor` and `cameras` must outlive the tracker.
+  PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
+              const TrackerOptions& options = {});
+  ~PoseTracker();
+
+  // Starts (or restarts) the track at a known pose.
+  void Initialize(const Eigen::VectorXd& dofs);
+  bool initialised() const { return !history_.empty(); }
+
+  // One frame. Without a track it initialises from the detections (robust
+  // triangulation, then a skeleton fit); throws std::runtime_error when that
+  // is impossible (too few joints triangulated).
+  TrackerResult Track(const TrackerInput& input);
+
+ private:
+  Eigen::VectorXd Fit(const Eigen::VectorXd& start, const Eigen::VectorXd& predicted,
+                      const std::vector<std::vector<ImageGaussian>>& image_sog,
+                      SogSimilarity similarity, const std::vector<ViewDetections>& detections,
+                      const std::vector<double>& w_s, const std::vector<double>& w_d,
+                      double* final_cost) const;
+
+  const Actor& actor_;
+  const std::vector<Camera>& cameras_;
+  TrackerOptions options_;
+  int num_labels_;
+  std::vector<std::unique_ptr<MaterialSegmenter>> segmenters_;
+  std::vector<double> w_s_;
+  std::vector<double> usual_iou_;
+  std::vector<std::vector<double>> previous_area_;
+  std::vector<Eigen::VectorXd> history_;  // last poses, newest last (at most 2)
+  std::uint64_t frame_ = 0;
+};
+
+}  // namespace stagecap

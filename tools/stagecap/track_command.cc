@@ -1,0 +1,345 @@
+// stagecap track --session DIR --method bt|bt_det|full|triangulate --out poses.jsonl
+//                [--init auto|gt] [--frames N] [--weights FILE.csv]
+// stagecap eval --session DIR --poses FILE [--json FILE] [--plot pck.png]
+// stagecap eval --session DIR --compare A.jsonl B.jsonl ... [--plot pck.png]
+#include <chrono>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "body/actor.h"
+#include "io/pose_jsonl.h"
+#include "io/session.h"
+#include "tools/stagecap/commands.h"
+#include "tracking/tracker.h"
+#include "tracking/triangulate.h"
+
+namespace stagecap::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+ViewDetections ToViewDetections(const PoseFrame& p) {
+  ViewDetections d;
+  for (const auto& [name, v] : p.joints) {
+    const auto j = CanonicalJointFromName(name);
+    if (!j) continue;
+    d.uv[static_cast<int>(*j)] = v.head<2>();
+    d.confidence[static_cast<int>(*j)] = std::clamp(v.z(), 0.0, 1.0);
+  }
+  return d;
+}
+
+// Per camera, the detection of each frame (empty where the file has none).
+std::vector<std::vector<ViewDetections>> SessionDetections(SessionReader& session) {
+  const int nc = static_cast<int>(session.cameras().size());
+  std::vector<std::vector<ViewDetections>> out(nc,
+                                               std::vector<ViewDetections>(session.num_frames()));
+  if (!session.info().has_detections) return out;
+  for (int c = 0; c < nc; ++c) {
+    for (const PoseFrame& p : session.Detections(c)) {
+      if (p.frame >= 0 && p.frame < session.num_frames()) out[c][p.frame] = ToViewDetections(p);
+    }
+  }
+  return out;
+}
+
+std::vector<Eigen::VectorXd> ReadGtDofs(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path.string() + ": missing (needed by --init gt)");
+  std::vector<Eigen::VectorXd> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    const auto v = nlohmann::json::parse(line).at("dofs").get<std::vector<double>>();
+    out.push_back(Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()));
+  }
+  return out;
+}
+
+struct TrackArgs {
+  std::string session, method = "full", out, init = "auto", weights;
+  std::int64_t frames = -1;
+  int rounds = 2;
+  int iterations = 25;
+};
+
+void RunTrack(const TrackArgs& a) {
+  SessionReader session(a.session);
+  const fs::path dir(a.session);
+  const int nc = static_cast<int>(session.cameras().size());
+  const std::int64_t frames =
+      a.frames < 0 ? session.num_frames() : std::min(a.frames, session.num_frames());
+  const auto detections = SessionDetections(session);
+  PoseFileWriter writer(a.out);
+  const double fps = session.info().fps;
+  const auto t_start = std::chrono::steady_clock::now();
+  if (a.method == "triangulate") {
+    if (!session.info().has_detections)
+      throw std::runtime_error(a.session + ": no detections/ to triangulate");
+    std::array<JointFilter, kNumCanonicalJoints> filters;
+    for (std::int64_t f = 0; f < frames; ++f) {
+      std::vector<ViewDetections> views(nc);
+      for (int c = 0; c < nc; ++c) views[c] = detections[c][f];
+      const auto tri = TriangulateFrame(session.cameras(), views);
+      PoseFrame p;
+      p.frame = f;
+      p.timestamp_ns = FrameTimestampNs(f, fps);
+      for (int k = 0; k < kNumCanonicalJoints; ++k) {
+        if (!tri[k]) {
+          filters[k].Reset();
+          continue;
+        }
+        p.joints[std::string(JointName(static_cast<CanonicalJoint>(k)))] =
+            filters[k].Filter(tri[k]->p_world, 1.0 / fps);
+      }
+      writer.Write(p);
+    }
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    fmt::print("triangulate: {} frames in {:.1f} s ({:.1f} fps) -> {}\n", frames, s, frames / s,
+               a.out);
+    return;
+  }
+  const Actor actor = LoadActor(dir / "actor/actor.yaml");
+  TrackerOptions o;
+  o.method = ParseTrackingMethod(a.method);
+  o.rounds = a.rounds;
+  o.iterations = a.iterations;
+  if (!session.info().has_detections && o.method != TrackingMethod::kBt && a.init == "auto")
+    throw std::runtime_error(a.session + ": no detections/ (use --method bt --init gt)");
+  PoseTracker tracker(actor, session.cameras(), o);
+  if (a.init == "gt") {
+    tracker.Initialize(ReadGtDofs(dir / "gt/dofs.jsonl").at(0));
+  } else if (a.init != "auto") {
+    throw std::runtime_error("--init: expected auto or gt, got '" + a.init + "'");
+  }
+  std::ofstream weights;
+  if (!a.weights.empty()) {
+    weights.open(a.weights, std::ios::trunc);
+    weights << "frame,camera,w_s,w_d,reliability,prior_iou\n";
+  }
+  double seg = 0, sog = 0, opt = 0;
+  for (std::int64_t f = 0; f < frames; ++f) {
+    TrackerInput in;
+    for (int c = 0; c < nc; ++c) {
+      in.images.push_back(session.ReadFrame(c, f));
+      in.detections.push_back(detections[c][f]);
+    }
+    const TrackerResult r = tracker.Track(in);
+    seg += r.ms_segmentation;
+    sog += r.ms_image_sog;
+    opt += r.ms_optimisation;
+    const SkeletonState st = actor.skeleton.ForwardKinematics(r.dofs);
+    PoseFrame p;
+    p.frame = f;
+    p.timestamp_ns = FrameTimestampNs(f, fps);
+    const auto joints = actor.skeleton.CanonicalPositions(st);
+    for (int k = 0; k < kNumCanonicalJoints; ++k)
+      p.joints[std::string(JointName(static_cast<CanonicalJoint>(k)))] = joints[k];
+    writer.Write(p);
+    if (weights.is_open()) {
+      for (int c = 0; c < nc; ++c) {
+        weights << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f}\n", f, session.cameras()[c].name,
+                               r.w_s[c], r.w_d[c], r.reliability[c], r.quality[c].prior_iou);
+      }
+    }
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    fmt::print(stderr, "\r{}: frame {}/{} ({:.1f} fps)", a.method, f + 1, frames, (f + 1) / s);
+  }
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  fmt::print(stderr, "\n");
+  fmt::print(
+      "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: segmentation {:.1f} ms (summed over "
+      "views), image SoG {:.1f} ms, optimisation {:.1f} ms -> {}\n",
+      a.method, frames, s, frames / s, seg / frames, sog / frames, opt / frames, a.out);
+}
+
+// ---- eval ----
+
+struct JointStats {
+  double mean_cm = 0, std_cm = 0, auc = 0;
+  int missing = 0, count = 0;
+  std::vector<double> pck;  // fraction within t cm, t = 0..100
+};
+
+JointStats Stats(const std::vector<double>& errors_cm, int missing) {
+  JointStats s;
+  s.count = static_cast<int>(errors_cm.size());
+  s.missing = missing;
+  if (errors_cm.empty()) return s;
+  double sum = 0, sum2 = 0;
+  for (double e : errors_cm) {
+    sum += e;
+    sum2 += e * e;
+  }
+  s.mean_cm = sum / s.count;
+  s.std_cm = std::sqrt(std::max(0.0, sum2 / s.count - s.mean_cm * s.mean_cm));
+  s.pck.assign(101, 0);
+  for (int t = 0; t <= 100; ++t) {
+    int n = 0;
+    for (double e : errors_cm) n += e <= t;
+    s.pck[t] = static_cast<double>(n) / s.count;
+  }
+  double auc = 0;
+  for (int t = 0; t < 100; ++t) auc += 0.5 * (s.pck[t] + s.pck[t + 1]) / 100;
+  s.auc = auc;
+  return s;
+}
+
+// Short name -> stats; the five evaluation joints and ALL.
+std::vector<std::pair<std::string, JointStats>> Evaluate(const std::vector<PoseFrame>& gt,
+                                                         const std::vector<PoseFrame>& poses) {
+  std::map<std::int64_t, const PoseFrame*> by_frame;
+  for (const PoseFrame& p : poses) by_frame[p.frame] = &p;
+  auto errors_of = [&](std::vector<std::string> names, int* missing) {
+    std::vector<double> e;
+    *missing = 0;
+    for (const PoseFrame& g : gt) {
+      const auto it = by_frame.find(g.frame);
+      for (const std::string& n : names) {
+        const auto gj = g.joints.find(n);
+        if (gj == g.joints.end()) continue;
+        const PoseFrame* p = it == by_frame.end() ? nullptr : it->second;
+        const auto pj = p ? p->joints.find(n) : g.joints.end();
+        if (!p || pj == p->joints.end()) {
+          e.push_back(100.0);
+          ++*missing;
+        } else {
+          e.push_back(100.0 * (pj->second - gj->second).norm());
+        }
+      }
+    }
+    return e;
+  };
+  std::vector<std::pair<std::string, JointStats>> out;
+  for (const EvalJoint& j : kEvalJoints) {
+    int missing = 0;
+    const auto e = errors_of({std::string(JointName(j.joint))}, &missing);
+    out.emplace_back(std::string(j.short_name), Stats(e, missing));
+  }
+  std::vector<std::string> all;
+  for (auto n : kCanonicalJointNames) all.emplace_back(n);
+  int missing = 0;
+  const auto e = errors_of(all, &missing);
+  out.emplace_back("ALL", Stats(e, missing));
+  return out;
+}
+
+void PlotPck(const std::vector<
+                 std::pair<std::string, std::vector<std::pair<std::string, JointStats>>>>& methods,
+             const std::string& path) {
+  const int W = 900, H = 520, x0 = 60, y0 = 30, pw = 560, ph = 420;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::rectangle(img, {x0, y0}, {x0 + pw, y0 + ph}, {0, 0, 0});
+  for (int t = 0; t <= 100; t += 20) {
+    const int x = x0 + t * pw / 100;
+    cv::line(img, {x, y0 + ph}, {x, y0 + ph + 5}, {0, 0, 0});
+    cv::putText(img, std::to_string(t), {x - 10, y0 + ph + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                {0, 0, 0});
+  }
+  cv::putText(img, "threshold (cm)", {x0 + pw / 2 - 50, y0 + ph + 40}, cv::FONT_HERSHEY_SIMPLEX,
+              0.5, {0, 0, 0});
+  cv::putText(img, "PCK (ALL joints)", {x0, y0 - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0});
+  const cv::Scalar colors[] = {{200, 60, 30},  {30, 140, 30}, {30, 30, 200},
+                               {160, 30, 160}, {0, 140, 200}, {90, 90, 90}};
+  for (size_t m = 0; m < methods.size(); ++m) {
+    const JointStats& s = methods[m].second.back().second;
+    if (s.pck.empty()) continue;
+    const cv::Scalar col = colors[m % 6];
+    for (int t = 0; t < 100; ++t) {
+      cv::line(img, {x0 + t * pw / 100, y0 + ph - static_cast<int>(s.pck[t] * ph)},
+               {x0 + (t + 1) * pw / 100, y0 + ph - static_cast<int>(s.pck[t + 1] * ph)}, col, 2);
+    }
+    cv::putText(img, fmt::format("{} (AUC {:.3f})", methods[m].first, s.auc),
+                {x0 + pw + 15, y0 + 20 + 25 * static_cast<int>(m)}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                col, 1);
+  }
+  if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": cannot write");
+}
+
+struct EvalArgs {
+  std::string session, poses, json, plot, method;
+  std::vector<std::string> compare;
+  std::int64_t frames = -1;
+};
+
+void RunEval(const EvalArgs& a) {
+  SessionReader session(a.session);
+  std::vector<PoseFrame> gt = session.GroundTruth3d();
+  if (a.frames >= 0 && static_cast<std::int64_t>(gt.size()) > a.frames) gt.resize(a.frames);
+  if (gt.empty()) throw std::runtime_error(a.session + ": no gt/joints3d.jsonl to compare with");
+  std::vector<std::string> files = a.compare;
+  if (!a.poses.empty()) files.insert(files.begin(), a.poses);
+  if (files.empty()) throw std::runtime_error("eval: give --poses FILE or --compare FILE...");
+  std::vector<std::pair<std::string, std::vector<std::pair<std::string, JointStats>>>> methods;
+  for (const std::string& f : files) {
+    methods.emplace_back(fs::path(f).stem().string(), Evaluate(gt, ReadPoseFile(f)));
+  }
+  fmt::print("{} frames of ground truth; mean +- std (cm), PCK AUC (0..100 cm); missing = 100 cm\n",
+             gt.size());
+  fmt::print("{:<6}", "joint");
+  for (const auto& m : methods) fmt::print(" {:>24}", m.first);
+  fmt::print("\n");
+  for (size_t j = 0; j < methods[0].second.size(); ++j) {
+    fmt::print("{:<6}", methods[0].second[j].first);
+    for (const auto& m : methods) {
+      const JointStats& s = m.second[j].second;
+      fmt::print(" {:>24}", fmt::format("{:.2f} +- {:.2f} ({:.3f}){}", s.mean_cm, s.std_cm, s.auc,
+                                        s.missing ? fmt::format(" m{}", s.missing) : ""));
+    }
+    fmt::print("\n");
+  }
+  if (!a.json.empty()) {
+    nlohmann::json report;
+    report["method"] = a.method.empty() ? methods[0].first : a.method;
+    report["frames"] = gt.size();
+    for (const auto& [name, s] : methods[0].second) {
+      report["joints"][name] = {
+          {"mean_cm", s.mean_cm}, {"std_cm", s.std_cm}, {"auc", s.auc}, {"missing", s.missing}};
+    }
+    std::ofstream(a.json) << report.dump(2) << "\n";
+    fmt::print("wrote {}\n", a.json);
+  }
+  if (!a.plot.empty()) {
+    PlotPck(methods, a.plot);
+    fmt::print("wrote {}\n", a.plot);
+  }
+}
+
+}  // namespace
+
+void RegisterTrackCommands(CLI::App& app) {
+  auto t = std::make_shared<TrackArgs>();
+  CLI::App* track = app.add_subcommand("track", "Track the actor through a session");
+  track->add_option("--session", t->session, "session directory")->required();
+  track->add_option("--method", t->method, "bt | bt_det | full | triangulate")
+      ->capture_default_str();
+  track->add_option("--out", t->out, "pose file to write (SPEC.md JSONL)")->required();
+  track->add_option("--init", t->init, "auto (from the detections) | gt (gt/dofs.jsonl)")
+      ->capture_default_str();
+  track->add_option("--frames", t->frames, "track the first N frames");
+  track->add_option("--rounds", t->rounds, "segment-fit rounds per frame (full)")
+      ->capture_default_str();
+  track->add_option("--iterations", t->iterations, "optimiser iterations per fit")
+      ->capture_default_str();
+  track->add_option("--weights", t->weights, "CSV of the per-view adaptive weights");
+  track->callback([t] { RunTrack(*t); });
+  auto e = std::make_shared<EvalArgs>();
+  CLI::App* ev = app.add_subcommand("eval", "Score pose files against a session's ground truth");
+  ev->add_option("--session", e->session, "session directory with gt/joints3d.jsonl")->required();
+  ev->add_option("--poses", e->poses, "pose file");
+  ev->add_option("--compare", e->compare, "pose files printed side by side")->expected(1, -1);
+  ev->add_option("--json", e->json, "report of --poses (SPEC.md layout)");
+  ev->add_option("--method", e->method, "method name in the JSON (default: the file name)");
+  ev->add_option("--plot", e->plot, "PNG with the PCK curves");
+  ev->add_option("--frames", e->frames, "score the first N frames only");
+  ev->callback([e] { RunEval(*e); });
+}
+
+}  // namespace stagecap::cli
