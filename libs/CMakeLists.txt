@@ -5,6 +5,7 @@
 add_subdirectory(core)
 add_subdirectory(body)
 add_subdirectory(io)
+add_subdirectory(acquisition)
 add_subdirectory(segmentation)
 add_subdirectory(calibration)
 add_subdirectory(sim)

@@ -1,0 +1,15 @@
+# Camera acquisition and synchronization: the camera interface and buffer
+# pool, the Aravis / V4L2 / replay backends, the synchronizer, the studio
+# config and the recorder.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+pkg_check_modules(V4LCONVERT REQUIRED IMPORTED_TARGET libv4lconvert)
+
+stagecap_add_library(NAME acquisition
+  SRCS frame.cc camera_device.cc pixel_convert.cc synchronizer.cc
+  DEPS core io
+  LINK opencv_imgproc opencv_imgcodecs Threads::Threads
+  PRIVATE_LINK PkgConfig::ARAVIS PkgConfig::V4LCONVERT)
+
+stagecap_add_test(NAME acquisition_sync SRCS synchronizer_test.cc DEPS acquisition)
+stagecap_add_test(NAME acquisition_frame SRCS frame_test.cc DEPS acquisition)

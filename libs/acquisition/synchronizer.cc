@@ -1,0 +1,268 @@
+#include "acquisition/synchronizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+
+#include "core/check.h"
+#include "core/logging.h"
+#include "core/options.h"
+
+namespace stagecap {
+
+const char* SyncPolicyName(SyncPolicy p) {
+  return p == SyncPolicy::kTimestamp ? "timestamp" : "frame_id";
+}
+
+std::optional<SyncPolicy> ParseSyncPolicy(const std::string& name) {
+  if (name == "timestamp") return SyncPolicy::kTimestamp;
+  if (name == "frame_id") return SyncPolicy::kFrameId;
+  return std::nullopt;
+}
+
+const char* ViewStatusName(ViewStatus s) {
+  switch (s) {
+    case ViewStatus::kPresent:
+      return "present";
+    case ViewStatus::kMissing:
+      return "missing";
+    case ViewStatus::kLost:
+      return "lost";
+  }
+  return "?";
+}
+
+bool SynchronizerOptions::Check() const {
+  STAGECAP_CHECK_OPTION_GT(fps, 0.0);
+  STAGECAP_CHECK_OPTION_GT(tolerance_periods, 0.0);
+  STAGECAP_CHECK_OPTION_LE(tolerance_periods, 1.0);
+  STAGECAP_CHECK_OPTION_GT(deadline_periods, 0.0);
+  STAGECAP_CHECK_OPTION_GE(max_pending, 1);
+  STAGECAP_CHECK_OPTION_GE(queue_capacity, 1);
+  STAGECAP_CHECK_OPTION_GE(offset_window, 1);
+  return true;
+}
+
+int SyncedFrameset::num_present() const {
+  int n = 0;
+  for (const auto& v : views) n += v != nullptr;
+  return n;
+}
+
+Synchronizer::Synchronizer(int num_cameras, const SynchronizerOptions& options, Clock clock)
+    : num_cameras_(num_cameras),
+      options_((ThrowIfInvalid(options, "SynchronizerOptions"), options)),
+      clock_(std::move(clock)),
+      period_ns_(options.period_ns()),
+      tolerance_ns_(static_cast<TimestampNs>(options.tolerance_periods * 1e9 / options.fps)),
+      deadline_ns_(static_cast<TimestampNs>(options.deadline_periods * 1e9 / options.fps)),
+      cameras_(num_cameras) {
+  STAGECAP_CHECK(num_cameras >= 1);
+}
+
+void Synchronizer::ResetCameraLocked(CameraState& cam) {
+  cam.window.clear();
+  cam.samples = 0;
+  cam.anchored = false;
+  cam.has_last = false;
+  cam.drift_ppm = 0;
+}
+
+TimestampNs Synchronizer::CommonTimeLocked(CameraState& cam, const FrameMetadata& meta) {
+  TimestampNs t = meta.host_timestamp_ns;
+  if (meta.device_timestamp_ns != 0) {
+    if (options_.estimate_clock_offsets) {
+      const TimestampNs sample = meta.host_timestamp_ns - meta.device_timestamp_ns;
+      // A jump of more than a second is a clock reset (reconnect): start over.
+      if (!cam.window.empty() && std::llabs(sample - cam.window.front().second) > kNsPerSecond)
+        ResetCameraLocked(cam);
+      while (!cam.window.empty() && cam.window.back().second >= sample) cam.window.pop_back();
+      cam.window.emplace_back(cam.samples, sample);
+      while (cam.window.front().first <= cam.samples - options_.offset_window)
+        cam.window.pop_front();
+      if (cam.samples == 0) {
+        cam.first_offset_ns = sample;
+        cam.first_host_ns = meta.host_timestamp_ns;
+      }
+      ++cam.samples;
+      cam.offset_ns = cam.window.front().second;
+      const TimestampNs span = meta.host_timestamp_ns - cam.first_host_ns;
+      if (span > kNsPerSecond)
+        cam.drift_ppm = 1e6 * static_cast<double>(cam.offset_ns - cam.first_offset_ns) /
+                        static_cast<double>(span);
+      t = meta.device_timestamp_ns + cam.offset_ns;
+    } else {
+      t = meta.device_timestamp_ns;
+    }
+  }
+  if (options_.policy == SyncPolicy::kFrameId) {
+    if (!cam.anchored || meta.frame_id <= cam.last_id) {
+      // Snap the anchor onto a pending frameset when one is within tolerance,
+      // so that all cameras share the same frame grid exactly.
+      TimestampNs anchor = t;
+      TimestampNs best = tolerance_ns_ + 1;
+      for (const auto& p : pending_) {
+        const TimestampNs d = std::llabs(p.ref_ns - t);
+        if (d < best) best = d, anchor = p.ref_ns;
+      }
+      cam.anchored = true;
+      cam.anchor_id = meta.frame_id;
+      cam.anchor_ns = anchor;
+    }
+    cam.last_id = meta.frame_id;
+    t = cam.anchor_ns + (meta.frame_id - cam.anchor_id) * period_ns_;
+  }
+  return t;
+}
+
+void Synchronizer::Push(FramePtr frame) {
+  STAGECAP_CHECK(frame != nullptr);
+  const int c = frame->meta.camera;
+  STAGECAP_CHECK_MSG(c >= 0 && c < num_cameras_, "camera index {}", c);
+  const TimestampNs now = clock_();
+  std::lock_guard lock(mutex_);
+  CameraState& cam = cameras_[c];
+  ++cam.frames_in;
+  const TimestampNs t = CommonTimeLocked(cam, frame->meta);
+  cam.has_last = true;
+  cam.last_ns = t;
+
+  // Nearest pending frameset within tolerance that lacks this camera.
+  Pending* best = nullptr;
+  TimestampNs best_d = tolerance_ns_ + 1;
+  for (auto& p : pending_) {
+    if (p.views[c]) continue;
+    const TimestampNs d = std::llabs(p.ref_ns - t);
+    if (d <= tolerance_ns_ && d < best_d) best = &p, best_d = d;
+  }
+  if (best != nullptr) {
+    best->views[c] = std::move(frame);
+    best->times[c] = t;
+  } else if (has_emitted_ && t <= last_emitted_ref_ns_ + tolerance_ns_) {
+    ++cam.late;
+    GetLogger("acquisition")
+        ->debug("sync: late frame {} of camera {} dropped", frame->meta.frame_id, c);
+  } else {
+    Pending p;
+    p.ref_ns = t;
+    p.deadline_host_ns = now + deadline_ns_;
+    p.views.resize(num_cameras_);
+    p.times.assign(num_cameras_, 0);
+    p.views[c] = std::move(frame);
+    p.times[c] = t;
+    auto it = std::upper_bound(pending_.begin(), pending_.end(), t,
+                               [](TimestampNs v, const Pending& q) { return v < q.ref_ns; });
+    pending_.insert(it, std::move(p));
+  }
+  EmitReadyLocked(now, false);
+}
+
+bool Synchronizer::HeadReadyLocked(TimestampNs now) const {
+  const Pending& head = pending_.front();
+  if (static_cast<int>(pending_.size()) > options_.max_pending) return true;
+  if (now >= head.deadline_host_ns) return true;
+  for (int c = 0; c < num_cameras_; ++c) {
+    if (head.views[c] || !cameras_[c].active) continue;
+    // Still possible unless the camera has moved past this frameset.
+    if (!cameras_[c].has_last || cameras_[c].last_ns <= head.ref_ns + tolerance_ns_) return false;
+  }
+  return true;
+}
+
+void Synchronizer::EmitHeadLocked(TimestampNs now) {
+  Pending head = std::move(pending_.front());
+  pending_.pop_front();
+  SyncedFrameset fs;
+  fs.sequence = sequence_++;
+  fs.timestamp_ns = head.ref_ns;
+  fs.views = std::move(head.views);
+  fs.common_timestamp_ns = std::move(head.times);
+  fs.status.resize(num_cameras_);
+  for (int c = 0; c < num_cameras_; ++c)
+    fs.status[c] = fs.views[c]          ? ViewStatus::kPresent
+                   : cameras_[c].active ? ViewStatus::kMissing
+                                        : ViewStatus::kLost;
+  fs.emitted_host_ns = now;
+  has_emitted_ = true;
+  last_emitted_ref_ns_ = std::max(last_emitted_ref_ns_, head.ref_ns);
+  ++stats_.emitted;
+  if (fs.complete())
+    ++stats_.complete;
+  else
+    ++stats_.incomplete;
+  if (static_cast<int>(queue_.size()) >= options_.queue_capacity) {
+    queue_.pop_front();
+    ++stats_.dropped_overload;
+  }
+  queue_.push_back(std::move(fs));
+  ready_.notify_one();
+}
+
+void Synchronizer::EmitReadyLocked(TimestampNs now, bool flush) {
+  while (!pending_.empty() && (flush || HeadReadyLocked(now))) EmitHeadLocked(now);
+}
+
+void Synchronizer::SetCameraActive(int camera, bool active) {
+  STAGECAP_CHECK(camera >= 0 && camera < num_cameras_);
+  std::lock_guard lock(mutex_);
+  CameraState& cam = cameras_[camera];
+  if (cam.active == active) return;
+  cam.active = active;
+  if (active) ResetCameraLocked(cam);
+  EmitReadyLocked(clock_(), false);
+}
+
+void Synchronizer::Poll() {
+  std::lock_guard lock(mutex_);
+  EmitReadyLocked(clock_(), false);
+}
+
+void Synchronizer::Flush() {
+  std::lock_guard lock(mutex_);
+  EmitReadyLocked(clock_(), true);
+}
+
+std::optional<SyncedFrameset> Synchronizer::Pop(TimestampNs timeout_ns) {
+  const TimestampNs end = clock_() + timeout_ns;
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    EmitReadyLocked(clock_(), false);
+    if (!queue_.empty()) {
+      SyncedFrameset fs = std::move(queue_.front());
+      queue_.pop_front();
+      ++stats_.popped;
+      return fs;
+    }
+    if (closed_) return std::nullopt;
+    const TimestampNs now = clock_();
+    if (now >= end) return std::nullopt;
+    TimestampNs wake = end;
+    if (!pending_.empty()) wake = std::min(wake, pending_.front().deadline_host_ns);
+    // Wait on the real clock; a test clock just bounds the wait to 1 ms steps.
+    const TimestampNs wait_ns = std::clamp<TimestampNs>(wake - now, 100'000, 1'000'000);
+    ready_.wait_for(lock, std::chrono::nanoseconds(wait_ns));
+  }
+}
+
+void Synchronizer::Close() {
+  std::lock_guard lock(mutex_);
+  closed_ = true;
+  ready_.notify_all();
+}
+
+SynchronizerStats Synchronizer::stats() const {
+  std::lock_guard lock(mutex_);
+  SynchronizerStats s = stats_;
+  s.cameras.resize(num_cameras_);
+  for (int c = 0; c < num_cameras_; ++c) {
+    const CameraState& cam = cameras_[c];
+    s.cameras[c].frames_in = cam.frames_in;
+    s.cameras[c].late = cam.late;
+    s.cameras[c].offset_ns = cam.offset_ns;
+    s.cameras[c].drift_ppm = cam.drift_ppm;
+    s.cameras[c].active = cam.active;
+  }
+  return s;
+}
+
+}  // namespace stagecap

@@ -1,0 +1,281 @@
+// Synchronizer against a simulated studio with a known ground truth: every
+// frame carries its true exposure index; framesets must group exactly those.
+#include "acquisition/synchronizer.h"
+
+#include <algorithm>
+#include <map>
+#include <random>
+#include <set>
+
+#include <catch2/catch.hpp>
+
+namespace stagecap {
+namespace {
+
+struct SimFrame {
+  int camera;
+  std::int64_t truth;  // exposure index
+  FrameMetadata meta;
+};
+
+struct Studio {
+  int num_cameras = 4;
+  double fps = 30;
+  int num_frames = 300;
+  double drop_rate = 0.0;
+  double jitter_ms = 0.0;     // added host latency, uniform in [0, jitter_ms]
+  double phase_ms = 3.0;      // per-camera exposure phase, uniform in [-phase_ms, phase_ms]
+  double drift_ppm = 0.0;     // device clock rate error, +- per camera
+  bool device_clocks = true;  // cameras timestamp on their own clocks
+  bool clean_start = false;   // first exposure: never dropped, no jitter (armed cameras)
+  std::uint32_t seed = 7;
+};
+
+// Frames in host arrival order (what the synchronizer would see).
+std::vector<SimFrame> Simulate(const Studio& s) {
+  std::mt19937 rng(s.seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<SimFrame> frames;
+  const double period_ns = 1e9 / s.fps;
+  for (int c = 0; c < s.num_cameras; ++c) {
+    const double phase_ns = (2 * u(rng) - 1) * s.phase_ms * 1e6;
+    const double offset_ns = (c + 1) * 1234.5e9 * (c % 2 ? -1 : 1);  // far apart clocks
+    const double rate = 1 + (c % 2 ? -1 : 1) * s.drift_ppm * 1e-6;
+    const std::int64_t first_id = 1000 * c + 5;
+    for (int k = 0; k < s.num_frames; ++k) {
+      const bool clean = s.clean_start && k == 0;
+      if (!clean && u(rng) < s.drop_rate) continue;
+      const double true_ns = 1e9 + k * period_ns + phase_ns;
+      SimFrame f;
+      f.camera = c;
+      f.truth = k;
+      f.meta.camera = c;
+      f.meta.frame_id = first_id + k;
+      f.meta.device_timestamp_ns =
+          s.device_clocks ? static_cast<TimestampNs>(true_ns * rate + offset_ns + 5e12) : 0;
+      f.meta.host_timestamp_ns =
+          static_cast<TimestampNs>(true_ns + 2e6 + (clean ? 0 : u(rng) * s.jitter_ms * 1e6));
+      frames.push_back(f);
+    }
+  }
+  std::stable_sort(frames.begin(), frames.end(), [](const SimFrame& a, const SimFrame& b) {
+    return a.meta.host_timestamp_ns < b.meta.host_timestamp_ns;
+  });
+  return frames;
+}
+
+struct Result {
+  std::vector<SyncedFrameset> sets;
+  SynchronizerStats stats;
+};
+
+// Pushes the frames with the test clock at each frame's arrival time and pops
+// everything (the queue is large enough that nothing is dropped).
+Result Run(const std::vector<SimFrame>& frames, SynchronizerOptions options, int num_cameras,
+           std::map<const FrameBuffer*, std::int64_t>* truth_of) {
+  TimestampNs now = 0;
+  options.queue_capacity = 100000;
+  Synchronizer sync(num_cameras, options, [&] { return now; });
+  std::vector<std::shared_ptr<FrameBuffer>> keep;
+  Result r;
+  for (const SimFrame& f : frames) {
+    now = f.meta.host_timestamp_ns;
+    auto buf = std::make_shared<FrameBuffer>();
+    buf->meta = f.meta;
+    (*truth_of)[buf.get()] = f.truth;
+    keep.push_back(buf);
+    sync.Push(buf);
+  }
+  sync.Flush();
+  while (auto fs = sync.Pop(0)) r.sets.push_back(std::move(*fs));
+  r.stats = sync.stats();
+  return r;
+}
+
+// Every frameset holds views of one exposure; every frame is in exactly one
+// frameset; a camera's view is missing exactly when it dropped that exposure.
+void CheckAgainstTruth(const std::vector<SimFrame>& frames, const Result& r, int num_cameras,
+                       const std::map<const FrameBuffer*, std::int64_t>& truth_of) {
+  std::set<std::pair<int, std::int64_t>> delivered;
+  for (const auto& f : frames) delivered.insert({f.camera, f.truth});
+  std::set<std::int64_t> truths;
+  for (const auto& f : frames) truths.insert(f.truth);
+
+  std::set<std::pair<int, std::int64_t>> seen;
+  std::int64_t prev_truth = -1;
+  int wrong = 0;
+  for (const auto& fs : r.sets) {
+    std::int64_t k = -1;
+    for (int c = 0; c < num_cameras; ++c) {
+      if (!fs.views[c]) continue;
+      const std::int64_t t = truth_of.at(fs.views[c].get());
+      if (k < 0) k = t;
+      if (t != k) ++wrong;
+      seen.insert({c, t});
+    }
+    REQUIRE(k >= 0);
+    CHECK(k > prev_truth);  // in time order
+    prev_truth = k;
+    for (int c = 0; c < num_cameras; ++c) {
+      const bool has = delivered.count({c, k}) > 0;
+      CHECK((fs.status[c] == ViewStatus::kPresent) == has);
+      if (!has) CHECK(fs.status[c] == ViewStatus::kMissing);
+    }
+  }
+  CHECK(wrong == 0);
+  CHECK(seen == delivered);
+  CHECK(r.sets.size() == truths.size());
+}
+
+TEST_CASE("timestamp sync groups jittered, offset, drifting cameras like the ground truth") {
+  Studio s;
+  s.jitter_ms = 6;
+  s.drift_ppm = 50;
+  s.drop_rate = 0.03;
+  const auto frames = Simulate(s);
+  SynchronizerOptions o;
+  o.fps = s.fps;
+  std::map<const FrameBuffer*, std::int64_t> truth_of;
+  const Result r = Run(frames, o, s.num_cameras, &truth_of);
+  CheckAgainstTruth(frames, r, s.num_cameras, truth_of);
+  CHECK(r.stats.incomplete > 0);  // drops made some sets incomplete
+  CHECK(r.stats.incomplete + r.stats.complete == r.stats.emitted);
+  // Offsets were found: host - device ~ -(offset + 5e12) within the latency.
+  for (int c = 0; c < s.num_cameras; ++c) CHECK(r.stats.cameras[c].offset_ns != 0);
+}
+
+TEST_CASE("without offset estimation, far-apart device clocks cannot be grouped") {
+  // The check the estimator is needed for: the same studio with the
+  // estimator off groups nothing together.
+  Studio s;
+  s.num_frames = 30;
+  const auto frames = Simulate(s);
+  SynchronizerOptions o;
+  o.fps = s.fps;
+  o.estimate_clock_offsets = false;
+  std::map<const FrameBuffer*, std::int64_t> truth_of;
+  const Result r = Run(frames, o, s.num_cameras, &truth_of);
+  for (const auto& fs : r.sets) CHECK(fs.num_present() == 1);
+}
+
+TEST_CASE("host-timestamp cameras (no device clock) are grouped by arrival time") {
+  Studio s;
+  s.device_clocks = false;
+  s.jitter_ms = 4;
+  s.drop_rate = 0.05;
+  s.seed = 11;
+  const auto frames = Simulate(s);
+  SynchronizerOptions o;
+  o.fps = s.fps;
+  std::map<const FrameBuffer*, std::int64_t> truth_of;
+  const Result r = Run(frames, o, s.num_cameras, &truth_of);
+  CheckAgainstTruth(frames, r, s.num_cameras, truth_of);
+}
+
+TEST_CASE("frame-id sync matches triggered cameras despite timestamp jitter beyond tolerance") {
+  Studio s;
+  s.phase_ms = 0;           // hardware trigger: simultaneous exposures
+  s.jitter_ms = 25;         // host latency jitter larger than half a period
+  s.device_clocks = false;  // only host timestamps: timestamp matching would fail
+  s.drop_rate = 0.02;
+  s.clean_start = true;  // the anchors: each camera's first frame (documented precondition)
+  s.seed = 3;
+  auto frames = Simulate(s);
+  SynchronizerOptions o;
+  o.fps = s.fps;
+  o.policy = SyncPolicy::kFrameId;
+  o.deadline_periods = 10;
+  std::map<const FrameBuffer*, std::int64_t> truth_of;
+  const Result r = Run(frames, o, s.num_cameras, &truth_of);
+  CheckAgainstTruth(frames, r, s.num_cameras, truth_of);
+
+  // The same frames matched by timestamp go wrong somewhere.
+  SynchronizerOptions ts = o;
+  ts.policy = SyncPolicy::kTimestamp;
+  std::map<const FrameBuffer*, std::int64_t> truth2;
+  const Result r2 = Run(frames, ts, s.num_cameras, &truth2);
+  int mixed = 0;
+  for (const auto& fs : r2.sets) {
+    std::set<std::int64_t> ks;
+    for (const auto& v : fs.views)
+      if (v) ks.insert(truth2.at(v.get()));
+    mixed += ks.size() > 1;
+  }
+  CHECK((mixed > 0 || r2.sets.size() != r.sets.size()));
+}
+
+TEST_CASE("a silent camera: framesets go out at the deadline marked missing, then lost") {
+  TimestampNs now = 0;
+  SynchronizerOptions o;
+  o.fps = 100;  // 10 ms period
+  o.deadline_periods = 3;
+  Synchronizer sync(2, o, [&] { return now; });
+  auto push = [&](int cam, std::int64_t id, TimestampNs t) {
+    auto f = std::make_shared<FrameBuffer>();
+    f->meta.camera = cam;
+    f->meta.frame_id = id;
+    f->meta.host_timestamp_ns = t;
+    now = t;
+    sync.Push(f);
+  };
+  push(0, 0, 1'000'000'000);
+  push(1, 0, 1'000'500'000);
+  auto fs = sync.Pop(0);
+  REQUIRE(fs);
+  CHECK(fs->complete());
+  // Camera 1 goes silent.
+  push(0, 1, 1'010'000'000);
+  CHECK_FALSE(sync.Pop(0));  // waits for camera 1 until the deadline
+  now = 1'010'000'000 + 29'000'000;
+  CHECK_FALSE(sync.Pop(0));
+  now = 1'010'000'000 + 30'000'000;
+  fs = sync.Pop(0);
+  REQUIRE(fs);
+  CHECK(fs->status[0] == ViewStatus::kPresent);
+  CHECK(fs->status[1] == ViewStatus::kMissing);
+  // Marked inactive: the next frameset goes out at once, camera 1 lost.
+  sync.SetCameraActive(1, false);
+  push(0, 2, 1'050'000'000);
+  fs = sync.Pop(0);
+  REQUIRE(fs);
+  CHECK(fs->status[1] == ViewStatus::kLost);
+  // Rejoins with a new clock: its frames are matched again.
+  sync.SetCameraActive(1, true);
+  push(0, 3, 1'060'000'000);
+  push(1, 0, 1'060'300'000);
+  fs = sync.Pop(0);
+  REQUIRE(fs);
+  CHECK(fs->complete());
+  CHECK(sync.stats().complete == 2);
+  CHECK(sync.stats().incomplete == 2);
+}
+
+TEST_CASE("overload drops the oldest framesets and counts them; a late frame is counted") {
+  TimestampNs now = 0;
+  SynchronizerOptions o;
+  o.fps = 100;
+  o.queue_capacity = 3;
+  Synchronizer sync(1, o, [&] { return now; });
+  for (int i = 0; i < 10; ++i) {
+    auto f = std::make_shared<FrameBuffer>();
+    f->meta.camera = 0;
+    f->meta.frame_id = i;
+    f->meta.host_timestamp_ns = now = 1'000'000'000 + i * 10'000'000LL;
+    sync.Push(f);
+  }
+  const auto st = sync.stats();
+  CHECK(st.emitted == 10);
+  CHECK(st.dropped_overload == 7);
+  std::vector<std::int64_t> ids;
+  while (auto fs = sync.Pop(0)) ids.push_back(fs->views[0]->meta.frame_id);
+  CHECK(ids == std::vector<std::int64_t>{7, 8, 9});
+  // A frame for an exposure already emitted is late.
+  auto late = std::make_shared<FrameBuffer>();
+  late->meta.camera = 0;
+  late->meta.host_timestamp_ns = 1'000'000'000 + 9 * 10'000'000LL + 1'000'000;
+  sync.Push(late);
+  CHECK(sync.stats().cameras[0].late == 1);
+}
+
+}  // namespace
+}  // namespace stagecap
