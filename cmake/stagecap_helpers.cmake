@@ -9,11 +9,13 @@
 #   libraries added before it in libs/CMakeLists.txt.
 #
 # stagecap_add_test(NAME <name> SRCS <files...> [DEPS ...] [LINK ...]
-#                   [LABELS ...] [FIXTURES ...])
+#                   [LABELS ...] [FIXTURES ...] [RESOURCE_LOCK <name>])
 #   A Catch2 v2 test executable registered in CTest per test case. Tests that
 #   print "SKIPPED:" (data in ../shared absent) are reported as skipped.
 #   FIXTURES names CTest fixtures (FIXTURES_SETUP tests in tests/) the test
 #   cases need, e.g. a simulated session rendered once for all of them.
+#   RESOURCE_LOCK serializes test cases that share a host resource (e.g. the
+#   fake GigE camera's GVCP port) under ctest -j.
 
 set_property(GLOBAL PROPERTY STAGECAP_LIBRARIES "")
 
@@ -47,7 +49,7 @@ function(stagecap_add_test)
   if(NOT STAGECAP_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "NAME" "SRCS;DEPS;LINK;LABELS;FIXTURES" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME;RESOURCE_LOCK" "SRCS;DEPS;LINK;LABELS;FIXTURES" ${ARGN})
   set(dep_targets "")
   foreach(dep IN LISTS ARG_DEPS)
     list(APPEND dep_targets stagecap_${dep})
@@ -64,6 +66,9 @@ function(stagecap_add_test)
   set(extra "")
   if(ARG_FIXTURES)
     set(extra FIXTURES_REQUIRED "${ARG_FIXTURES}")
+  endif()
+  if(ARG_RESOURCE_LOCK)
+    list(APPEND extra RESOURCE_LOCK "${ARG_RESOURCE_LOCK}")
   endif()
   catch_discover_tests(${target}
     TEST_PREFIX "${ARG_NAME}: "

@@ -25,6 +25,7 @@ done
 
 # Debian 12 packages. Keep sorted; every library stagecap links is here.
 packages=(
+  aravis-tools           # arv-fake-gv-camera-0.8: fake GigE camera for the loopback tests
   assimp-testmodels      # CMU BVH clips used by the default scenarios
   build-essential
   catch2                 # v2: catch2/catch.hpp, Catch2::Catch2WithMain

@@ -64,6 +64,7 @@ void Synchronizer::ResetCameraLocked(CameraState& cam) {
   cam.window.clear();
   cam.samples = 0;
   cam.anchored = false;
+  cam.id_wraps = 0;
   cam.has_last = false;
   cam.drift_ppm = 0;
 }
@@ -96,7 +97,12 @@ TimestampNs Synchronizer::CommonTimeLocked(CameraState& cam, const FrameMetadata
     }
   }
   if (options_.policy == SyncPolicy::kFrameId) {
-    if (!cam.anchored || meta.frame_id <= cam.last_id) {
+    if (cam.anchored && meta.frame_id < cam.last_raw_id && cam.last_raw_id >= 65000 &&
+        cam.last_raw_id <= 65535 && meta.frame_id < 1000)
+      cam.id_wraps += 65535;  // GVSP 16-bit block id wrapped (0 is never used)
+    cam.last_raw_id = meta.frame_id;
+    const std::int64_t id = meta.frame_id + cam.id_wraps;
+    if (!cam.anchored || id <= cam.last_id) {
       // Snap the anchor onto a pending frameset when one is within tolerance,
       // so that all cameras share the same frame grid exactly.
       TimestampNs anchor = t;
@@ -106,11 +112,11 @@ TimestampNs Synchronizer::CommonTimeLocked(CameraState& cam, const FrameMetadata
         if (d < best) best = d, anchor = p.ref_ns;
       }
       cam.anchored = true;
-      cam.anchor_id = meta.frame_id;
+      cam.anchor_id = id;
       cam.anchor_ns = anchor;
     }
-    cam.last_id = meta.frame_id;
-    t = cam.anchor_ns + (meta.frame_id - cam.anchor_id) * period_ns_;
+    cam.last_id = id;
+    t = cam.anchor_ns + (id - cam.anchor_id) * period_ns_;
   }
   return t;
 }

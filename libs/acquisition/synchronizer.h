@@ -12,7 +12,8 @@
 //    (PTP-synchronized cameras).
 //  - SyncPolicy::kFrameId (hardware-triggered cameras): the frame's time is
 //    its camera's anchor time + (frame_id - anchor_id) * period, the anchor
-//    being the camera's first frame after (re)activation or a frame-id reset;
+//    being the camera's first frame after (re)activation or a frame-id reset
+//    (16-bit GigE Vision block ids wrapping 65535 -> 1 are unwrapped, not reset);
 //    matching is then by frame id, immune to timestamp jitter after the
 //    anchor (the anchor frame itself must be within tolerance of its peers,
 //    as the first frames after arming the trigger are).
@@ -135,7 +136,7 @@ class Synchronizer {
     TimestampNs offset_ns = 0;
     double drift_ppm = 0;
     bool anchored = false;
-    std::int64_t anchor_id = 0, last_id = 0;
+    std::int64_t anchor_id = 0, last_id = 0, last_raw_id = 0, id_wraps = 0;
     TimestampNs anchor_ns = 0;
     bool has_last = false;
     TimestampNs last_ns = 0;

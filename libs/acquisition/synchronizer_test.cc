@@ -279,3 +279,37 @@ TEST_CASE("overload drops the oldest framesets and counts them; a late frame is 
 
 }  // namespace
 }  // namespace stagecap
+
+namespace stagecap {
+namespace {
+TEST_CASE("frame-id sync unwraps 16-bit GigE Vision block ids (65535 -> 1)") {
+  TimestampNs now = 0;
+  SynchronizerOptions o;
+  o.fps = 100;
+  o.policy = SyncPolicy::kFrameId;
+  Synchronizer sync(2, o, [&] { return now; });
+  int complete = 0, total = 0;
+  for (int k = 0; k < 12; ++k) {
+    for (int c = 0; c < 2; ++c) {
+      auto f = std::make_shared<FrameBuffer>();
+      f->meta.camera = c;
+      std::int64_t id = c == 0 ? 65530 + k : 10 + k;
+      if (id > 65535) id -= 65535;  // 65536 -> 1
+      f->meta.frame_id = id;
+      // Large jitter: only the ids can group these.
+      f->meta.host_timestamp_ns = now =
+          1'000'000'000 + k * 10'000'000LL + c * 4'000'000 + (k % 3 == 0 && k > 0 ? 8'000'000 : 0);
+      sync.Push(f);
+    }
+    while (auto fs = sync.Pop(0)) {
+      ++total;
+      complete += fs->complete();
+    }
+  }
+  sync.Flush();
+  while (auto fs = sync.Pop(0)) ++total, complete += fs->complete();
+  CHECK(total == 12);
+  CHECK(complete == 12);
+}
+}  // namespace
+}  // namespace stagecap
