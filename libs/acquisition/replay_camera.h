@@ -1,0 +1,72 @@
+#pragma once
+// Replay backend: one camera of a recorded session (docs/session_format.md)
+// played back as a live camera.
+//
+// Pacing: kRecorded delivers frame k at start + (timestamp_k - timestamp_0)
+// / speed (host clock), dropping like a live camera when every buffer is
+// held downstream; kConsumer delivers as fast as the consumer releases
+// buffers (the acquisition thread waits for a free buffer: the one
+// documented exception to "never wait for the consumer"). With loop, the
+// session restarts after its last frame, with timestamps and frame ids
+// continuing to increase. Frames recorded as missing are not delivered (the
+// synchronizer marks them); incomplete/dropped ones are delivered with
+// CaptureStatus::kIncomplete.
+//
+// Metadata: frame_id = frame number (+ loops x num_frames), device timestamp
+// = recorded timestamp (+ loops x session duration), host timestamp = time
+// of delivery. StreamConfig width/height must match the recorded size; the
+// pixel format is ignored (sessions hold BGR). Each ReplayCamera opens its
+// own SessionReader, so cameras of one session stream independently.
+
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "acquisition/camera_device.h"
+
+namespace stagecap {
+
+class SessionReader;
+
+enum class ReplayPacing { kRecorded, kConsumer };
+
+struct ReplayOptions {
+  ReplayPacing pacing = ReplayPacing::kRecorded;
+  bool loop = false;
+  double speed = 1.0;  // > 0, kRecorded only
+  bool Check() const;
+};
+
+class ReplayCamera : public CameraDevice {
+ public:
+  // session_camera: the camera's name in the session ("" = the studio name).
+  ReplayCamera(std::string name, std::filesystem::path session_dir, std::string session_camera,
+               ReplayOptions options = {});
+  ~ReplayCamera() override;
+
+  // True once a non-looping replay has delivered its last frame.
+  bool finished() const { return finished_.load(); }
+
+ protected:
+  void DoOpen() override;
+  void DoConfigure(const StreamConfig& config) override;
+  void DoStart() override;
+  void DoStop() override;
+  void DoClose() override;
+  void DoSetControls(const CameraControls& controls) override;
+
+ private:
+  void Run();
+
+  std::filesystem::path session_dir_;
+  std::string session_camera_;
+  ReplayOptions options_;
+  std::unique_ptr<SessionReader> reader_;
+  int index_ = -1;
+  std::thread thread_;
+  std::atomic<bool> stop_{false}, finished_{false};
+};
+
+}  // namespace stagecap
