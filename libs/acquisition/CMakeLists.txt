@@ -8,6 +8,7 @@ pkg_check_modules(V4LCONVERT REQUIRED IMPORTED_TARGET libv4lconvert)
 stagecap_add_library(NAME acquisition
   SRCS frame.cc camera_device.cc pixel_convert.cc synchronizer.cc aravis_camera.cc camera_group.cc
     fake_gv_process.cc replay_camera.cc studio_config.cc v4l2_camera.cc
+    recorder.cc
   DEPS core io
   LINK opencv_imgproc opencv_imgcodecs Threads::Threads
   PRIVATE_LINK PkgConfig::ARAVIS PkgConfig::V4LCONVERT)
@@ -18,3 +19,4 @@ stagecap_add_test(NAME acquisition_aravis SRCS aravis_camera_test.cc DEPS acquis
 stagecap_add_test(NAME acquisition_gige SRCS gige_test.cc DEPS acquisition
   LABELS integration RESOURCE_LOCK fake_gige_gvcp)
 stagecap_add_test(NAME acquisition_v4l2 SRCS v4l2_camera_test.cc v4l2_fake_device.cc DEPS acquisition)
+stagecap_add_test(NAME acquisition_record SRCS replay_record_test.cc DEPS acquisition)

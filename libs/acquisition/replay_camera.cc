@@ -86,7 +86,12 @@ void ReplayCamera::Run() {
   const TimestampNs t0 = index[0].timestamp_ns;
   const TimestampNs period_ns = static_cast<TimestampNs>(1e9 / reader_->info().fps);
   const TimestampNs duration_ns = index[n - 1].timestamp_ns - t0 + period_ns;
-  const TimestampNs start_ns = MonotonicNowNs();
+  TimestampNs start_ns = MonotonicNowNs();
+  if (options_.epoch) {
+    TimestampNs expected = 0;
+    const TimestampNs mine = start_ns + SecondsToNs(options_.epoch_delay_s);
+    start_ns = options_.epoch->compare_exchange_strong(expected, mine) ? mine : expected;
+  }
   for (std::int64_t loop = 0; !stop_.load(); ++loop) {
     for (std::int64_t k = 0; k < n && !stop_.load(); ++k) {
       const FrameIndexEntry& e = index[k];

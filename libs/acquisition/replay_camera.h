@@ -34,6 +34,11 @@ enum class ReplayPacing { kRecorded, kConsumer };
 
 struct ReplayOptions {
   ReplayPacing pacing = ReplayPacing::kRecorded;
+  // kRecorded: cameras sharing an epoch replay on one timeline (the first to
+  // start sets it to its start time + epoch_delay_s), so the cameras of a
+  // session stay in step however long each takes to open. Null: own timeline.
+  std::shared_ptr<std::atomic<TimestampNs>> epoch;
+  double epoch_delay_s = 0.2;
   bool loop = false;
   double speed = 1.0;  // > 0, kRecorded only
   bool Check() const;

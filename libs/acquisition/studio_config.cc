@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -173,7 +174,15 @@ std::unique_ptr<CameraDevice> MakeCameraDevice(const CameraConfig& camera) {
 
 std::vector<GroupCamera> MakeGroupCameras(const StudioConfig& config) {
   std::vector<GroupCamera> out;
-  for (const CameraConfig& c : config.cameras) {
+  // Replay cameras of one session share a timeline.
+  std::map<std::filesystem::path, std::shared_ptr<std::atomic<TimestampNs>>> epochs;
+  for (const CameraConfig& config_camera : config.cameras) {
+    CameraConfig c = config_camera;
+    if (c.backend == "replay" && !c.replay.epoch) {
+      auto& e = epochs[c.session];
+      if (!e) e = std::make_shared<std::atomic<TimestampNs>>(0);
+      c.replay.epoch = e;
+    }
     GroupCamera g;
     g.device = MakeCameraDevice(c);
     g.config = c.stream;

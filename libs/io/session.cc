@@ -211,6 +211,10 @@ void SessionWriter::WriteGroundTruth2d(int camera, const PoseFrame& joints2d) {
   streams_[camera]->gt2d->Write(joints2d);
 }
 
+void SessionWriter::Checkpoint(std::int64_t num_frames) {
+  if (!closed_) WriteYaml(num_frames);
+}
+
 void SessionWriter::Close() {
   if (closed_) return;
   closed_ = true;

@@ -83,6 +83,10 @@ class SessionWriter {
   void WriteDetections(int camera, const PoseFrame& joints2d);
   void WriteGroundTruth3d(const PoseFrame& joints3d);
   void WriteGroundTruth2d(int camera, const PoseFrame& joints2d);
+  // Rewrites session.yaml with num_frames (frames every camera already has on
+  // disk), so that a crash after it leaves a session that opens with that many
+  // frames. From the controlling thread; per-camera writes may go on meanwhile.
+  void Checkpoint(std::int64_t num_frames);
   void Close();  // idempotent
 
   const std::filesystem::path& dir() const { return dir_; }
