@@ -18,6 +18,7 @@ bool RecorderOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(checkpoint_s, 0.0);
   STAGECAP_CHECK_OPTION_GE(checkpoint_lag_s, 0.0);
   STAGECAP_CHECK_OPTION_GT(idle_timeout_s, 0.0);
+  STAGECAP_CHECK_OPTION_GE(warmup_s, 0.0);
   return true;
 }
 
@@ -95,6 +96,26 @@ RecordingStats RecordSession(CameraGroup& group, const std::filesystem::path& ou
     });
   }
 
+  // Recording starts at the first frameset with every started camera in it
+  // (cameras open one after the other); earlier ones are discarded.
+  const std::int64_t sync_dropped_before = group.sync().stats().dropped_overload;
+  {
+    const TimestampNs warm = MonotonicNowNs() + SecondsToNs(options.warmup_s);
+    const TimestampNs give_up = warm + SecondsToNs(options.idle_timeout_s);
+    while (!(stop && stop->load()) && MonotonicNowNs() < give_up) {
+      auto fs = group.sync().Pop(50'000'000);
+      if (!fs || MonotonicNowNs() < warm) continue;
+      const auto status = group.status();
+      bool all = fs->num_present() > 0;
+      for (int c = 0; c < n; ++c)
+        all = all && (fs->views[c] || status[c].status != GroupCameraStatus::kStreaming);
+      if (all) break;
+    }
+  }
+  const auto start_stats = group.sync().stats();
+  const std::int64_t sync_dropped_start = start_stats.dropped_overload;
+  std::vector<std::int64_t> late_start;
+  for (const auto& c : start_stats.cameras) late_start.push_back(c.late);
   std::vector<TimestampNs> last_ts(n, 0);
   TimestampNs t0 = 0;
   std::int64_t frame = 0;
@@ -178,7 +199,9 @@ RecordingStats RecordSession(CameraGroup& group, const std::filesystem::path& ou
   writer.Close();
   for (int c = 0; c < n; ++c) stats.written[c] = queues[c]->written.load();
   const auto sync_stats = group.sync().stats();
-  stats.sync_dropped = sync_stats.dropped_overload;
+  stats.sync_dropped = sync_stats.dropped_overload - sync_dropped_start;
+  for (int c = 0; c < n; ++c) stats.sync_late.push_back(sync_stats.cameras[c].late - late_start[c]);
+  stats.dropped_before_start = sync_dropped_start - sync_dropped_before;
   for (const auto& s : group.status()) stats.camera_dropped.push_back(s.stats.dropped_no_buffer);
   stats.elapsed_s = NsToSeconds(MonotonicNowNs() - start);
   stats.peak_rss_kb = PeakRssKb();

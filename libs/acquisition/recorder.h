@@ -3,6 +3,9 @@
 // (docs/session_format.md, the simulator's format) with one writer thread
 // per camera.
 //
+// Recording starts, after warmup_s (clock-offset filters settle), with the
+// first frameset holding every streaming camera (cameras open one after the
+// other, so the first framesets are partial).
 // Frame numbers are frameset numbers (0, 1, ...), shared by all cameras.
 // Per camera, timestamp_ns is the view's common-clock time minus the first
 // frameset's (never decreasing); a view the synchronizer marked missing/lost
@@ -36,6 +39,7 @@ struct RecorderOptions {
   double checkpoint_s = 1.0;      // > 0
   double checkpoint_lag_s = 2.0;  // >= 0
   double idle_timeout_s = 10;     // > 0: give up when no frameset arrives this long
+  double warmup_s = 1.0;          // >= 0: framesets before this are not recorded (filters settle)
   bool Check() const;
 };
 
@@ -47,6 +51,8 @@ struct RecordingStats {
   std::vector<std::int64_t> writer_dropped;  // writer queue overflow
   std::vector<std::int64_t> camera_dropped;  // camera-side drops (no free buffer)
   std::int64_t sync_dropped = 0;             // framesets dropped by the synchronizer queue
+  std::int64_t dropped_before_start = 0;     // queue drops while waiting for the first full set
+  std::vector<std::int64_t> sync_late;       // per camera: frames the synchronizer got too late
   int max_writer_queue = 0;
   double elapsed_s = 0;
   long peak_rss_kb = 0;  // VmHWM of the process

@@ -54,7 +54,6 @@ Synchronizer::Synchronizer(int num_cameras, const SynchronizerOptions& options, 
       options_((ThrowIfInvalid(options, "SynchronizerOptions"), options)),
       clock_(std::move(clock)),
       period_ns_(options.period_ns()),
-      tolerance_ns_(static_cast<TimestampNs>(options.tolerance_periods * 1e9 / options.fps)),
       deadline_ns_(static_cast<TimestampNs>(options.deadline_periods * 1e9 / options.fps)),
       cameras_(num_cameras) {
   STAGECAP_CHECK(num_cameras >= 1);
@@ -65,6 +64,7 @@ void Synchronizer::ResetCameraLocked(CameraState& cam) {
   cam.samples = 0;
   cam.anchored = false;
   cam.id_wraps = 0;
+  cam.has_phase = false;
   cam.has_last = false;
   cam.drift_ppm = 0;
 }
@@ -96,6 +96,39 @@ TimestampNs Synchronizer::CommonTimeLocked(CameraState& cam, const FrameMetadata
       t = meta.device_timestamp_ns;
     }
   }
+  return t;
+}
+
+double Synchronizer::MeanPhaseLocked(int except) const {
+  double sum = 0;
+  int n = 0;
+  for (int c = 0; c < num_cameras_; ++c)
+    if (c != except && cameras_[c].active && cameras_[c].has_phase) sum += cameras_[c].phase, ++n;
+  return n > 0 ? sum / n : 0.0;
+}
+
+std::int64_t Synchronizer::SlotLocked(int camera, TimestampNs t, const FrameMetadata& meta) {
+  CameraState& cam = cameras_[camera];
+  if (!has_epoch_) {
+    has_epoch_ = true;
+    epoch_ns_ = t;
+  }
+  const double x = static_cast<double>(t - epoch_ns_) / static_cast<double>(period_ns_);
+  const double mean = MeanPhaseLocked(camera);
+  std::int64_t slot = 0;
+  if (!cam.has_phase) {
+    slot = std::llround(x - mean);
+    cam.phase = x - static_cast<double>(slot);
+    cam.has_phase = true;
+  } else {
+    slot = std::llround(x - cam.phase);
+    const double residual = x - static_cast<double>(slot) - cam.phase;
+    if (std::abs(residual) > options_.tolerance_periods) ++cam.off_grid;
+    cam.phase += 0.1 * residual;
+    // Stay within half a period of the others: a drifting camera slips a slot.
+    if (cam.phase - mean > 0.5) cam.phase -= 1;
+    if (cam.phase - mean < -0.5) cam.phase += 1;
+  }
   if (options_.policy == SyncPolicy::kFrameId) {
     if (cam.anchored && meta.frame_id < cam.last_raw_id && cam.last_raw_id >= 65000 &&
         cam.last_raw_id <= 65535 && meta.frame_id < 1000)
@@ -103,22 +136,14 @@ TimestampNs Synchronizer::CommonTimeLocked(CameraState& cam, const FrameMetadata
     cam.last_raw_id = meta.frame_id;
     const std::int64_t id = meta.frame_id + cam.id_wraps;
     if (!cam.anchored || id <= cam.last_id) {
-      // Snap the anchor onto a pending frameset when one is within tolerance,
-      // so that all cameras share the same frame grid exactly.
-      TimestampNs anchor = t;
-      TimestampNs best = tolerance_ns_ + 1;
-      for (const auto& p : pending_) {
-        const TimestampNs d = std::llabs(p.ref_ns - t);
-        if (d < best) best = d, anchor = p.ref_ns;
-      }
       cam.anchored = true;
       cam.anchor_id = id;
-      cam.anchor_ns = anchor;
+      cam.anchor_slot = slot;
     }
     cam.last_id = id;
-    t = cam.anchor_ns + (id - cam.anchor_id) * period_ns_;
+    slot = cam.anchor_slot + (id - cam.anchor_id);
   }
-  return t;
+  return slot;
 }
 
 void Synchronizer::Push(FramePtr frame) {
@@ -130,36 +155,33 @@ void Synchronizer::Push(FramePtr frame) {
   CameraState& cam = cameras_[c];
   ++cam.frames_in;
   const TimestampNs t = CommonTimeLocked(cam, frame->meta);
+  std::int64_t slot = SlotLocked(c, t, frame->meta);
+  // Two frames of one camera in a slot (a camera running fast): the later one
+  // takes the next slot.
+  if (cam.has_last && slot <= cam.last_slot) slot = cam.last_slot + 1;
   cam.has_last = true;
-  cam.last_ns = t;
+  cam.last_slot = slot;
 
-  // Nearest pending frameset within tolerance that lacks this camera.
-  Pending* best = nullptr;
-  TimestampNs best_d = tolerance_ns_ + 1;
-  for (auto& p : pending_) {
-    if (p.views[c]) continue;
-    const TimestampNs d = std::llabs(p.ref_ns - t);
-    if (d <= tolerance_ns_ && d < best_d) best = &p, best_d = d;
-  }
-  if (best != nullptr) {
-    best->views[c] = std::move(frame);
-    best->times[c] = t;
-  } else if (has_emitted_ && t <= last_emitted_ref_ns_ + tolerance_ns_) {
+  if (has_emitted_ && slot <= last_emitted_slot_) {
     ++cam.late;
     GetLogger("acquisition")
         ->debug("sync: late frame {} of camera {} dropped", frame->meta.frame_id, c);
-  } else {
+    EmitReadyLocked(now, false);
+    return;
+  }
+  auto it = std::lower_bound(pending_.begin(), pending_.end(), slot,
+                             [](const Pending& q, std::int64_t v) { return q.slot < v; });
+  if (it == pending_.end() || it->slot != slot) {
     Pending p;
+    p.slot = slot;
     p.ref_ns = t;
     p.deadline_host_ns = now + deadline_ns_;
     p.views.resize(num_cameras_);
     p.times.assign(num_cameras_, 0);
-    p.views[c] = std::move(frame);
-    p.times[c] = t;
-    auto it = std::upper_bound(pending_.begin(), pending_.end(), t,
-                               [](TimestampNs v, const Pending& q) { return v < q.ref_ns; });
-    pending_.insert(it, std::move(p));
+    it = pending_.insert(it, std::move(p));
   }
+  it->views[c] = std::move(frame);
+  it->times[c] = t;
   EmitReadyLocked(now, false);
 }
 
@@ -170,7 +192,7 @@ bool Synchronizer::HeadReadyLocked(TimestampNs now) const {
   for (int c = 0; c < num_cameras_; ++c) {
     if (head.views[c] || !cameras_[c].active) continue;
     // Still possible unless the camera has moved past this frameset.
-    if (!cameras_[c].has_last || cameras_[c].last_ns <= head.ref_ns + tolerance_ns_) return false;
+    if (!cameras_[c].has_last || cameras_[c].last_slot <= head.slot) return false;
   }
   return true;
 }
@@ -180,7 +202,14 @@ void Synchronizer::EmitHeadLocked(TimestampNs now) {
   pending_.pop_front();
   SyncedFrameset fs;
   fs.sequence = sequence_++;
-  fs.timestamp_ns = head.ref_ns;
+  {
+    // The frameset's time: the mean of its views' common times.
+    double sum = 0;
+    int n = 0;
+    for (int c = 0; c < num_cameras_; ++c)
+      if (head.views[c]) sum += static_cast<double>(head.times[c] - head.ref_ns), ++n;
+    fs.timestamp_ns = head.ref_ns + static_cast<TimestampNs>(n > 0 ? sum / n : 0);
+  }
   fs.views = std::move(head.views);
   fs.common_timestamp_ns = std::move(head.times);
   fs.status.resize(num_cameras_);
@@ -190,7 +219,7 @@ void Synchronizer::EmitHeadLocked(TimestampNs now) {
                                         : ViewStatus::kLost;
   fs.emitted_host_ns = now;
   has_emitted_ = true;
-  last_emitted_ref_ns_ = std::max(last_emitted_ref_ns_, head.ref_ns);
+  last_emitted_slot_ = std::max(last_emitted_slot_, head.slot);
   ++stats_.emitted;
   if (fs.complete())
     ++stats_.complete;
@@ -264,6 +293,8 @@ SynchronizerStats Synchronizer::stats() const {
     const CameraState& cam = cameras_[c];
     s.cameras[c].frames_in = cam.frames_in;
     s.cameras[c].late = cam.late;
+    s.cameras[c].off_grid = cam.off_grid;
+    s.cameras[c].phase_periods = cam.phase;
     s.cameras[c].offset_ns = cam.offset_ns;
     s.cameras[c].drift_ppm = cam.drift_ppm;
     s.cameras[c].active = cam.active;

@@ -10,17 +10,26 @@
 //    without device timestamps (0) use host_timestamp_ns. With
 //    estimate_clock_offsets = false the device clocks are taken as common
 //    (PTP-synchronized cameras).
-//  - SyncPolicy::kFrameId (hardware-triggered cameras): the frame's time is
-//    its camera's anchor time + (frame_id - anchor_id) * period, the anchor
-//    being the camera's first frame after (re)activation or a frame-id reset
-//    (16-bit GigE Vision block ids wrapping 65535 -> 1 are unwrapped, not reset);
-//    matching is then by frame id, immune to timestamp jitter after the
-//    anchor (the anchor frame itself must be within tolerance of its peers,
-//    as the first frames after arming the trigger are).
-//  - SyncPolicy::kTimestamp (free-running): the common timestamp itself.
-// A frame joins the pending frameset nearest in time within tolerance
-// (tolerance_periods x the frame period, default half a period) that has no
-// view of its camera yet, else it opens a new frameset.
+// Frames are then placed on a common slot grid of the nominal period, from
+// an epoch (the first frame's common time):
+//  - SyncPolicy::kTimestamp (free-running): x = (t - epoch) / period; each
+//    camera has a tracked phase phi (its exposures' offset from the grid, in
+//    periods, smoothed over frames) and a frame goes to slot round(x - phi).
+//    Tracking the phase per camera means the cameras' relative phases do not
+//    matter (free-running cameras are never in phase): a frame only has to
+//    stay within tolerance of its own camera's rhythm, and a frame further off
+//    than tolerance_periods is still placed in the nearest slot but counted as
+//    off_grid. Phases are kept within half a period of the group's mean, so a
+//    camera running slightly fast or slow slips one slot (one missing view)
+//    when it has drifted half a period, instead of splitting framesets.
+//  - SyncPolicy::kFrameId (hardware-triggered cameras): slot = the camera's
+//    anchor slot + (frame_id - anchor_id), the anchor being the camera's first
+//    frame after (re)activation or a frame-id reset (16-bit GigE Vision block
+//    ids wrapping 65535 -> 1 are unwrapped, not reset); matching is then by
+//    frame id, immune to timestamp jitter after the anchor (the anchor frame
+//    itself must be within half a period of its slot, as the first frames after
+//    arming the trigger are).
+// All frames of one slot form a frameset.
 //
 // Output, strictly in time order: the oldest pending frameset is emitted when
 // every active camera has a view in it; or, incomplete, when every camera it
@@ -55,7 +64,7 @@ std::optional<SyncPolicy> ParseSyncPolicy(const std::string& name);  // timestam
 struct SynchronizerOptions {
   SyncPolicy policy = SyncPolicy::kTimestamp;
   double fps = 30;                     // nominal frame rate of all cameras
-  double tolerance_periods = 0.5;      // in (0, 1]: match window, frame periods
+  double tolerance_periods = 0.5;      // in (0, 1]: jitter allowed around a camera's phase, periods
   double deadline_periods = 3;         // > 0: how long a frameset waits for late views
   int max_pending = 16;                // >= 1 open framesets
   int queue_capacity = 8;              // >= 1 emitted framesets waiting for Pop
@@ -84,6 +93,8 @@ struct SyncedFrameset {
 struct CameraSyncStats {
   std::int64_t frames_in = 0;
   std::int64_t late = 0;      // arrived after their frameset was emitted
+  std::int64_t off_grid = 0;  // further than tolerance from the camera\'s phase
+  double phase_periods = 0;   // tracked phase relative to the grid
   TimestampNs offset_ns = 0;  // current host - device offset estimate
   double drift_ppm = 0;       // offset change rate since (re)activation
   bool active = true;
@@ -122,6 +133,7 @@ class Synchronizer {
 
  private:
   struct Pending {
+    std::int64_t slot = 0;
     TimestampNs ref_ns = 0;
     TimestampNs deadline_host_ns = 0;
     std::vector<FramePtr> views;
@@ -138,12 +150,17 @@ class Synchronizer {
     bool anchored = false;
     std::int64_t anchor_id = 0, last_id = 0, last_raw_id = 0, id_wraps = 0;
     TimestampNs anchor_ns = 0;
+    bool has_phase = false;
+    double phase = 0;  // periods
     bool has_last = false;
-    TimestampNs last_ns = 0;
-    std::int64_t frames_in = 0, late = 0;
+    std::int64_t last_slot = 0;
+    std::int64_t anchor_slot = 0;
+    std::int64_t frames_in = 0, late = 0, off_grid = 0;
   };
 
   TimestampNs CommonTimeLocked(CameraState& cam, const FrameMetadata& meta);
+  std::int64_t SlotLocked(int camera, TimestampNs t, const FrameMetadata& meta);
+  double MeanPhaseLocked(int except) const;
   void EmitReadyLocked(TimestampNs now, bool flush);
   void EmitHeadLocked(TimestampNs now);
   bool HeadReadyLocked(TimestampNs now) const;
@@ -152,15 +169,17 @@ class Synchronizer {
   const int num_cameras_;
   const SynchronizerOptions options_;
   const Clock clock_;
-  const TimestampNs period_ns_, tolerance_ns_, deadline_ns_;
+  const TimestampNs period_ns_, deadline_ns_;
 
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   std::vector<CameraState> cameras_;
-  std::deque<Pending> pending_;  // sorted by ref_ns
+  std::deque<Pending> pending_;  // sorted by slot
+  bool has_epoch_ = false;
+  TimestampNs epoch_ns_ = 0;
+  std::int64_t last_emitted_slot_ = 0;
   std::deque<SyncedFrameset> queue_;
   bool has_emitted_ = false;
-  TimestampNs last_emitted_ref_ns_ = 0;
   std::int64_t sequence_ = 0;
   SynchronizerStats stats_;
   bool closed_ = false;

@@ -269,12 +269,74 @@ TEST_CASE("overload drops the oldest framesets and counts them; a late frame is 
   std::vector<std::int64_t> ids;
   while (auto fs = sync.Pop(0)) ids.push_back(fs->views[0]->meta.frame_id);
   CHECK(ids == std::vector<std::int64_t>{7, 8, 9});
-  // A frame for an exposure already emitted is late.
-  auto late = std::make_shared<FrameBuffer>();
-  late->meta.camera = 0;
-  late->meta.host_timestamp_ns = 1'000'000'000 + 9 * 10'000'000LL + 1'000'000;
-  sync.Push(late);
-  CHECK(sync.stats().cameras[0].late == 1);
+}
+
+TEST_CASE("a frame for a frameset already given up on is late and counted") {
+  TimestampNs now = 0;
+  SynchronizerOptions o;
+  o.fps = 100;
+  Synchronizer sync(2, o, [&] { return now; });
+  auto push = [&](int cam, TimestampNs t) {
+    auto f = std::make_shared<FrameBuffer>();
+    f->meta.camera = cam;
+    f->meta.host_timestamp_ns = now = t;
+    sync.Push(f);
+  };
+  push(0, 1'000'000'000);
+  now += 31'000'000;  // past the 3-period deadline
+  auto fs = sync.Pop(0);
+  REQUIRE(fs);
+  CHECK(fs->status[1] == ViewStatus::kMissing);
+  push(1, 1'000'500'000);  // camera 1's view of that exposure, too late
+  CHECK(sync.stats().cameras[1].late == 1);
+  CHECK_FALSE(sync.Pop(0));
+}
+
+TEST_CASE("free-running cameras spread over a whole period are grouped without splits") {
+  // Phases 0, 0.3, 0.6 and 0.9 periods: nearest-timestamp matching against one
+  // reference would split these; per-camera phase tracking groups them.
+  TimestampNs now = 0;
+  SynchronizerOptions o;
+  o.fps = 30;
+  o.queue_capacity = 10000;
+  Synchronizer sync(4, o, [&] { return now; });
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> jitter(0, 3e6);
+  const double period = 1e9 / 30;
+  struct F {
+    int cam;
+    TimestampNs t;
+  };
+  std::vector<F> frames;
+  for (int k = 0; k < 600; ++k)
+    for (int c = 0; c < 4; ++c) {
+      // Camera 3 runs 0.1% fast: it gains a whole period over 1000 frames.
+      const double rate = c == 3 ? 1.001 : 1.0;
+      frames.push_back(
+          {c, static_cast<TimestampNs>(1e9 + (k / rate + 0.3 * c) * period + jitter(rng))});
+    }
+  std::sort(frames.begin(), frames.end(), [](const F& a, const F& b) { return a.t < b.t; });
+  for (const F& f : frames) {
+    auto b = std::make_shared<FrameBuffer>();
+    b->meta.camera = f.cam;
+    b->meta.host_timestamp_ns = now = f.t;
+    sync.Push(b);
+  }
+  sync.Flush();
+  int sets = 0, complete = 0;
+  std::vector<int> views(4, 0);
+  while (auto fs = sync.Pop(0)) {
+    ++sets;
+    complete += fs->complete();
+    for (int c = 0; c < 4; ++c) views[c] += fs->views[c] != nullptr;
+  }
+  CHECK(views == std::vector<int>{600, 600, 600, 600});  // every frame in a frameset
+  // Camera 3 (0.9 periods late, i.e. 0.1 early: ambiguous) may start one slot
+  // off, and it gains 0.6 of a period over the run: at most one slip. Each
+  // costs one frameset it is missing from and one with only it.
+  CHECK(complete >= 596);
+  CHECK(sets <= 602);
+  CHECK(sync.stats().cameras[3].late == 0);
 }
 
 }  // namespace

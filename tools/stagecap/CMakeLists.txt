@@ -4,10 +4,12 @@ add_executable(stagecap
   main.cc
   actor_command.cc
   calib_check_command.cc
+  cameras_command.cc
   demo_command.cc
+  record_command.cc
   render_command.cc
   segment_command.cc
   simulate_command.cc
   version_command.cc)
-target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
+target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation stagecap_acquisition CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
 target_include_directories(stagecap PRIVATE ${PROJECT_SOURCE_DIR})

@@ -19,6 +19,8 @@ void RegisterRenderCommand(CLI::App& app);
 void RegisterActorCommand(CLI::App& app);
 void RegisterSimulateCommand(CLI::App& app);
 void RegisterSegmentCommands(CLI::App& app);
+void RegisterCamerasCommand(CLI::App& app);
+void RegisterRecordCommand(CLI::App& app);
 
 // Sets the process exit code for a command that completed but failed a check.
 void SetExitCode(int code);

@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterActorCommand(app);
   stagecap::cli::RegisterSimulateCommand(app);
   stagecap::cli::RegisterSegmentCommands(app);
+  stagecap::cli::RegisterCamerasCommand(app);
+  stagecap::cli::RegisterRecordCommand(app);
 
   try {
     app.parse(argc, argv);

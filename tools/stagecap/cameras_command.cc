@@ -1,0 +1,64 @@
+// stagecap cameras [--fake] [--config FILE]
+//
+// Lists the connected cameras (Aravis GigE/USB3 Vision, V4L2). With --config,
+// also opens and configures every camera of the studio config and reports,
+// per camera, whether it is usable (exit 1 when one is not).
+#include <fmt/format.h>
+
+#include "acquisition/aravis_camera.h"
+#include "acquisition/studio_config.h"
+#include "acquisition/v4l2_camera.h"
+#include "tools/stagecap/commands.h"
+
+namespace stagecap::cli {
+namespace {
+
+struct CamerasArgs {
+  bool fake = false;
+  std::string config;
+};
+
+void Run(const CamerasArgs& args) {
+  std::vector<CameraInfo> all = ListAravisCameras(args.fake);
+  for (auto& c : ListV4l2Cameras()) all.push_back(c);
+  fmt::print("{:<8} {:<28} {:<14} {:<12} {:<20} {}\n", "backend", "id", "serial", "protocol",
+             "vendor", "model");
+  for (const CameraInfo& c : all)
+    fmt::print("{:<8} {:<28} {:<14} {:<12} {:<20} {}\n", c.backend, c.id, c.serial, c.protocol,
+               c.vendor, c.model);
+  if (all.empty())
+    fmt::print("(no cameras found{})\n", args.fake ? "" : "; --fake adds Aravis' Fake camera");
+  if (args.config.empty()) return;
+
+  const StudioConfig config = LoadStudioConfig(args.config);
+  fmt::print("\nstudio '{}' ({}):\n", config.name, args.config);
+  int failed = 0;
+  for (const CameraConfig& c : config.cameras) {
+    auto dev = MakeCameraDevice(c);
+    try {
+      dev->Open();
+      dev->Configure(c.stream);
+      fmt::print("  {:<10} ok      {} {} {}x{} {} {:.1f} fps\n", c.name, c.backend, dev->info().id,
+                 c.stream.width, c.stream.height, PixelFormatName(c.stream.pixel_format),
+                 c.stream.fps);
+    } catch (const std::exception& e) {
+      ++failed;
+      fmt::print("  {:<10} FAILED  {}\n", c.name, e.what());
+    }
+    dev->Close();
+  }
+  if (failed > 0) SetExitCode(1);
+}
+
+}  // namespace
+
+void RegisterCamerasCommand(CLI::App& app) {
+  auto args = std::make_shared<CamerasArgs>();
+  CLI::App* cmd = app.add_subcommand("cameras", "List connected cameras (Aravis, V4L2)");
+  cmd->add_flag("--fake", args->fake, "Include Aravis' in-process Fake camera (Fake_1)");
+  cmd->add_option("--config", args->config, "Also check every camera of this studio config")
+      ->check(CLI::ExistingFile);
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace stagecap::cli
