@@ -334,8 +334,10 @@ void AravisCamera::Run() {
     frame->meta.host_timestamp_ns = now;
     frame->meta.status = FromArvStatus(arv_buffer_get_status(buffer));
     bool converted = false;
-    if (arv_buffer_get_payload_type(buffer) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE ||
-        arv_buffer_get_payload_type(buffer) == ARV_BUFFER_PAYLOAD_TYPE_EXTENDED_CHUNK_DATA) {
+    // Only complete buffers carry valid part descriptions; a partial one is
+    // delivered black with its status.
+    if (arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS &&
+        arv_buffer_get_payload_type(buffer) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE) {
       size_t size = 0;
       const void* data = arv_buffer_get_image_data(buffer, &size);
       const auto format = FromArv(arv_buffer_get_image_pixel_format(buffer));
@@ -344,6 +346,7 @@ void AravisCamera::Run() {
         converted = ConvertToBgr(static_cast<const std::uint8_t*>(data), size, *format,
                                  config_.width, config_.height, 0, frame->image);
     }
+    if (!converted) frame->image.setTo(cv::Scalar::all(0));
     arv_stream_push_buffer(impl_->stream, buffer);
     if (!converted && frame->meta.status == CaptureStatus::kOk)
       frame->meta.status = CaptureStatus::kIncomplete;

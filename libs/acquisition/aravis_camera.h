@@ -13,7 +13,8 @@
 // buffer (the default one loses most packets at high rates). Every setting is
 // written explicitly at Configure (cameras remember settings between
 // sessions). Transport formats Mono8, Bayer*8, RGB8, BGR8 and YUYV are
-// converted to BGR on the acquisition thread.
+// converted to BGR on the acquisition thread; a buffer that did not arrive
+// complete (missing packets, timeout) is delivered black with its status.
 //
 // Loss: a free-running camera that delivers no buffer for
 // StreamConfig::loss_timeout_s, or whose control channel is lost

@@ -43,7 +43,7 @@ double MedianIntervalMs(const std::vector<FrameMetadata>& m) {
   return d.empty() ? 0 : d[d.size() / 2];
 }
 
-TEST_CASE("Fake camera streams increasing ids and timestamps; settings take effect") {
+TEST_CASE("Fake camera streams increasing ids and timestamps, settings take effect") {
   AravisCamera cam("fake_a", "Fake_1");
   CHECK(cam.state() == CameraState::kAvailable);
   cam.Open();

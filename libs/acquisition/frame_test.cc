@@ -33,7 +33,7 @@ TEST_CASE("buffer pool recycles the same storage and never allocates per frame")
   CHECK(c->image.type() == CV_8UC3);
 }
 
-TEST_CASE("frames outlive their pool; Acquire waits for a returned buffer") {
+TEST_CASE("frames outlive their pool, Acquire waits for a returned buffer") {
   FramePtr keep;
   {
     BufferPool pool(1, 8, 8);
@@ -52,7 +52,7 @@ TEST_CASE("frames outlive their pool; Acquire waits for a returned buffer") {
   CHECK(keep->image.at<cv::Vec3b>(0, 0)[2] == 3);
 }
 
-TEST_CASE("pixel formats round-trip to BGR; Bayer patterns land on the right colours") {
+TEST_CASE("pixel formats round-trip to BGR, Bayer patterns land on the right colours") {
   cv::Mat bgr(16, 16, CV_8UC3, cv::Scalar(20, 60, 200));  // a red patch (B, G, R)
   for (PixelFormat f :
        {PixelFormat::kBayerRg8, PixelFormat::kBayerGr8, PixelFormat::kBayerGb8,

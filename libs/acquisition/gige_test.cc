@@ -95,7 +95,7 @@ TEST_CASE("GigE fake over loopback: opened by serial, frames arrive, settings ta
       gone.Open(), Catch::Contains("gige_gone") && Catch::Contains(FakeGvCameraProcess::kDeviceId));
 }
 
-TEST_CASE("fault: one of four cameras disappears and rejoins; the others lose nothing") {
+TEST_CASE("fault: one of four cameras disappears and rejoins, the others lose nothing") {
   REQUIRE_FAKE_GV_BINARY();
   auto process = std::make_unique<FakeGvCameraProcess>();
   process->Start();

@@ -203,7 +203,7 @@ cameras:
              Catch::Contains("unknown policy"));
 }
 
-TEST_CASE("a group with a bad camera starts the others; errors name the bad ones") {
+TEST_CASE("a group with a bad camera starts the others, errors name the bad ones") {
   std::vector<GroupCamera> cams;
   auto add = [&](std::unique_ptr<CameraDevice> d, PixelFormat f) {
     GroupCamera g;

@@ -250,7 +250,7 @@ TEST_CASE("a silent camera: framesets go out at the deadline marked missing, the
   CHECK(sync.stats().incomplete == 2);
 }
 
-TEST_CASE("overload drops the oldest framesets and counts them; a late frame is counted") {
+TEST_CASE("overload drops the oldest framesets and counts them") {
   TimestampNs now = 0;
   SynchronizerOptions o;
   o.fps = 100;

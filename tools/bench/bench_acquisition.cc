@@ -72,7 +72,7 @@ void BenchFake(int num_cameras, double fps, double seconds) {
   for (const auto& s : group.status()) drops_before.push_back(s.stats.dropped_no_buffer);
   const double cpu0 = CpuSeconds(RUSAGE_SELF);
   const TimestampNs t0 = MonotonicNowNs(), end = t0 + SecondsToNs(seconds);
-  std::vector<double> latency_ms;
+  std::vector<double> latency_ms, last_latency_ms;
   std::int64_t sets = 0, complete = 0;
   while (MonotonicNowNs() < end) {
     auto fs = group.sync().Pop(50'000'000);
@@ -80,8 +80,13 @@ void BenchFake(int num_cameras, double fps, double seconds) {
     const TimestampNs now = MonotonicNowNs();
     ++sets;
     complete += fs->complete();
+    TimestampNs last = 0;
     for (const auto& v : fs->views)
-      if (v) latency_ms.push_back((now - v->meta.host_timestamp_ns) * 1e-6);
+      if (v) {
+        latency_ms.push_back((now - v->meta.host_timestamp_ns) * 1e-6);
+        last = std::max(last, v->meta.host_timestamp_ns);
+      }
+    if (last > 0) last_latency_ms.push_back((now - last) * 1e-6);
   }
   const double wall = NsToSeconds(MonotonicNowNs() - t0);
   const double cpu = CpuSeconds(RUSAGE_SELF) - cpu0;
@@ -95,11 +100,13 @@ void BenchFake(int num_cameras, double fps, double seconds) {
   group.Stop();
   fmt::print(
       "fake x{} VGA Mono8 @ {:.0f} fps, {:.1f} s: {:.2f} framesets/s ({} sets, {:.2f}% complete), "
-      "camera drops {}, late {}, sync queue drops {}, latency p50 {:.2f} ms p99 {:.2f} ms, "
+      "camera drops {}, late {}, sync queue drops {}, arrival->frameset latency p50 {:.2f} ms "
+      "p99 {:.2f} ms (from the last view: p50 {:.2f} ms p99 {:.2f} ms), "
       "CPU {:.0f}% of one core, RSS {:.0f} MiB\n",
       num_cameras, fps, wall, sets / wall, sets, 100.0 * complete / std::max<std::int64_t>(1, sets),
       cam_drops, late, after.dropped_overload - before.dropped_overload,
-      Percentile(latency_ms, 0.5), Percentile(latency_ms, 0.99), 100 * cpu / wall,
+      Percentile(latency_ms, 0.5), Percentile(latency_ms, 0.99), Percentile(last_latency_ms, 0.5),
+      Percentile(last_latency_ms, 0.99), 100 * cpu / wall,
       CurrentRssKb() / 1024.0);
 }
 
