@@ -49,3 +49,19 @@ add_test(NAME "cli: simulate rejects an unknown scenario key"
     -DCMD=$<TARGET_FILE:stagecap>\;simulate\;--scenario\;${CMAKE_CURRENT_SOURCE_DIR}/data/bad_scenario_typo.yaml\;--out\;${PROJECT_BINARY_DIR}/test_tmp/bad_scenario
     -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/bad_scenario_typo.expect
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+# Cameras: listing, checking a studio config, recording with a bad camera.
+add_test(NAME "cli: cameras --fake lists the Fake camera"
+  COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:stagecap>\;cameras\;--fake -DEXPECT_CODE=0
+    "-DEXPECT_STDOUT=aravis +Fake_1" -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME "cli: cameras --config names the camera that fails"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;cameras\;--fake\;--config\;${CMAKE_CURRENT_SOURCE_DIR}/data/studio_bad_camera.yaml
+    -DEXPECT_CODE=1 "-DEXPECT_STDOUT=cam_01 +ok.*cam_02 +FAILED +camera 'cam_02'"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME "cli: record goes on without the camera that fails"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;record\;--config\;${CMAKE_CURRENT_SOURCE_DIR}/data/studio_bad_camera.yaml\;--out\;${PROJECT_BINARY_DIR}/test_tmp/record_bad_camera\;--duration\;1
+    -DEXPECT_CODE=0 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/studio_bad_camera.expect
+    "-DEXPECT_STDOUT=recorded 30 framesets.*cam_01 +30 +0 +0 +0 +0.*cam_02 +30 +30"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
