@@ -76,11 +76,9 @@ bool CameraGroup::TryStart(int i) {
   }
   sync_->SetCameraActive(i, true);
   std::lock_guard lock(mutex_);
-  if (slot.ever_started || slot.status == GroupCameraStatus::kFailed) {
-    if (slot.ever_started) {
-      ++slot.reconnects;
-      GetLogger("acquisition")->info("camera '{}': streaming again", dev.name());
-    }
+  if (slot.ever_started) {
+    ++slot.reconnects;
+    GetLogger("acquisition")->info("camera '{}': streaming again", dev.name());
   }
   slot.ever_started = true;
   slot.status = GroupCameraStatus::kStreaming;

@@ -52,7 +52,8 @@ int SyncedFrameset::num_present() const {
 Synchronizer::Synchronizer(int num_cameras, const SynchronizerOptions& options, Clock clock)
     : num_cameras_(num_cameras),
       options_((ThrowIfInvalid(options, "SynchronizerOptions"), options)),
-      clock_(std::move(clock)),
+      clock_(clock ? std::move(clock) : Clock(MonotonicNowNs)),
+      real_clock_(!clock),
       period_ns_(options.period_ns()),
       deadline_ns_(static_cast<TimestampNs>(options.deadline_periods * 1e9 / options.fps)),
       cameras_(num_cameras) {
@@ -169,6 +170,7 @@ void Synchronizer::Push(FramePtr frame) {
     EmitReadyLocked(now, false);
     return;
   }
+  const bool new_head = pending_.empty() || slot < pending_.front().slot;
   auto it = std::lower_bound(pending_.begin(), pending_.end(), slot,
                              [](const Pending& q, std::int64_t v) { return q.slot < v; });
   if (it == pending_.end() || it->slot != slot) {
@@ -183,6 +185,8 @@ void Synchronizer::Push(FramePtr frame) {
   it->views[c] = std::move(frame);
   it->times[c] = t;
   EmitReadyLocked(now, false);
+  // A new oldest frameset brings its deadline: the waiting consumer re-arms.
+  if (new_head) ready_.notify_one();
 }
 
 bool Synchronizer::HeadReadyLocked(TimestampNs now) const {
@@ -273,8 +277,11 @@ std::optional<SyncedFrameset> Synchronizer::Pop(TimestampNs timeout_ns) {
     if (now >= end) return std::nullopt;
     TimestampNs wake = end;
     if (!pending_.empty()) wake = std::min(wake, pending_.front().deadline_host_ns);
-    // Wait on the real clock; a test clock just bounds the wait to 1 ms steps.
-    const TimestampNs wait_ns = std::clamp<TimestampNs>(wake - now, 100'000, 1'000'000);
+    // On the real clock, sleep until the next deadline; an injected clock
+    // may jump, so it is polled in 1 ms steps.
+    const TimestampNs wait_ns = real_clock_
+                                    ? std::max<TimestampNs>(wake - now, 100'000)
+                                    : std::clamp<TimestampNs>(wake - now, 100'000, 1'000'000);
     ready_.wait_for(lock, std::chrono::nanoseconds(wait_ns));
   }
 }

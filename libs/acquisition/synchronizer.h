@@ -112,7 +112,8 @@ struct SynchronizerStats {
 class Synchronizer {
  public:
   using Clock = std::function<TimestampNs()>;
-  Synchronizer(int num_cameras, const SynchronizerOptions& options, Clock clock = MonotonicNowNs);
+  // clock: host time for deadlines (tests inject one); empty = MonotonicNowNs.
+  Synchronizer(int num_cameras, const SynchronizerOptions& options, Clock clock = {});
 
   // frame->meta.camera in [0, num_cameras).
   void Push(FramePtr frame);
@@ -169,6 +170,7 @@ class Synchronizer {
   const int num_cameras_;
   const SynchronizerOptions options_;
   const Clock clock_;
+  const bool real_clock_;
   const TimestampNs period_ns_, deadline_ns_;
 
   mutable std::mutex mutex_;

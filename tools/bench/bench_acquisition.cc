@@ -106,8 +106,7 @@ void BenchFake(int num_cameras, double fps, double seconds) {
       num_cameras, fps, wall, sets / wall, sets, 100.0 * complete / std::max<std::int64_t>(1, sets),
       cam_drops, late, after.dropped_overload - before.dropped_overload,
       Percentile(latency_ms, 0.5), Percentile(latency_ms, 0.99), Percentile(last_latency_ms, 0.5),
-      Percentile(last_latency_ms, 0.99), 100 * cpu / wall,
-      CurrentRssKb() / 1024.0);
+      Percentile(last_latency_ms, 0.99), 100 * cpu / wall, CurrentRssKb() / 1024.0);
 }
 
 void BenchGige(double fps, double seconds) {
@@ -121,9 +120,9 @@ void BenchGige(double fps, double seconds) {
   config.fps = fps;
   config.num_buffers = 64;
   cam.Configure(config);
+  const double fps_read_back = cam.ReadControls().fps.value_or(0);
   std::mutex m;
   std::vector<FrameMetadata> meta;
-  std::vector<double> latency_ms;
   const double cpu0 = CpuSeconds(RUSAGE_SELF);
   const double child0 = CpuSeconds(RUSAGE_CHILDREN);
   cam.Start([&](FramePtr f) {
@@ -149,10 +148,11 @@ void BenchGige(double fps, double seconds) {
       id_gaps += 1;
   }
   fmt::print(
-      "GigE fake over loopback 1920x1080 Mono8 @ {:.0f} fps, {:.1f} s: {:.2f} frames/s "
+      "GigE fake over loopback 1920x1080 Mono8 @ {:.0f} fps (camera reports {:.1f}), {:.1f} s: "
+      "{:.2f} frames/s "
       "(expected {:.0f}), ok {}, missing packets {}, other {}, frame-id gaps {}, no-buffer drops "
       "{}, CPU receiver {:.0f}% + fake camera {:.0f}% of one core\n",
-      fps, wall, meta.size() / wall, fps, ok, missing, other, id_gaps,
+      fps, fps_read_back, wall, meta.size() / wall, fps, ok, missing, other, id_gaps,
       cam.stats().dropped_no_buffer, 100 * cpu / wall, 100 * child / wall);
 }
 
