@@ -10,6 +10,7 @@
 #include <linux/videodev2.h>
 #include <opencv2/imgproc.hpp>
 
+#include "acquisition/camera_group.h"
 #include "acquisition/v4l2_fake_device.h"
 
 namespace stagecap {
@@ -198,6 +199,107 @@ TEST_CASE("the fake device enforces the kernel's buffer state rules") {
   CHECK(dev.Ioctl(fd, VIDIOC_DQBUF, &b) == -1);  // no frame due yet (non-blocking)
   CHECK(errno == EAGAIN);
   dev.Close(fd);
+}
+
+}  // namespace
+}  // namespace stagecap
+
+namespace stagecap {
+namespace {
+
+TEST_CASE(
+    "fault with V4L2 fakes: one of four cameras unplugged and replugged, the others lose nothing") {
+  std::vector<std::shared_ptr<FakeV4l2Device>> devs;
+  std::vector<GroupCamera> cams;
+  for (int i = 0; i < 4; ++i) {
+    FakeV4l2Device::Settings s;
+    s.path = "/dev/video-fake" + std::to_string(i);
+    s.sizes = {{160, 120}};
+    devs.push_back(std::make_shared<FakeV4l2Device>(s));
+    GroupCamera g;
+    g.device = std::make_unique<V4l2Camera>("usb_" + std::to_string(i), s.path, devs.back());
+    g.config.width = 160;
+    g.config.height = 120;
+    g.config.pixel_format = PixelFormat::kYuyv;
+    g.config.fps = 30;
+    g.config.num_buffers = 8;
+    g.config.loss_timeout_s = 0.5;
+    cams.push_back(std::move(g));
+  }
+  CameraGroupOptions o;
+  o.sync.fps = 30;
+  o.reconnect_interval_s = 0.2;
+  CameraGroup group(std::move(cams), o);
+  struct Summary {
+    std::vector<ViewStatus> status;
+    std::vector<std::int64_t> ids;
+  };
+  std::mutex m;
+  std::vector<Summary> sets;
+  std::atomic<bool> done{false};
+  std::thread consumer([&] {
+    while (!done.load()) {
+      auto fs = group.sync().Pop(20'000'000);
+      if (!fs) continue;
+      Summary s;
+      s.status = fs->status;
+      for (const auto& v : fs->views) s.ids.push_back(v ? v->meta.frame_id : -1);
+      std::lock_guard lock(m);
+      sets.push_back(std::move(s));
+    }
+  });
+  REQUIRE(group.Start().empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  devs[2]->Unplug();
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  CHECK(group.status()[2].status == GroupCameraStatus::kLost);
+  devs[2]->Replug();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const auto status = group.status();
+  group.Stop();
+  group.sync().Flush();
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  done = true;
+  consumer.join();
+  while (auto fs = group.sync().Pop(0)) {
+    Summary s;
+    s.status = fs->status;
+    for (const auto& v : fs->views) s.ids.push_back(v ? v->meta.frame_id : -1);
+    sets.push_back(std::move(s));
+  }
+  CHECK(status[2].status == GroupCameraStatus::kStreaming);
+  CHECK(status[2].reconnects == 1);
+  int without2 = 0, lost2 = 0, complete_after = 0;
+  bool seen_gap = false;
+  std::vector<std::vector<std::int64_t>> ids(4);
+  for (const auto& s : sets) {
+    const bool others_started = s.status[0] != ViewStatus::kLost &&
+                                s.status[1] != ViewStatus::kLost &&
+                                s.status[3] != ViewStatus::kLost;
+    if (s.status[2] != ViewStatus::kPresent && others_started) {
+      ++without2;
+      lost2 += s.status[2] == ViewStatus::kLost;
+      seen_gap = true;
+      CHECK(s.status[0] == ViewStatus::kPresent);
+      CHECK(s.status[1] == ViewStatus::kPresent);
+      CHECK(s.status[3] == ViewStatus::kPresent);
+    } else if (seen_gap && s.status[2] == ViewStatus::kPresent && others_started) {
+      ++complete_after;
+    }
+    for (int c = 0; c < 4; ++c)
+      if (s.ids[c] >= 0) ids[c].push_back(s.ids[c]);
+  }
+  CHECK(without2 >= 15);  // >= 0.5 s at 30 fps
+  CHECK(lost2 > 0);
+  CHECK(complete_after >= 10);  // rejoined
+  const auto st = group.sync().stats();
+  for (int c : {0, 1, 3}) {
+    INFO("survivor " << c);
+    CHECK(static_cast<std::int64_t>(ids[c].size()) == group.camera(c).stats().delivered);
+    for (std::size_t i = 1; i < ids[c].size(); ++i) CHECK(ids[c][i] == ids[c][i - 1] + 1);
+    CHECK(st.cameras[c].late == 0);
+  }
+  CHECK(st.dropped_overload == 0);
 }
 
 }  // namespace

@@ -356,6 +356,14 @@ void FakeV4l2Device::Unplug() {
   streaming_ = false;
 }
 
+void FakeV4l2Device::Replug() {
+  std::lock_guard lock(mutex_);
+  unplugged_ = false;
+  streaming_ = false;
+  buffers_.clear();
+  sequence_ = 0;
+}
+
 bool FakeV4l2Device::streaming() const {
   std::lock_guard lock(mutex_);
   return streaming_;

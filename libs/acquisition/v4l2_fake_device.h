@@ -46,6 +46,8 @@ class FakeV4l2Device : public V4l2DeviceOps {
   int Poll(int fd, int timeout_ms, bool* hangup) override;
 
   void Unplug();
+  // Plugged back in: a fresh device (no buffers, sequence from 0).
+  void Replug();
   // Inspection for tests.
   bool streaming() const;
   int open_count() const;
