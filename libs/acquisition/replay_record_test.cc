@@ -138,6 +138,33 @@ TEST_CASE("replay as fast as the consumer, looping, with increasing ids and time
   }
 }
 
+TEST_CASE("camera state machine: only the documented transitions, errors name both states") {
+  const auto dir = MakeSession("state_machine");
+  ReplayCamera cam("cam_01", dir, "");
+  CHECK_THROWS_WITH(cam.Configure(Small()),
+                    Catch::Contains("cam_01") &&
+                        Catch::Contains("needs state opened or configured") &&
+                        Catch::Contains("available"));
+  CHECK_THROWS_WITH(cam.Stop(), Catch::Contains("needs state streaming"));
+  cam.Open();
+  CHECK_THROWS_WITH(cam.Open(), Catch::Contains("needs state available, camera is opened"));
+  CHECK_THROWS_WITH(cam.Start([](FramePtr) {}), Catch::Contains("needs state configured"));
+  cam.Configure(Small());
+  cam.Configure(Small());  // reconfiguring is allowed
+  cam.Start([](FramePtr) {});
+  CHECK(cam.state() == CameraState::kStreaming);
+  CHECK_THROWS_WITH(cam.Configure(Small()), Catch::Contains("camera is streaming"));
+  CHECK_THROWS_WITH(cam.SoftwareTrigger(), Catch::Contains("needs trigger mode software"));
+  cam.Close();  // stops first
+  CHECK(cam.state() == CameraState::kAvailable);
+  cam.Close();  // idempotent
+  StreamConfig bad = Small();
+  bad.num_buffers = 1;
+  cam.Open();
+  CHECK_THROWS_WITH(cam.Configure(bad),
+                    Catch::Contains("cam_01") && Catch::Contains("num_buffers"));
+}
+
 TEST_CASE("replay errors: unknown session camera, wrong size") {
   const auto dir = MakeSession("replay_errors");
   ReplayCamera cam("cam_09", dir, "");
