@@ -8,7 +8,7 @@
 //   calibration: calib/stage.toml      # optional, relative to the file; names
 //                                      # must match the cameras' calibration names
 //   sync: {policy: timestamp, fps: 30, tolerance_periods: 0.5,
-//          deadline_periods: 3, queue_capacity: 8, max_pending: 16}
+//          deadline_periods: 8, queue_capacity: 8, max_pending: 16}
 //   reconnect_interval_s: 1
 //   recording: {codec: huffyuv, writer_queue: 16, checkpoint_s: 1}
 //   defaults: {format: Mono8, width: 640, height: 480, fps: 30, buffers: 32}

@@ -119,8 +119,11 @@ std::int64_t Synchronizer::SlotLocked(int camera, TimestampNs t, const FrameMeta
   std::int64_t slot = 0;
   if (!cam.has_phase) {
     slot = std::llround(x - mean);
+    // A camera joining cannot add to framesets already given out.
+    if (has_emitted_ && slot <= last_emitted_slot_) slot = last_emitted_slot_ + 1;
     cam.phase = x - static_cast<double>(slot);
     cam.has_phase = true;
+    cam.join_slot = slot;
   } else {
     slot = std::llround(x - cam.phase);
     const double residual = x - static_cast<double>(slot) - cam.phase;
@@ -139,7 +142,8 @@ std::int64_t Synchronizer::SlotLocked(int camera, TimestampNs t, const FrameMeta
     if (!cam.anchored || id <= cam.last_id) {
       cam.anchored = true;
       cam.anchor_id = id;
-      cam.anchor_slot = slot;
+      cam.anchor_slot = has_emitted_ ? std::max(slot, last_emitted_slot_ + 1) : slot;
+      cam.join_slot = std::min(cam.join_slot, cam.anchor_slot);
     }
     cam.last_id = id;
     slot = cam.anchor_slot + (id - cam.anchor_id);
@@ -155,6 +159,12 @@ void Synchronizer::Push(FramePtr frame) {
   std::lock_guard lock(mutex_);
   CameraState& cam = cameras_[c];
   ++cam.frames_in;
+  if (!cam.active) {
+    // A camera that delivers is active (it starts streaming before its owner
+    // can call SetCameraActive).
+    cam.active = true;
+    ResetCameraLocked(cam);
+  }
   const TimestampNs t = CommonTimeLocked(cam, frame->meta);
   std::int64_t slot = SlotLocked(c, t, frame->meta);
   // Two frames of one camera in a slot (a camera running fast): the later one
@@ -217,10 +227,13 @@ void Synchronizer::EmitHeadLocked(TimestampNs now) {
   fs.views = std::move(head.views);
   fs.common_timestamp_ns = std::move(head.times);
   fs.status.resize(num_cameras_);
-  for (int c = 0; c < num_cameras_; ++c)
-    fs.status[c] = fs.views[c]          ? ViewStatus::kPresent
-                   : cameras_[c].active ? ViewStatus::kMissing
-                                        : ViewStatus::kLost;
+  for (int c = 0; c < num_cameras_; ++c) {
+    const CameraState& cam = cameras_[c];
+    const bool joined = cam.active && cam.has_last && head.slot >= cam.join_slot;
+    fs.status[c] = fs.views[c] ? ViewStatus::kPresent
+                   : joined    ? ViewStatus::kMissing
+                               : ViewStatus::kLost;
+  }
   fs.emitted_host_ns = now;
   has_emitted_ = true;
   last_emitted_slot_ = std::max(last_emitted_slot_, head.slot);

@@ -36,7 +36,8 @@
 // lacks has since delivered a later frame (a drop), when deadline_periods have
 // passed (host time) since it opened, or when more than max_pending framesets
 // are open. Views that are absent are null with ViewStatus::kMissing (no frame
-// in time) or kLost (the camera is marked inactive, SetCameraActive). A frame
+// in time) or kLost (the camera is marked inactive, SetCameraActive, or has not
+// delivered its first frame since it (re)joined at a later slot). A frame
 // arriving after its frameset was emitted is dropped and counted as late.
 // Emitted framesets wait in a queue of queue_capacity; when it is full the
 // oldest is dropped (counted as dropped_overload).
@@ -65,7 +66,8 @@ struct SynchronizerOptions {
   SyncPolicy policy = SyncPolicy::kTimestamp;
   double fps = 30;                     // nominal frame rate of all cameras
   double tolerance_periods = 0.5;      // in (0, 1]: jitter allowed around a camera's phase, periods
-  double deadline_periods = 3;         // > 0: how long a frameset waits for late views
+  double deadline_periods = 8;         // > 0: how long a frameset waits for late views (only
+                                       // costs latency while a view is actually missing)
   int max_pending = 16;                // >= 1 open framesets
   int queue_capacity = 8;              // >= 1 emitted framesets waiting for Pop
   bool estimate_clock_offsets = true;  // false: device clocks are already common (PTP)
@@ -118,7 +120,10 @@ class Synchronizer {
   // frame->meta.camera in [0, num_cameras).
   void Push(FramePtr frame);
   // An inactive camera is not waited for; its views are kLost. Reactivation
-  // resets its clock-offset estimate and frame-id anchor.
+  // resets its clock-offset estimate and frame-id anchor; a frame pushed by an
+  // inactive camera reactivates it (cameras stream before their owner can
+  // mark them), and a (re)joining camera's first frame goes to a frameset not
+  // yet emitted.
   void SetCameraActive(int camera, bool active);
   // Emits framesets whose deadline passed.
   void Poll();
@@ -156,6 +161,7 @@ class Synchronizer {
     bool has_last = false;
     std::int64_t last_slot = 0;
     std::int64_t anchor_slot = 0;
+    std::int64_t join_slot = 0;  // first slot after (re)activation
     std::int64_t frames_in = 0, late = 0, off_grid = 0;
   };
 

@@ -100,6 +100,9 @@ void CheckAgainstTruth(const std::vector<SimFrame>& frames, const Result& r, int
   for (const auto& f : frames) delivered.insert({f.camera, f.truth});
   std::set<std::int64_t> truths;
   for (const auto& f : frames) truths.insert(f.truth);
+  std::map<int, std::int64_t> first;  // a camera joins with its first frame
+  for (const auto& f : frames)
+    if (!first.count(f.camera) || f.truth < first[f.camera]) first[f.camera] = f.truth;
 
   std::set<std::pair<int, std::int64_t>> seen;
   std::int64_t prev_truth = -1;
@@ -119,7 +122,7 @@ void CheckAgainstTruth(const std::vector<SimFrame>& frames, const Result& r, int
     for (int c = 0; c < num_cameras; ++c) {
       const bool has = delivered.count({c, k}) > 0;
       CHECK((fs.status[c] == ViewStatus::kPresent) == has);
-      if (!has) CHECK(fs.status[c] == ViewStatus::kMissing);
+      if (!has) CHECK(fs.status[c] == (k < first[c] ? ViewStatus::kLost : ViewStatus::kMissing));
     }
   }
   CHECK(wrong == 0);
@@ -275,6 +278,7 @@ TEST_CASE("a frame for a frameset already given up on is late and counted") {
   TimestampNs now = 0;
   SynchronizerOptions o;
   o.fps = 100;
+  o.deadline_periods = 3;
   Synchronizer sync(2, o, [&] { return now; });
   auto push = [&](int cam, TimestampNs t) {
     auto f = std::make_shared<FrameBuffer>();
@@ -283,11 +287,14 @@ TEST_CASE("a frame for a frameset already given up on is late and counted") {
     sync.Push(f);
   };
   push(0, 1'000'000'000);
+  push(1, 1'000'500'000);
+  REQUIRE(sync.Pop(0));  // complete
+  push(0, 1'010'000'000);
   now += 31'000'000;  // past the 3-period deadline
   auto fs = sync.Pop(0);
   REQUIRE(fs);
   CHECK(fs->status[1] == ViewStatus::kMissing);
-  push(1, 1'000'500'000);  // camera 1's view of that exposure, too late
+  push(1, 1'010'500'000);  // camera 1's view of that exposure, too late
   CHECK(sync.stats().cameras[1].late == 1);
   CHECK_FALSE(sync.Pop(0));
 }
