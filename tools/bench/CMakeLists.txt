@@ -10,3 +10,5 @@ target_link_libraries(bench_detection PRIVATE stagecap_detection CLI11::CLI11 Th
 # Agreement with OpenPose on the Pose2Sim demo footage (a measurement, not a test).
 add_executable(detection_agreement detection_agreement.cc)
 target_link_libraries(detection_agreement PRIVATE stagecap_detection CLI11::CLI11 opencv_imgcodecs opencv_videoio)
+add_executable(bench_acquisition bench_acquisition.cc)
+target_link_libraries(bench_acquisition PRIVATE stagecap_acquisition)

@@ -23,6 +23,8 @@ void RegisterImportCommand(CLI::App& app);
 void RegisterFitSkeletonCommand(CLI::App& app);
 void RegisterTrackCommands(CLI::App& app);
 void RegisterDetectCommand(CLI::App& app);
+void RegisterCamerasCommand(CLI::App& app);
+void RegisterRecordCommand(CLI::App& app);
 
 // Sets the process exit code for a command that completed but failed a check.
 void SetExitCode(int code);

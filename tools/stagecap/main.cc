@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterFitSkeletonCommand(app);
   stagecap::cli::RegisterTrackCommands(app);
   stagecap::cli::RegisterDetectCommand(app);
+  stagecap::cli::RegisterCamerasCommand(app);
+  stagecap::cli::RegisterRecordCommand(app);
 
   try {
     app.parse(argc, argv);
