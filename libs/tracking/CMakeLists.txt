@@ -5,3 +5,4 @@ stagecap_add_library(NAME tracking
 
 stagecap_add_test(NAME tracking_skeleton_fit SRCS skeleton_fit_test.cc DEPS tracking)
 stagecap_add_test(NAME tracking_energy SRCS energy_test.cc image_sog_test.cc DEPS tracking)
+stagecap_add_test(NAME tracking_tracker SRCS tracker_test.cc DEPS tracking)

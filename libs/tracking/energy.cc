@@ -9,6 +9,8 @@ namespace stagecap {
 bool SogEnergyOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(cutoff, 0.0);
   STAGECAP_CHECK_OPTION_GT(color_radius, 0.0);
+  STAGECAP_CHECK_OPTION_GE(silhouette_weight, 0.0);
+  STAGECAP_CHECK_OPTION_LE(silhouette_weight, 1.0);
   return true;
 }
 
@@ -70,6 +72,11 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
   };
   std::vector<Term> terms;
   const double cutoff2 = o.cutoff * o.cutoff;
+  // Model side (label images): each model Gaussian's overlap with the
+  // silhouette (any image Gaussian), clamped at its self-overlap.
+  const bool model_side = similarity == SogSimilarity::kLabel && o.silhouette_weight > 0;
+  std::vector<double> S_m(blobs.size(), 0.0), gs_m(blobs.size(), 0.0);
+  std::vector<Eigen::Vector2d> gm_m(blobs.size(), Eigen::Vector2d::Zero());
   for (const ImageGaussian& img : image) {
     const double b = img.sigma_px * img.sigma_px;
     const double self = M_PI * b;  // D_jj = 2 pi b^2 / (2 b)
@@ -85,12 +92,21 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       } else {
         sim = Wendland((g.color_rgb - img.color).norm() / o.color_radius);
       }
-      if (sim <= 0) continue;
+      if (sim <= 0 && !model_side) continue;
       const double a = mb.s * mb.s;
       const Eigen::Vector2d diff = mb.m - img.mean_px;
       const double d2 = diff.squaredNorm();
       if (d2 > cutoff2 * (a + b)) continue;
       const double D = 2 * M_PI * a * b / (a + b) * std::exp(-d2 / (2 * (a + b)));
+      if (model_side) {
+        S_m[k] += D;
+        if (gradient) {
+          const double ab = a + b;
+          gm_m[k] += -D * diff / ab;
+          gs_m[k] += D * (b / (a * ab) + d2 / (2 * ab * ab)) * 2 * mb.s;
+        }
+      }
+      if (sim <= 0) continue;
       sum += sim * D;
       if (gradient) terms.push_back({static_cast<int>(k), sim * D, a, b, d2, diff});
     }
@@ -108,7 +124,30 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
     }
   }
   if (total_self <= 0) return 0;
+  const double w = model_side ? o.silhouette_weight : 0.0;
+  double e_model = 0, z_model = 0;
+  if (model_side) {
+    for (size_t k = 0; k < blobs.size(); ++k) {
+      const double self = M_PI * blobs[k].s * blobs[k].s;
+      e_model += std::min(S_m[k], self);
+      z_model += self;
+    }
+    e_model = z_model > 0 ? e_model / z_model : 0;
+  }
   if (gradient) {
+    // Combine per blob: (1 - w) dE_img + w dE_model (quotient rule for the
+    // model side: its normaliser sum_i pi s_i^2 moves with the pose).
+    for (size_t k = 0; k < blobs.size(); ++k) {
+      g_m[k] *= (1 - w) / total_self;
+      g_s[k] *= (1 - w) / total_self;
+      if (!model_side || z_model <= 0) continue;
+      const double s = blobs[k].s, self = M_PI * s * s;
+      const bool saturated = S_m[k] >= self;
+      const Eigen::Vector2d dN_dm = saturated ? Eigen::Vector2d::Zero() : gm_m[k];
+      const double dN_ds = saturated ? 2 * M_PI * s : gs_m[k];
+      g_m[k] += w * dN_dm / z_model;
+      g_s[k] += w * (dN_ds - e_model * 2 * M_PI * s) / z_model;
+    }
     const Eigen::Matrix3d R_cw = camera.cam_from_world.rotation.toRotationMatrix();
     Eigen::Matrix<double, 3, Eigen::Dynamic> J;
     for (size_t k = 0; k < blobs.size(); ++k) {
@@ -122,9 +161,8 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       sk.PointJacobian(state, g.joint, mb.c_world, &J);
       gradient->noalias() += J.transpose() * g_world;
     }
-    *gradient /= total_self;
   }
-  return energy / total_self;
+  return (1 - w) * energy / total_self + w * e_model;
 }
 
 double DetectionEnergy(const Skeleton& sk, const SkeletonState& state, const Camera& camera,

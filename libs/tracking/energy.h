@@ -13,8 +13,9 @@
 // (the clamp keeps one image Gaussian from paying several model Gaussians,
 // e.g. the front and back of the torso). sim = [label_i == label_j] for
 // label images, a Wendland kernel of the RGB distance for colour images (the
-// BT baseline). The clamp makes E piecewise smooth: where an image Gaussian
-// is saturated its terms carry no gradient.
+// BT baseline), blended with a model-side silhouette term for label images
+// (SogEnergyOptions::silhouette_weight). The clamp makes E piecewise smooth: where an image
+// Gaussian is saturated its terms carry no gradient.
 //
 // Detections of one view: for each canonical joint with a detection,
 //   E = sum_k c_k rho(|uv_k(theta) - d_k|^2) / sum_k c_k,
@@ -43,6 +44,14 @@ struct SogEnergyOptions {
   // Colour similarity (BT): Wendland phi(r) = (1 - r)^4 (4 r + 1), r = |rgb_i -
   // rgb_j| / color_radius, 0 beyond.
   double color_radius = 0.35;
+  // Label images: weight w of the silhouette term, E = (1 - w) E_image + w
+  // E_model with E_model = sum_i min(sum_j D_ij, D_ii) / sum_i D_ii over the
+  // model Gaussians i and all (foreground) image Gaussians j. Stoll's image
+  // side alone saturates once every image Gaussian is covered, so it does
+  // not penalise model Gaussians spilling onto the background; any
+  // foreground counts on the model side, so self-occlusion (an arm in front
+  // of the shirt) costs nothing. 0 = the image side only.
+  double silhouette_weight = 0.5;
   bool Check() const;
 };
 

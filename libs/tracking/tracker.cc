@@ -163,6 +163,7 @@ PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
       num_labels_(actor.MaxLabel() + 1),
       w_s_(cameras.size(), 1.0),
       usual_iou_(cameras.size(), -1.0),
+      usual_change_(cameras.size(), 0.0),
       previous_area_(cameras.size()) {
   ThrowIfInvalid(options_, "TrackerOptions");
   for (size_t v = 0; v < cameras.size(); ++v)
@@ -177,17 +178,19 @@ void PoseTracker::Initialize(const Eigen::VectorXd& dofs) {
   history_ = {dofs};
 }
 
-Eigen::VectorXd PoseTracker::Fit(const Eigen::VectorXd& start, const Eigen::VectorXd& predicted,
-                                 const std::vector<std::vector<ImageGaussian>>& image_sog,
-                                 SogSimilarity similarity,
-                                 const std::vector<ViewDetections>& detections,
-                                 const std::vector<double>& w_s, const std::vector<double>& w_d,
-                                 double* final_cost) const {
+Eigen::VectorXd FitPoseToViews(const Actor& actor, const std::vector<Camera>& cameras,
+                               const TrackerOptions& options, const Eigen::VectorXd& start,
+                               const Eigen::VectorXd& predicted,
+                               const std::vector<std::vector<ImageGaussian>>& image_sog,
+                               SogSimilarity similarity,
+                               const std::vector<ViewDetections>& detections,
+                               const std::vector<double>& w_s, const std::vector<double>& w_d,
+                               double* final_cost) {
   ceres::GradientProblem problem(new TrackingObjective(
-      actor_, cameras_, options_, predicted, image_sog, similarity, detections, w_s, w_d));
+      actor, cameras, options, predicted, image_sog, similarity, detections, w_s, w_d));
   ceres::GradientProblemSolver::Options so;
   so.line_search_direction_type = ceres::LBFGS;
-  so.max_num_iterations = options_.iterations;
+  so.max_num_iterations = options.iterations;
   so.function_tolerance = 1e-10;
   so.gradient_tolerance = 1e-12;
   so.parameter_tolerance = 1e-10;
@@ -196,7 +199,7 @@ Eigen::VectorXd PoseTracker::Fit(const Eigen::VectorXd& start, const Eigen::Vect
   Eigen::VectorXd x = start;
   ceres::Solve(so, problem, x.data(), &summary);
   if (final_cost) *final_cost = summary.final_cost;
-  return actor_.skeleton.ClampToLimits(x);
+  return actor.skeleton.ClampToLimits(x);
 }
 
 TrackerResult PoseTracker::Track(const TrackerInput& in) {
@@ -296,11 +299,18 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
           }
           previous_area_[v] = q.area;
           const double change = previous > 0 ? changed / previous : 0.0;
-          if (usual_iou_[v] < 0) usual_iou_[v] = q.prior_iou;
+          // Both signals relative to the view's usual level (running means):
+          // label noise and a blurred prior are normal, jumps are not.
+          if (usual_iou_[v] < 0) {
+            usual_iou_[v] = q.prior_iou;
+            usual_change_[v] = change;
+          }
           const double drop = std::max(0.0, usual_iou_[v] - q.prior_iou);
+          const double jump = std::max(0.0, change - usual_change_[v]);
           usual_iou_[v] += o.adaptive.usual_rate * (q.prior_iou - usual_iou_[v]);
+          usual_change_[v] += o.adaptive.usual_rate * (change - usual_change_[v]);
           r = std::clamp(
-              1.0 - drop / o.adaptive.iou_drop_scale - change / o.adaptive.area_change_scale, 0.0,
+              1.0 - drop / o.adaptive.iou_drop_scale - jump / o.adaptive.area_change_scale, 0.0,
               1.0);
           result.reliability[v] = r;
           const double rate = r < w_s_[v] ? o.adaptive.drop_rate : o.adaptive.recover_rate;
@@ -317,9 +327,9 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       }
     }
     const auto t2 = std::chrono::steady_clock::now();
-    current =
-        Fit(current, predicted, image_sog, full ? SogSimilarity::kLabel : SogSimilarity::kColor,
-            detections, w_s, w_d, &result.final_cost);
+    current = FitPoseToViews(actor_, cameras_, o, current, predicted, image_sog,
+                             full ? SogSimilarity::kLabel : SogSimilarity::kColor, detections, w_s,
+                             w_d, &result.final_cost);
     result.ms_optimisation += MsSince(t2);
   }
   result.w_s = w_s;

@@ -21,8 +21,8 @@
 //
 // Adaptive weights: per view a reliability r in [0, 1] from the
 // segmentation's quality signals (agreement with the prior, label-area
-// change); w_s follows r (falls fast, recovers slowly) and w_d rises as w_s
-// falls: w_d = 1 + detection_boost (1 - w_s).
+// change, both against the view's usual level); w_s follows r (falls fast, recovers slowly) and w_d
+// rises as w_s falls: w_d = 1 + detection_boost (1 - w_s).
 //
 // Not thread-safe; views are segmented in parallel (oneTBB) inside Track.
 
@@ -53,7 +53,9 @@ struct AdaptiveWeightOptions {
   double drop_rate = 0.6;      // w_s <- w_s + rate (r - w_s) when r < w_s
   double recover_rate = 0.15;  // ... when r > w_s
   // r = 1 - (usual prior IoU - prior IoU)+ / iou_drop_scale
-  //       - (changed label area / foreground area) / area_change_scale
+  //       - (area change - usual area change)+ / area_change_scale
+  // with area change = changed label area / foreground area since the
+  // previous frame, "usual" = running means per view
   double iou_drop_scale = 0.15;
   double area_change_scale = 0.3;
   double usual_rate = 0.05;  // running mean of the view's prior IoU
@@ -98,6 +100,17 @@ struct TrackerResult {
   double final_cost = 0;
 };
 
+// One fit of F(theta) (above) from `start`: what PoseTracker does per round.
+// image_sog[v] / detections[v] / w_s[v] / w_d[v] belong to cameras[v].
+Eigen::VectorXd FitPoseToViews(const Actor& actor, const std::vector<Camera>& cameras,
+                               const TrackerOptions& options, const Eigen::VectorXd& start,
+                               const Eigen::VectorXd& predicted,
+                               const std::vector<std::vector<ImageGaussian>>& image_sog,
+                               SogSimilarity similarity,
+                               const std::vector<ViewDetections>& detections,
+                               const std::vector<double>& w_s, const std::vector<double>& w_d,
+                               double* final_cost = nullptr);
+
 class PoseTracker {
  public:
   // `actor` and `cameras` must outlive the tracker.
@@ -115,19 +128,13 @@ class PoseTracker {
   TrackerResult Track(const TrackerInput& input);
 
  private:
-  Eigen::VectorXd Fit(const Eigen::VectorXd& start, const Eigen::VectorXd& predicted,
-                      const std::vector<std::vector<ImageGaussian>>& image_sog,
-                      SogSimilarity similarity, const std::vector<ViewDetections>& detections,
-                      const std::vector<double>& w_s, const std::vector<double>& w_d,
-                      double* final_cost) const;
-
   const Actor& actor_;
   const std::vector<Camera>& cameras_;
   TrackerOptions options_;
   int num_labels_;
   std::vector<std::unique_ptr<MaterialSegmenter>> segmenters_;
   std::vector<double> w_s_;
-  std::vector<double> usual_iou_;
+  std::vector<double> usual_iou_, usual_change_;
   std::vector<std::vector<double>> previous_area_;
   std::vector<Eigen::VectorXd> history_;  // last poses, newest last (at most 2)
   std::uint64_t frame_ = 0;

@@ -1,0 +1,119 @@
+#include "tracking/tracker.h"
+
+#include <random>
+
+#include <catch2/catch.hpp>
+
+#include "body/render.h"
+#include "core/camera_ring.h"
+
+namespace stagecap {
+namespace {
+
+const Actor& TestActor() {
+  static const Actor actor = BuildDefaultActor();
+  return actor;
+}
+
+std::vector<Camera> Ring() {
+  CameraRingOptions o;
+  o.num_cameras = 4;
+  o.look_at_world = {0, 0, 0.95};
+  o.radius_m = 3.6;
+  o.horizontal_fov_deg = 62;
+  o.distortion = {-0.08, 0.01, 0, 0, 0};
+  return MakeCameraRing(o);
+}
+
+Eigen::VectorXd TestPose(const Skeleton& sk) {
+  Eigen::VectorXd q = sk.RestPose();
+  auto set = [&](const char* joint, int k, double v) {
+    q(sk.joint(sk.JointIndex(joint)).dofs[k]) = v;
+  };
+  set("l_shoulder", 0, -1.1);
+  set("r_shoulder", 0, 0.9);
+  set("l_elbow", 0, 0.6);
+  set("r_elbow", 0, 0.3);
+  set("l_hip", 0, 0.3);
+  set("r_knee", 0, 0.4);
+  return sk.ClampToLimits(q);
+}
+
+double MeanJointError(const Skeleton& sk, const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  const auto pa = sk.CanonicalPositions(sk.ForwardKinematics(a));
+  const auto pb = sk.CanonicalPositions(sk.ForwardKinematics(b));
+  double sum = 0;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) sum += (pa[k] - pb[k]).norm();
+  return sum / kNumCanonicalJoints;
+}
+
+// On clean labels the SoG term pulls a perturbed pose back towards the
+// truth (SoG overlap only, no detections, no temporal term). Not to 1 cm:
+// the clamped overlaps saturate inside the silhouette, so the optimum is a
+// plateau a few cm wide (measured: 4.4-7.2 cm -> 2.4-2.8 cm mean joint error).
+TEST_CASE("SoG fit on clean labels recovers a perturbed pose") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  const Eigen::VectorXd truth = TestPose(sk);
+  PosedMesh posed;
+  actor.PoseMesh(sk.ForwardKinematics(truth), &posed);
+  std::vector<std::vector<ImageGaussian>> sog(cams.size());
+  for (size_t v = 0; v < cams.size(); ++v) {
+    RenderTarget t;
+    t.Reset(cams[v].width, cams[v].height, false, true);
+    RenderMesh(cams[v], actor.View(posed), Lighting{}, &t);
+    sog[v] = BuildLabelSog(t.labels, cv::Rect(0, 0, cams[v].width, cams[v].height));
+  }
+  TrackerOptions o;
+  o.iterations = 150;
+  o.smooth_weight = 0;
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> n01(0, 1);
+  const std::vector<double> w_s(cams.size(), 1.0), w_d(cams.size(), 0.0);
+  for (int trial = 0; trial < 3; ++trial) {
+    Eigen::VectorXd start = truth;
+    for (int d = 0; d < sk.num_dofs(); ++d) {
+      start(d) += sk.dofs()[d].type == DofType::kRotation ? 0.04 * n01(rng) : 0.02 * n01(rng);
+    }
+    start = sk.ClampToLimits(start);
+    const double before = MeanJointError(sk, start, truth);
+    const Eigen::VectorXd fit =
+        FitPoseToViews(actor, cams, o, start, start, sog, SogSimilarity::kLabel, {}, w_s, w_d);
+    const double after = MeanJointError(sk, fit, truth);
+    INFO("trial " << trial << ": mean joint error " << before << " m -> " << after << " m");
+    CHECK(before > 0.02);
+    CHECK(after < 0.7 * before);
+    CHECK(after < 0.035);
+  }
+}
+
+// With exact detections only (no images) the fit converges onto them.
+TEST_CASE("detection-only fit converges onto exact 2D joints") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  const Eigen::VectorXd truth = TestPose(sk);
+  const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(truth));
+  std::vector<ViewDetections> det(cams.size());
+  for (size_t v = 0; v < cams.size(); ++v) {
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      det[v].uv[k] = *cams[v].Project(joints[k]);
+      det[v].confidence[k] = 1;
+    }
+  }
+  TrackerOptions o;
+  o.iterations = 150;
+  o.smooth_weight = 0;
+  Eigen::VectorXd start = truth;
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> n01(0, 0.05);
+  for (int d = 0; d < sk.num_dofs(); ++d) start(d) += n01(rng);
+  const Eigen::VectorXd fit =
+      FitPoseToViews(actor, cams, o, sk.ClampToLimits(start), start, {}, SogSimilarity::kLabel, det,
+                     std::vector<double>(cams.size(), 0.0), std::vector<double>(cams.size(), 1.0));
+  CHECK(MeanJointError(sk, fit, truth) < 0.005);
+}
+
+}  // namespace
+}  // namespace stagecap
