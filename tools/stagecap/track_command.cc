@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "body/actor.h"
+#include "detection/blazepose.h"
 #include "io/pose_jsonl.h"
 #include "io/session.h"
 #include "tools/stagecap/commands.h"
@@ -33,18 +34,37 @@ ViewDetections ToViewDetections(const PoseFrame& p) {
   return d;
 }
 
-// Per camera, the detection of each frame (empty where the file has none).
-std::vector<std::vector<ViewDetections>> SessionDetections(SessionReader& session) {
+// Per camera, the detection of each frame (empty where the file has none):
+// the session's own detections/, or those of another folder's detections/
+// (e.g. written by `stagecap detect`).
+std::vector<std::vector<ViewDetections>> SessionDetections(SessionReader& session,
+                                                           const std::string& folder = "") {
   const int nc = static_cast<int>(session.cameras().size());
   std::vector<std::vector<ViewDetections>> out(nc,
                                                std::vector<ViewDetections>(session.num_frames()));
-  if (!session.info().has_detections) return out;
   for (int c = 0; c < nc; ++c) {
-    for (const PoseFrame& p : session.Detections(c)) {
+    std::vector<PoseFrame> frames;
+    if (!folder.empty()) {
+      frames =
+          ReadPoseFile(fs::path(folder) / "detections" / (session.cameras()[c].name + ".jsonl"));
+    } else if (session.info().has_detections) {
+      frames = session.Detections(c);
+    }
+    for (const PoseFrame& p : frames) {
       if (p.frame >= 0 && p.frame < session.num_frames()) out[c][p.frame] = ToViewDetections(p);
     }
   }
   return out;
+}
+
+ViewDetections FromJointDetection(const JointDetection& d) {
+  ViewDetections v;
+  if (!d.person_found) return v;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    v.uv[k] = d.joints[k].uv_px;
+    v.confidence[k] = d.joints[k].confidence;
+  }
+  return v;
 }
 
 std::vector<Eigen::VectorXd> ReadGtDofs(const fs::path& path) {
@@ -61,7 +81,8 @@ std::vector<Eigen::VectorXd> ReadGtDofs(const fs::path& path) {
 }
 
 struct TrackArgs {
-  std::string session, method = "full", out, init = "auto", weights;
+  std::string session, method = "full", out, init = "auto", weights, detections = "session";
+  std::string model = "full", model_dir;
   std::int64_t frames = -1;
   int rounds = 2;
   int iterations = 25;
@@ -73,7 +94,19 @@ void RunTrack(const TrackArgs& a) {
   const int nc = static_cast<int>(session.cameras().size());
   const std::int64_t frames =
       a.frames < 0 ? session.num_frames() : std::min(a.frames, session.num_frames());
-  const auto detections = SessionDetections(session);
+  const bool live_blazepose = a.detections == "blazepose";
+  const auto detections =
+      SessionDetections(session, a.detections == "session" || live_blazepose ? "" : a.detections);
+  // In-process BlazePose: one detector per view; the crop follows the
+  // previous pose's projection (RoiFromJoints), the person detector runs
+  // only without one.
+  std::vector<std::unique_ptr<BlazePoseDetector>> detectors;
+  if (live_blazepose) {
+    const BlazePoseOptions bo = BlazePoseOptionsFor(
+        ParseBlazePoseModel(a.model),
+        a.model_dir.empty() ? DefaultBlazePoseModelDir() : fs::path(a.model_dir));
+    for (int c = 0; c < nc; ++c) detectors.push_back(std::make_unique<BlazePoseDetector>(bo));
+  }
   PoseFileWriter writer(a.out);
   const double fps = session.info().fps;
   const auto t_start = std::chrono::steady_clock::now();
@@ -109,7 +142,8 @@ void RunTrack(const TrackArgs& a) {
   o.method = ParseTrackingMethod(a.method);
   o.rounds = a.rounds;
   o.iterations = a.iterations;
-  if (!session.info().has_detections && o.method != TrackingMethod::kBt && a.init == "auto")
+  if (!session.info().has_detections && a.detections == "session" &&
+      o.method != TrackingMethod::kBt && a.init == "auto")
     throw std::runtime_error(a.session + ": no detections/ (use --method bt --init gt)");
   PoseTracker tracker(actor, session.cameras(), o);
   if (a.init == "gt") {
@@ -122,14 +156,39 @@ void RunTrack(const TrackArgs& a) {
     weights.open(a.weights, std::ios::trunc);
     weights << "frame,camera,w_s,w_d,reliability,prior_iou\n";
   }
-  double seg = 0, sog = 0, opt = 0;
+  double seg = 0, sog = 0, opt = 0, det_ms = 0;
+  std::optional<Eigen::VectorXd> last_dofs;
   for (std::int64_t f = 0; f < frames; ++f) {
     TrackerInput in;
     for (int c = 0; c < nc; ++c) {
       in.images.push_back(session.ReadFrame(c, f));
-      in.detections.push_back(detections[c][f]);
+      if (!live_blazepose) {
+        in.detections.push_back(detections[c][f]);
+        continue;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      DetectionRequest req;
+      req.camera = c;
+      req.frame = f;
+      req.image = in.images.back();
+      if (last_dofs) {
+        const auto joints =
+            actor.skeleton.CanonicalPositions(actor.skeleton.ForwardKinematics(*last_dofs));
+        std::array<Joint2d, kNumCanonicalJoints> projected{};
+        for (int k = 0; k < kNumCanonicalJoints; ++k) {
+          if (const auto uv = session.cameras()[c].Project(joints[k])) {
+            projected[k].uv_px = *uv;
+            projected[k].confidence = 1;
+          }
+        }
+        req.roi = blazepose::RoiFromJoints(projected);
+      }
+      in.detections.push_back(FromJointDetection(detectors[c]->Detect(req)));
+      det_ms +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
     const TrackerResult r = tracker.Track(in);
+    last_dofs = r.dofs;
     seg += r.ms_segmentation;
     sog += r.ms_image_sog;
     opt += r.ms_optimisation;
@@ -155,9 +214,10 @@ void RunTrack(const TrackArgs& a) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   fmt::print(stderr, "\n");
   fmt::print(
-      "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: segmentation {:.1f} ms (summed over "
-      "views), image SoG {:.1f} ms, optimisation {:.1f} ms -> {}\n",
-      a.method, frames, s, frames / s, seg / frames, sog / frames, opt / frames, a.out);
+      "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: detection {:.1f} ms, segmentation {:.1f} "
+      "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms -> {}\n",
+      a.method, frames, s, frames / s, det_ms / frames, seg / frames, sog / frames, opt / frames,
+      a.out);
 }
 
 // ---- eval ----
@@ -329,6 +389,15 @@ void RegisterTrackCommands(CLI::App& app) {
   track->add_option("--iterations", t->iterations, "optimiser iterations per fit")
       ->capture_default_str();
   track->add_option("--weights", t->weights, "CSV of the per-view adaptive weights");
+  track
+      ->add_option("--detections", t->detections,
+                   "2D detections: session (the session's detections/), blazepose (run "
+                   "in-process, crops from the previous pose) or a folder with detections/ "
+                   "(e.g. from `stagecap detect`)")
+      ->capture_default_str();
+  track->add_option("--model", t->model, "BlazePose model: lite | full | heavy")
+      ->capture_default_str();
+  track->add_option("--model-dir", t->model_dir, "folder of the converted BlazePose models");
   track->callback([t] { RunTrack(*t); });
   auto e = std::make_shared<EvalArgs>();
   CLI::App* ev = app.add_subcommand("eval", "Score pose files against a session's ground truth");
