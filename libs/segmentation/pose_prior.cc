@@ -22,6 +22,17 @@ Eigen::VectorXd PredictPose(const Eigen::VectorXd& prev, const Eigen::VectorXd& 
   return 2 * prev - before;
 }
 
+cv::Rect PriorRegionOfInterest(const std::vector<cv::Mat>& prior, int margin_px) {
+  CV_Assert(!prior.empty());
+  cv::Rect roi = cv::boundingRect(prior[0] < 0.999f);
+  if (roi.area() == 0) return {};
+  roi.x -= margin_px;
+  roi.y -= margin_px;
+  roi.width += 2 * margin_px;
+  roi.height += 2 * margin_px;
+  return roi & cv::Rect(0, 0, prior[0].cols, prior[0].rows);
+}
+
 Camera ScaleCamera(const Camera& c, double k) {
   Camera s = c;
   s.width = std::max(1, static_cast<int>(std::lround(c.width * k)));

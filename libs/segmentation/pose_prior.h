@@ -43,6 +43,10 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
                                       int num_labels, const PosePriorOptions& options,
                                       std::uint64_t frame_seed = 0);
 
+// The region where the prior gives any foreground probability (H_0 < 0.999),
+// grown by margin_px and clipped to the image; empty when there is none.
+cv::Rect PriorRegionOfInterest(const std::vector<cv::Mat>& prior, int margin_px);
+
 // A camera for `scale` times the resolution (same field of view).
 Camera ScaleCamera(const Camera& camera, double scale);
 

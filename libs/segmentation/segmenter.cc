@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/options.h"
+#include "segmentation/pose_prior.h"
 
 namespace stagecap {
 namespace {
@@ -79,15 +80,9 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   const int L = num_labels_;
   auto t0 = std::chrono::steady_clock::now();
   // Region of interest: any foreground probability, plus a margin.
-  cv::Mat fg_any = prior[0] < 0.999f;
-  cv::Rect roi = cv::boundingRect(fg_any);
+  const cv::Rect roi = PriorRegionOfInterest(prior, o.roi_margin_px);
   result.labels = cv::Mat::zeros(image.size(), CV_8U);
   if (roi.area() == 0) return result;
-  roi.x -= o.roi_margin_px;
-  roi.y -= o.roi_margin_px;
-  roi.width += 2 * o.roi_margin_px;
-  roi.height += 2 * o.roi_margin_px;
-  roi &= cv::Rect(0, 0, image.cols, image.rows);
   // Features from a lightly denoised copy (sensor noise makes hue random in
   // dark pixels); the smoothness term keeps the raw image's edges.
   cv::Mat img = image(roi);

@@ -14,7 +14,8 @@ configure_file(builtin_scenarios.h.in ${PROJECT_BINARY_DIR}/libs/sim/builtin_sce
 stagecap_add_library(NAME sim
   SRCS room.cc scenario.cc simulator.cc
   DEPS core body io
-  LINK TBB::tbb opencv_imgcodecs)
+  LINK TBB::tbb opencv_imgcodecs
+  PRIVATE_LINK nlohmann_json::nlohmann_json)
 
 stagecap_add_test(NAME sim_scenario SRCS scenario_test.cc DEPS sim)
 stagecap_add_test(NAME sim_simulator SRCS simulator_test.cc DEPS sim LABELS e2e FIXTURES sim_session)

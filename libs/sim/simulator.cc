@@ -9,6 +9,7 @@
 #include <random>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
@@ -520,6 +521,36 @@ cv::Mat ContactSheet(SessionReader& session, const std::vector<std::int64_t>& fr
     }
   }
   return sheet;
+}
+
+std::vector<Eigen::VectorXd> ReadGroundTruthDofs(const std::filesystem::path& session_dir,
+                                                 std::int64_t frames) {
+  const std::filesystem::path path = session_dir / "gt/dofs.jsonl";
+  std::ifstream in(path);
+  if (!in) {
+    throw std::runtime_error(
+        fmt::format("{}: missing (sessions written by `stagecap simulate` have ground-truth DOFs)",
+                    path.string()));
+  }
+  std::vector<Eigen::VectorXd> out;
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty()) continue;
+    std::vector<double> v;
+    try {
+      v = nlohmann::json::parse(line).at("dofs").get<std::vector<double>>();
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: {}", path.string(), n, e.what()));
+    }
+    out.push_back(Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()));
+  }
+  if (static_cast<std::int64_t>(out.size()) < frames) {
+    throw std::runtime_error(
+        fmt::format("{}: {} lines for {} frames", path.string(), out.size(), frames));
+  }
+  return out;
 }
 
 }  // namespace stagecap

@@ -118,4 +118,11 @@ class Simulator {
 cv::Mat ContactSheet(SessionReader& session, const std::vector<std::int64_t>& frames,
                      int cell_width = 320);
 
+// The ground-truth DOFs Run writes (`<session>/gt/dofs.jsonl`, one
+// {"frame", "dofs"} line per frame). Throws std::runtime_error naming the
+// file (and line) when it is missing, malformed or has fewer than
+// `min_frames` lines.
+std::vector<Eigen::VectorXd> ReadGroundTruthDofs(const std::filesystem::path& session_dir,
+                                                 std::int64_t min_frames = 1);
+
 }  // namespace stagecap

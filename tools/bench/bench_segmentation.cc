@@ -77,12 +77,7 @@ int main(int argc, char** argv) {
         our_fg_iou += iou(r.labels > 0);
         if (no_grabcut) continue;
         t0 = std::chrono::steady_clock::now();
-        cv::Rect box = cv::boundingRect(h_prior[0] < 0.999f);
-        box.x -= 12;
-        box.y -= 12;
-        box.width += 24;
-        box.height += 24;
-        box &= cv::Rect(0, 0, w, h);
+        const cv::Rect box = PriorRegionOfInterest(h_prior, 12);
         cv::Mat mask, bgd, fgd;
         cv::grabCut(frame.image, mask, box, bgd, fgd, 3, cv::GC_INIT_WITH_RECT);
         grab += Ms(t0);

@@ -15,40 +15,12 @@
 #include "io/session.h"
 #include "segmentation/pose_prior.h"
 #include "segmentation/segmenter.h"
+#include "sim/simulator.h"
 #include "tools/stagecap/commands.h"
 #include "tracking/skeleton_fit.h"
 
 namespace stagecap::cli {
 namespace {
-
-std::vector<Eigen::VectorXd> ReadDofs(const std::filesystem::path& path, std::int64_t frames) {
-  std::ifstream in(path);
-  if (!in) {
-    throw std::runtime_error(
-        fmt::format("{}: missing (sessions written by `stagecap simulate` have ground-truth DOFs)",
-                    path.string()));
-  }
-  std::vector<Eigen::VectorXd> out;
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(line);
-    } catch (const std::exception& e) {
-      throw std::runtime_error(fmt::format("{}:{}: {}", path.string(), n, e.what()));
-    }
-    const auto v = j.at("dofs").get<std::vector<double>>();
-    out.push_back(Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()));
-  }
-  if (static_cast<std::int64_t>(out.size()) < frames) {
-    throw std::runtime_error(
-        fmt::format("{}: {} lines for {} frames", path.string(), out.size(), frames));
-  }
-  return out;
-}
 
 struct SegmentArgs {
   std::string session, poses = "gt", out, method = "full", actor;
@@ -75,7 +47,7 @@ void RunSegment(const SegmentArgs& a) {
       LoadActor(a.actor.empty() ? dir / "actor/actor.yaml" : std::filesystem::path(a.actor));
   std::vector<Eigen::VectorXd> dofs;
   if (a.poses == "gt") {
-    dofs = ReadDofs(dir / "gt/dofs.jsonl", session.num_frames());
+    dofs = ReadGroundTruthDofs(dir, session.num_frames());
   } else {
     // A pose file with 3D joints (SPEC.md): the actor's skeleton fitted per frame.
     double rms = 0;
@@ -160,12 +132,7 @@ void RunSegment(const SegmentArgs& a) {
       double ms = prior_ms;
       if (a.method == "grabcut") {
         const auto t1 = std::chrono::steady_clock::now();
-        cv::Rect box = cv::boundingRect(prior[0] < 0.999f);
-        box.x -= 12;
-        box.y -= 12;
-        box.width += 24;
-        box.height += 24;
-        box &= cv::Rect(0, 0, cam.width, cam.height);
+        const cv::Rect box = PriorRegionOfInterest(prior, 12);
         cv::Mat mask, bgd, fgd;
         if (box.area() > 0) {
           cv::grabCut(image, mask, box, bgd, fgd, 3, cv::GC_INIT_WITH_RECT);

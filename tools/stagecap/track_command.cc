@@ -14,6 +14,7 @@
 #include "detection/blazepose.h"
 #include "io/pose_jsonl.h"
 #include "io/session.h"
+#include "sim/simulator.h"
 #include "tools/stagecap/commands.h"
 #include "tracking/tracker.h"
 #include "tracking/triangulate.h"
@@ -65,19 +66,6 @@ ViewDetections FromJointDetection(const JointDetection& d) {
     v.confidence[k] = d.joints[k].confidence;
   }
   return v;
-}
-
-std::vector<Eigen::VectorXd> ReadGtDofs(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path.string() + ": missing (needed by --init gt)");
-  std::vector<Eigen::VectorXd> out;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    const auto v = nlohmann::json::parse(line).at("dofs").get<std::vector<double>>();
-    out.push_back(Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()));
-  }
-  return out;
 }
 
 struct TrackArgs {
@@ -147,7 +135,7 @@ void RunTrack(const TrackArgs& a) {
     throw std::runtime_error(a.session + ": no detections/ (use --method bt --init gt)");
   PoseTracker tracker(actor, session.cameras(), o);
   if (a.init == "gt") {
-    tracker.Initialize(ReadGtDofs(dir / "gt/dofs.jsonl").at(0));
+    tracker.Initialize(ReadGroundTruthDofs(dir).at(0));
   } else if (a.init != "auto") {
     throw std::runtime_error("--init: expected auto or gt, got '" + a.init + "'");
   }
@@ -160,6 +148,10 @@ void RunTrack(const TrackArgs& a) {
   std::optional<Eigen::VectorXd> last_dofs;
   for (std::int64_t f = 0; f < frames; ++f) {
     TrackerInput in;
+    std::array<Eigen::Vector3d, kNumCanonicalJoints> last_joints;
+    if (live_blazepose && last_dofs) {
+      last_joints = actor.skeleton.CanonicalPositions(actor.skeleton.ForwardKinematics(*last_dofs));
+    }
     for (int c = 0; c < nc; ++c) {
       in.images.push_back(session.ReadFrame(c, f));
       if (!live_blazepose) {
@@ -172,11 +164,9 @@ void RunTrack(const TrackArgs& a) {
       req.frame = f;
       req.image = in.images.back();
       if (last_dofs) {
-        const auto joints =
-            actor.skeleton.CanonicalPositions(actor.skeleton.ForwardKinematics(*last_dofs));
         std::array<Joint2d, kNumCanonicalJoints> projected{};
         for (int k = 0; k < kNumCanonicalJoints; ++k) {
-          if (const auto uv = session.cameras()[c].Project(joints[k])) {
+          if (const auto uv = session.cameras()[c].Project(last_joints[k])) {
             projected[k].uv_px = *uv;
             projected[k].confidence = 1;
           }
