@@ -33,6 +33,7 @@ find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)
 find_package(Ceres REQUIRED)  # libceres-dev: L-BFGS of the tracker, bundle adjustment
 find_package(cppzmq REQUIRED)  # cppzmq-dev: header-only C++ binding of libzmq
+find_package(Protobuf REQUIRED)  # libprotobuf-dev + protobuf-compiler: the skeleton stream
 
 include(cmake/stagecap_helpers.cmake)
 
@@ -49,6 +50,7 @@ if(STAGECAP_BUILD_TESTS)
   add_subdirectory(tests/support)
 endif()
 
+add_subdirectory(proto)
 add_subdirectory(libs)
 add_subdirectory(tools)
 add_subdirectory(services)

@@ -71,6 +71,13 @@ void CheckStream(YamlMap& m, const StreamConfig& s) {
 StudioConfig ParseStudioConfig(const std::string& yaml, const std::string& source,
                                const std::filesystem::path& base_dir) {
   YamlMap root = YamlMap::Parse(yaml, source);
+  StudioConfig c = ReadStudioConfig(root, source, base_dir, /*require_cameras=*/true);
+  root.Finish();
+  return c;
+}
+
+StudioConfig ReadStudioConfig(YamlMap& root, const std::string& source,
+                              const std::filesystem::path& base_dir, bool require_cameras) {
   StudioConfig c;
   c.source = source;
   YamlMap studio = root.Map("studio");
@@ -151,8 +158,8 @@ StudioConfig ParseStudioConfig(const std::string& yaml, const std::string& sourc
     m.Finish();
     c.cameras.push_back(std::move(cam));
   }
-  if (c.cameras.empty()) root.Fail("cameras", "at least one camera is needed");
-  root.Finish();
+  if (c.cameras.empty() && require_cameras)
+    root.Fail("cameras", "at least one camera is needed");
   return c;
 }
 

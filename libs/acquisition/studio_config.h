@@ -33,6 +33,7 @@
 #include "acquisition/camera_group.h"
 #include "acquisition/replay_camera.h"
 #include "core/camera.h"
+#include "core/yaml_map.h"
 #include "io/session.h"
 
 namespace stagecap {
@@ -64,6 +65,12 @@ struct StudioConfig {
 StudioConfig LoadStudioConfig(const std::filesystem::path& path);
 StudioConfig ParseStudioConfig(const std::string& yaml, const std::string& source,
                                const std::filesystem::path& base_dir = {});
+// The studio keys of a larger document (e.g. stagecapd's config, which adds
+// its own sections): reads them from `root` but leaves root.Finish() to the
+// caller. require_cameras = false allows an empty camera list (the caller
+// supplies cameras, e.g. from a session to replay).
+StudioConfig ReadStudioConfig(YamlMap& root, const std::string& source,
+                              const std::filesystem::path& base_dir, bool require_cameras);
 
 // A device for each camera of the config (not opened). Throws ConfigError for
 // an unknown backend.

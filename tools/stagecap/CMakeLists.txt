@@ -13,7 +13,8 @@ add_executable(stagecap
   segment_command.cc
   simulate_command.cc
   skeleton_command.cc
+  stream_commands.cc
   track_command.cc
   version_command.cc)
-target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation stagecap_acquisition stagecap_detection stagecap_tracking CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
+target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation stagecap_acquisition stagecap_detection stagecap_tracking stagecap_pipeline CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
 target_include_directories(stagecap PRIVATE ${PROJECT_SOURCE_DIR})

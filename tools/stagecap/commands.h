@@ -25,6 +25,7 @@ void RegisterTrackCommands(CLI::App& app);
 void RegisterDetectCommand(CLI::App& app);
 void RegisterCamerasCommand(CLI::App& app);
 void RegisterRecordCommand(CLI::App& app);
+void RegisterStreamCommands(CLI::App& app);  // sub, export-bvh, ctl, keygen
 
 // Sets the process exit code for a command that completed but failed a check.
 void SetExitCode(int code);

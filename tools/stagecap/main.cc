@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   stagecap::cli::RegisterDetectCommand(app);
   stagecap::cli::RegisterCamerasCommand(app);
   stagecap::cli::RegisterRecordCommand(app);
+  stagecap::cli::RegisterStreamCommands(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,15 @@
+# The capture service as a library: the oneTBB flow graph from framesets to
+# skeletons (pipeline.h), the ZeroMQ skeleton stream (publisher.h /
+# subscriber.h, protocol in proto/stagecap.proto), the control socket, the
+# recording tee, stagecapd's config and run loop (capture_service.h).
+stagecap_add_library(NAME pipeline
+  SRCS pipeline.cc stream_codec.cc publisher.cc subscriber.cc control.cc frameset_recorder.cc
+    service_config.cc capture_service.cc
+  DEPS core body io acquisition detection segmentation tracking
+  LINK stagecap_proto TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE_LINK fmt::fmt spdlog::spdlog cppzmq)
+
+stagecap_add_test(NAME pipeline
+  SRCS pipeline_test.cc stream_test.cc control_test.cc service_config_test.cc
+  DEPS pipeline sim
+  LINK cppzmq)

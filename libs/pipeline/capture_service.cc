@@ -1,0 +1,458 @@
+#include "pipeline/capture_service.h"
+
+#include <algorithm>
+#include <chrono>
+#include <deque>
+#include <thread>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <sys/resource.h>
+
+#include "body/actor.h"
+#include "core/logging.h"
+#include "core/time.h"
+#include "detection/blazepose.h"
+#include "detection/external_detector.h"
+#include "detection/file_detector.h"
+#include "pipeline/frameset_recorder.h"
+#include "pipeline/publisher.h"
+
+namespace stagecap {
+
+namespace {
+
+double CpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+LatencySummary Summarise(std::vector<double> v) {
+  LatencySummary s;
+  s.count = static_cast<std::int64_t>(v.size());
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double q) {
+    return v[std::min(v.size() - 1,
+                      static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
+  };
+  s.p50_ms = at(0.5);
+  s.p99_ms = at(0.99);
+  s.max_ms = v.back();
+  return s;
+}
+
+}  // namespace
+
+nlohmann::json ServiceStatus::ToJson() const {
+  nlohmann::json j;
+  j["uptime_s"] = uptime_s;
+  j["framesets"] = framesets;
+  j["published"] = published;
+  j["dropped"] = dropped;
+  j["searching"] = searching;
+  j["sync_incomplete"] = sync_incomplete;
+  j["sync_dropped"] = sync_dropped;
+  j["latency_ms"] = {{"count", latency.count},
+                     {"p50", latency.p50_ms},
+                     {"p99", latency.p99_ms},
+                     {"max", latency.max_ms}};
+  j["stage_ms"] = {{"tracker", mean_tracker_ms},
+                   {"detection", mean_detection_ms},
+                   {"segmentation", mean_segmentation_ms},
+                   {"image_sog", mean_image_sog_ms},
+                   {"optimisation", mean_optimisation_ms}};
+  j["recording"] = recording;
+  if (recording) j["recording_dir"] = recording_dir;
+  j["cpu_s"] = cpu_s;
+  nlohmann::json cams = nlohmann::json::array();
+  for (const GroupCameraState& c : cameras) {
+    cams.push_back({{"name", c.name},
+                    {"status", GroupCameraStatusName(c.status)},
+                    {"delivered", c.stats.delivered},
+                    {"dropped_no_buffer", c.stats.dropped_no_buffer},
+                    {"incomplete", c.stats.incomplete},
+                    {"losses", c.stats.losses},
+                    {"reconnects", c.reconnects},
+                    {"last_error", c.last_error}});
+  }
+  j["cameras"] = cams;
+  return j;
+}
+
+struct CaptureService::Impl {
+  ServiceConfig config;
+  std::shared_ptr<spdlog::logger> log = GetLogger("service");
+  std::vector<Camera> cameras;
+  Actor actor;
+  std::int64_t replay_frames = 0;
+  std::unique_ptr<CameraGroup> group;
+  std::unique_ptr<SkeletonPublisher> publisher;
+  mutable std::mutex publisher_mutex;
+  std::unique_ptr<CapturePipeline> pipeline;
+  std::unique_ptr<ControlServer> control;
+  std::atomic<bool>* stop = nullptr;
+  std::atomic<bool> reset_requested{false};
+
+  // Recording (start/stop from the control thread, Push from the run loop).
+  mutable std::mutex recorder_mutex;
+  std::unique_ptr<FramesetRecorder> recorder;
+
+  // Statistics (sink thread writes, status readers).
+  mutable std::mutex stats_mutex;
+  std::vector<double> latencies_ms;        // all
+  std::vector<double> interval_latencies;  // since the last status log
+  double sum_tracker = 0, sum_detection = 0, sum_seg = 0, sum_sog = 0, sum_opt = 0;
+  std::int64_t outputs = 0;
+  std::atomic<std::int64_t> framesets{0};
+  TimestampNs start_ns = MonotonicNowNs();
+
+  std::unique_ptr<JointDetector> MakeDetector(int view) {
+    switch (config.detections) {
+      case DetectionSource::kNone:
+        return nullptr;
+      case DetectionSource::kSession: {
+        if (!config.replay_session) return nullptr;
+        const std::filesystem::path f =
+            *config.replay_session / "detections" / (cameras[view].name + ".jsonl");
+        if (!std::filesystem::exists(f)) return nullptr;
+        std::vector<std::vector<PoseFrame>> per_camera(cameras.size());
+        per_camera[view] = ReadPoseFile(f);
+        return std::make_unique<FileDetector>(std::move(per_camera));
+      }
+      case DetectionSource::kBlazePose: {
+        const BlazePoseOptions bo =
+            BlazePoseOptionsFor(ParseBlazePoseModel(config.blazepose_model),
+                                config.blazepose_model_dir.empty() ? DefaultBlazePoseModelDir()
+                                                                   : config.blazepose_model_dir);
+        return std::make_unique<BlazePoseDetector>(bo);
+      }
+      case DetectionSource::kExternal:
+        return nullptr;  // one shared socket, made by the constructor
+    }
+    return nullptr;
+  }
+
+  void Sink(const PipelineOutput& out) {
+    stream::v1::SkeletonFrame frame = MakeSkeletonFrame(actor.skeleton, out);
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex);
+      frame.set_dropped_framesets(pipeline ? pipeline->stats().dropped : 0);
+    }
+    double latency_ms = 0;
+    {
+      std::lock_guard<std::mutex> lock(publisher_mutex);
+      publisher->Publish(frame);
+      latency_ms = (MonotonicNowNs() - out.capture_host_ns) * 1e-6;
+    }
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    latencies_ms.push_back(latency_ms);
+    interval_latencies.push_back(latency_ms);
+    sum_tracker += out.tracker_ms;
+    sum_detection += out.detection_ms;
+    sum_seg += out.segmentation_ms;
+    sum_sog += out.image_sog_ms;
+    sum_opt += out.optimisation_ms;
+    ++outputs;
+    if (out.state == TrackState::kSearching)
+      log->debug("frame {}: searching: {}", out.frame, out.message);
+  }
+
+  nlohmann::json HandleControl(const nlohmann::json& req);
+  ServiceStatus service_status() const;
+  void LogStatus(double interval_s, std::vector<GroupCameraState>* previous);
+};
+
+CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.config = std::move(config);
+  m.cameras = StudioCameras(m.config.studio);
+  if (m.config.replay_session) {
+    SessionReader reader(*m.config.replay_session);
+    m.replay_frames = reader.num_frames();
+  }
+  if (m.config.actor) {
+    m.actor = LoadActor(*m.config.actor);
+  } else {
+    m.log->info("no actor file: using the generated default actor");
+    m.actor = BuildDefaultActor();
+  }
+  const std::string topic = m.config.topic.empty() ? m.actor.name : m.config.topic;
+  StreamDescription d;
+  d.actor = topic;
+  for (const Camera& c : m.cameras) d.cameras.push_back(c.name);
+  d.nominal_fps = m.config.studio.group.sync.fps;
+  d.method = TrackingMethodName(m.config.pipeline.tracker.method);
+  d.source = m.config.replay_session ? "replay:" + m.config.replay_session->string()
+                                     : "live:" + m.config.studio.name;
+  d.stream_start_host_ns = MonotonicNowNs();
+  m.publisher =
+      std::make_unique<SkeletonPublisher>(m.config.publish, MakeStreamHeader(m.actor.skeleton, d));
+  // External detections arrive on one PULL socket for every view; a shared
+  // detector behind a mutex serves the per-view nodes.
+  std::shared_ptr<ExternalDetector> external;
+  std::shared_ptr<std::mutex> external_mutex;
+  if (m.config.detections == DetectionSource::kExternal) {
+    ExternalDetectorOptions eo;
+    eo.endpoint = m.config.external_endpoint;
+    for (const Camera& c : m.cameras) eo.camera_names.push_back(c.name);
+    external = std::make_shared<ExternalDetector>(eo);
+    external_mutex = std::make_shared<std::mutex>();
+  }
+  struct SharedExternal : JointDetector {
+    std::shared_ptr<ExternalDetector> d;
+    std::shared_ptr<std::mutex> mutex;
+    JointDetection Detect(const DetectionRequest& r) override {
+      std::lock_guard<std::mutex> lock(*mutex);
+      return d->Detect(r);
+    }
+    std::string Name() const override { return "external"; }
+  };
+  m.pipeline = std::make_unique<CapturePipeline>(
+      m.actor, m.cameras, m.config.pipeline,
+      [&m, external, external_mutex](int view) -> std::unique_ptr<JointDetector> {
+        if (external) {
+          auto s = std::make_unique<SharedExternal>();
+          s->d = external;
+          s->mutex = external_mutex;
+          return s;
+        }
+        return m.MakeDetector(view);
+      },
+      [&m](const PipelineOutput& out) { m.Sink(out); });
+  m.group = std::make_unique<CameraGroup>(MakeGroupCameras(m.config.studio), m.config.studio.group);
+  if (!m.config.control.endpoint.empty()) {
+    m.control = std::make_unique<ControlServer>(
+        m.config.control, [&m](const nlohmann::json& req) { return m.HandleControl(req); });
+  }
+}
+
+CaptureService::~CaptureService() {
+  if (impl_->control) impl_->control.reset();
+  if (impl_->pipeline) impl_->pipeline->Wait();
+  if (impl_->group) impl_->group->Stop();
+}
+
+std::string CaptureService::publish_endpoint() const { return impl_->publisher->bound_endpoint(); }
+std::string CaptureService::control_endpoint() const {
+  return impl_->control ? impl_->control->bound_endpoint() : "";
+}
+
+nlohmann::json CaptureService::Impl::HandleControl(const nlohmann::json& req) {
+  const std::string cmd = req["command"].get<std::string>();
+  if (cmd == "status") return {{"ok", true}, {"status", service_status().ToJson()}};
+  if (cmd == "reset") {
+    pipeline->RequestReset();
+    return {{"ok", true}};
+  }
+  if (cmd == "shutdown") {
+    if (stop) stop->store(true);
+    return {{"ok", true}};
+  }
+  if (cmd == "start_recording") {
+    if (!req.contains("dir") || !req["dir"].is_string())
+      throw std::invalid_argument("start_recording needs \"dir\": a new directory");
+    std::lock_guard<std::mutex> lock(recorder_mutex);
+    if (recorder) throw std::runtime_error("already recording to " + recorder->dir().string());
+    SessionInfo info;
+    info.name = config.studio.name;
+    info.fps = config.studio.group.sync.fps;
+    info.codec = config.studio.recording.codec;
+    info.actor = config.actor ? config.actor->string() : "default";
+    info.provenance["generator"] = "stagecapd";
+    info.provenance["config"] = config.studio.source;
+    FramesetRecorderOptions ro;
+    ro.queue_capacity = config.studio.recording.writer_queue;
+    ro.checkpoint_s = config.studio.recording.checkpoint_s;
+    recorder = std::make_unique<FramesetRecorder>(req["dir"].get<std::string>(), info, cameras, ro);
+    log->info("recording to {}", recorder->dir().string());
+    return {{"ok", true}, {"dir", recorder->dir().string()}};
+  }
+  if (cmd == "stop_recording") {
+    std::unique_ptr<FramesetRecorder> r;
+    {
+      std::lock_guard<std::mutex> lock(recorder_mutex);
+      r = std::move(recorder);
+    }
+    if (!r) throw std::runtime_error("not recording");
+    const FramesetRecorderStats s = r->Stop();
+    std::int64_t dropped = 0;
+    for (auto d : s.dropped) dropped += d;
+    log->info("recording {} closed: {} framesets, {} frames dropped by the writers",
+              r->dir().string(), s.framesets, dropped);
+    return {{"ok", true},
+            {"dir", r->dir().string()},
+            {"frames", s.framesets},
+            {"writer_dropped", dropped}};
+  }
+  throw std::invalid_argument(fmt::format(
+      "unknown command '{}' (status, start_recording, stop_recording, reset, shutdown)", cmd));
+}
+
+ServiceStatus CaptureService::Impl::service_status() const {
+  ServiceStatus s;
+  s.uptime_s = NsToSeconds(MonotonicNowNs() - start_ns);
+  s.framesets = framesets.load();
+  const PipelineStats ps = pipeline->stats();
+  s.dropped = ps.dropped;
+  s.searching = ps.searching;
+  const SynchronizerStats ss = group->sync().stats();
+  s.sync_incomplete = ss.incomplete;
+  s.sync_dropped = ss.dropped_overload;
+  s.cameras = group->status();
+  {
+    std::lock_guard<std::mutex> lock(publisher_mutex);
+    s.published = publisher->published();
+  }
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    s.latency = Summarise(latencies_ms);
+    if (outputs > 0) {
+      s.mean_tracker_ms = sum_tracker / outputs;
+      s.mean_detection_ms = sum_detection / outputs;
+      s.mean_segmentation_ms = sum_seg / outputs;
+      s.mean_image_sog_ms = sum_sog / outputs;
+      s.mean_optimisation_ms = sum_opt / outputs;
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(recorder_mutex);
+    s.recording = recorder != nullptr;
+    if (recorder) s.recording_dir = recorder->dir().string();
+  }
+  s.cpu_s = CpuSeconds();
+  return s;
+}
+
+void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraState>* previous) {
+  const ServiceStatus s = service_status();
+  std::vector<double> lat;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    lat.swap(interval_latencies);
+  }
+  const LatencySummary l = Summarise(lat);
+  std::string cams;
+  for (size_t c = 0; c < s.cameras.size(); ++c) {
+    const auto& now = s.cameras[c];
+    const std::int64_t before = c < previous->size() ? (*previous)[c].stats.delivered : 0;
+    const std::int64_t drops_before =
+        c < previous->size() ? (*previous)[c].stats.dropped_no_buffer : 0;
+    cams += fmt::format(" {}={} {:.1f}fps drops {}", now.name, GroupCameraStatusName(now.status),
+                        (now.stats.delivered - before) / interval_s,
+                        now.stats.dropped_no_buffer - drops_before);
+  }
+  *previous = s.cameras;
+  log->info(
+      "status: {:.1f} msg/s, published {}, dropped {} (pipeline) {} (sync), searching {}; "
+      "latency p50 {:.1f} ms p99 {:.1f} ms; stage ms: detection {:.1f} segmentation {:.1f} "
+      "image-SoG {:.1f} optimisation {:.1f} tracker {:.1f};{}",
+      l.count / interval_s, s.published, s.dropped, s.sync_dropped, s.searching, l.p50_ms, l.p99_ms,
+      s.mean_detection_ms, s.mean_segmentation_ms, s.mean_image_sog_ms, s.mean_optimisation_ms,
+      s.mean_tracker_ms, cams);
+}
+
+ServiceStatus CaptureService::status() const { return impl_->service_status(); }
+
+int CaptureService::Run(std::atomic<bool>& stop) {
+  Impl& m = *impl_;
+  m.stop = &stop;
+  m.start_ns = MonotonicNowNs();
+  const std::vector<std::string> errors = m.group->Start();
+  for (const std::string& e : errors) m.log->error("{}", e);
+  if (!errors.empty())
+    m.log->warn("{} of {} cameras did not start; the others stream, the watchdog retries",
+                errors.size(), m.cameras.size());
+  m.log->info("streaming {} cameras, publishing on {}{}", m.cameras.size(),
+              m.publisher->bound_endpoint(),
+              m.control ? ", control on " + m.control->bound_endpoint() : "");
+  const bool ends = m.config.replay_session && m.config.exit_at_end;
+  std::vector<ReplayCamera*> replays;
+  for (int c = 0; c < m.group->num_cameras(); ++c) {
+    if (auto* r = dynamic_cast<ReplayCamera*>(&m.group->camera(c))) replays.push_back(r);
+  }
+  TimestampNs last_status = MonotonicNowNs(), last_drop_log = 0;
+  std::int64_t drops_logged = 0;
+  std::vector<GroupCameraState> previous = m.group->status();
+  bool flushed = false;
+  int exit_code = 0;
+  while (!stop.load()) {
+    std::optional<SyncedFrameset> fs = m.group->sync().Pop(SecondsToNs(0.05));
+    const TimestampNs now = MonotonicNowNs();
+    if (fs) {
+      ++m.framesets;
+      {
+        std::lock_guard<std::mutex> lock(m.recorder_mutex);
+        if (m.recorder) m.recorder->Push(*fs);
+      }
+      std::int64_t frame = fs->sequence;
+      if (m.config.replay_session && m.replay_frames > 0) {
+        for (const FramePtr& v : fs->views) {
+          if (v) {
+            frame = v->meta.frame_id % m.replay_frames;
+            break;
+          }
+        }
+      }
+      if (!m.pipeline->Submit(std::move(*fs), frame)) {
+        const std::int64_t dropped = m.pipeline->stats().dropped;
+        if (now - last_drop_log > SecondsToNs(1.0)) {
+          m.log->warn(
+              "pipeline behind the cameras: {} framesets dropped ({} since the last "
+              "warning)",
+              dropped, dropped - drops_logged);
+          last_drop_log = now;
+          drops_logged = dropped;
+        }
+      }
+    } else {
+      std::lock_guard<std::mutex> lock(m.publisher_mutex);
+      m.publisher->PublishHeaderIfDue();
+    }
+    if (now - last_status >= SecondsToNs(m.config.status_interval_s)) {
+      m.LogStatus(NsToSeconds(now - last_status), &previous);
+      last_status = now;
+    }
+    if (ends && !replays.empty() && !fs) {
+      const bool all_done = std::all_of(replays.begin(), replays.end(),
+                                        [](ReplayCamera* r) { return r->finished(); });
+      if (all_done && !flushed) {
+        m.group->sync().Flush();  // the last framesets, complete or not
+        flushed = true;
+      } else if (all_done && flushed) {
+        m.log->info("replay finished: {} framesets", m.framesets.load());
+        break;
+      }
+    }
+    if (ends && m.framesets.load() == 0 && NsToSeconds(now - m.start_ns) > 30 &&
+        errors.size() == m.cameras.size()) {
+      m.log->error("no camera of the replay started");
+      exit_code = 3;
+      break;
+    }
+  }
+  m.log->info("stopping: finishing {} framesets in flight",
+              m.pipeline->stats().accepted - m.pipeline->stats().completed);
+  m.pipeline->Wait();
+  m.group->Stop();
+  {
+    std::unique_ptr<FramesetRecorder> r;
+    {
+      std::lock_guard<std::mutex> lock(m.recorder_mutex);
+      r = std::move(m.recorder);
+    }
+    if (r) {
+      const FramesetRecorderStats s = r->Stop();
+      m.log->info("recording {} closed: {} framesets", r->dir().string(), s.framesets);
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(m.publisher_mutex);
+    m.publisher->PublishHeaderIfDue();
+  }
+  m.LogStatus(std::max(1e-3, NsToSeconds(MonotonicNowNs() - last_status)), &previous);
+  return exit_code;
+}
+
+}  // namespace stagecap

@@ -1,0 +1,79 @@
+#pragma once
+// CaptureService: stagecapd as a library (services/stagecapd/main.cc is a
+// thin main over it; the benchmark and the tests run it in-process).
+//
+//   cameras (CameraGroup: one acquisition thread each, watchdog reconnect)
+//     -> Synchronizer (bounded frameset queue)
+//     -> run loop: tee to the recorder (when recording), Submit to the
+//        CapturePipeline (oneTBB flow graph; drops whole framesets when
+//        behind, counted)
+//     -> sink: SkeletonPublisher (ZeroMQ PUB)
+//   plus the ControlServer (REP, control.h) and a periodic status log
+//   (per camera fps / drops / state, per stage ms, end-to-end latency
+//   p50/p99, dropped framesets), rate-limited warnings for drops.
+//
+// Run() returns when *stop becomes true (SIGINT / SIGTERM / "shutdown"), or
+// when a replay without loop has delivered its last frameset (exit_at_end).
+// Shutdown order: stop taking framesets, finish those in flight (every
+// accepted frameset is published), stop the cameras, flush the recording.
+//
+// Errors: the constructor throws (ConfigError / std::runtime_error naming
+// the file, camera, endpoint) for anything that prevents starting; a camera
+// that fails to start or drops out is logged and retried, the others go on.
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "pipeline/service_config.h"
+
+namespace stagecap {
+
+struct LatencySummary {
+  std::int64_t count = 0;
+  double p50_ms = 0, p99_ms = 0, max_ms = 0;
+};
+
+struct ServiceStatus {
+  double uptime_s = 0;
+  std::int64_t framesets = 0;  // received from the synchronizer
+  std::int64_t published = 0;  // skeleton messages sent
+  std::int64_t dropped = 0;    // framesets dropped by the pipeline (behind)
+  std::int64_t searching = 0;  // messages without a pose
+  std::int64_t sync_incomplete = 0, sync_dropped = 0;
+  std::vector<GroupCameraState> cameras;
+  LatencySummary latency;  // capture -> publish, all messages so far
+  double mean_tracker_ms = 0, mean_detection_ms = 0, mean_segmentation_ms = 0,
+         mean_image_sog_ms = 0, mean_optimisation_ms = 0;
+  bool recording = false;
+  std::string recording_dir;
+  double cpu_s = 0;  // process user + system CPU time
+  nlohmann::json ToJson() const;
+};
+
+class CaptureService {
+ public:
+  explicit CaptureService(ServiceConfig config);
+  ~CaptureService();
+  CaptureService(const CaptureService&) = delete;
+  CaptureService& operator=(const CaptureService&) = delete;
+
+  // Returns the process exit code: 0 clean stop or end of replay; 3 when no
+  // camera ever delivered (replay) — see services/stagecapd/main.cc.
+  int Run(std::atomic<bool>& stop);
+  ServiceStatus status() const;
+  std::string publish_endpoint() const;
+  std::string control_endpoint() const;
+  void RequestStop() { stop_requested_.store(true); }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::atomic<bool> stop_requested_{false};
+};
+
+}  // namespace stagecap

@@ -1,0 +1,298 @@
+#include "pipeline/pipeline.h"
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <mutex>
+
+#include <oneapi/tbb/flow_graph.h>
+#include <spdlog/spdlog.h>
+
+#include "core/check.h"
+#include "core/logging.h"
+#include "detection/blazepose.h"
+
+namespace stagecap {
+
+namespace flow = oneapi::tbb::flow;
+
+namespace {
+
+std::shared_ptr<spdlog::logger> Log() {
+  static auto log = GetLogger("pipeline");
+  return log;
+}
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+ViewDetections ToViewDetections(const JointDetection& d) {
+  ViewDetections v;
+  if (!d.person_found) return v;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    v.uv[k] = d.joints[k].uv_px;
+    v.confidence[k] = d.joints[k].confidence;
+  }
+  return v;
+}
+
+}  // namespace
+
+bool PipelineOptions::Check() const { return max_in_flight >= 1 && tracker.Check(); }
+
+const char* TrackStateName(TrackState s) {
+  switch (s) {
+    case TrackState::kSearching:
+      return "searching";
+    case TrackState::kInitialised:
+      return "initialised";
+    case TrackState::kTracking:
+      return "tracking";
+  }
+  return "?";
+}
+
+struct CapturePipeline::Job {
+  std::int64_t index = 0;  // dense submission index (sequencer key)
+  std::int64_t frame = 0;
+  SyncedFrameset frameset;
+  std::vector<ViewDetections> detections;
+  std::vector<double> detection_ms;
+  std::atomic<int> pending{0};
+  PipelineOutput out;
+};
+using JobPtr = std::shared_ptr<CapturePipeline::Job>;
+
+struct CapturePipeline::LastPose {
+  std::mutex mutex;
+  bool valid = false;
+  std::array<Eigen::Vector3d, kNumCanonicalJoints> joints{};
+};
+
+struct CapturePipeline::Graph {
+  flow::graph g;
+  flow::limiter_node<JobPtr> limiter;
+  std::vector<std::unique_ptr<flow::function_node<JobPtr, JobPtr>>> views;
+  flow::multifunction_node<JobPtr, std::tuple<JobPtr>> gather;
+  flow::sequencer_node<JobPtr> sequencer;
+  flow::function_node<JobPtr, JobPtr> tracker;
+  flow::function_node<JobPtr, flow::continue_msg> output;
+  std::mutex mutex;
+  std::condition_variable freed;
+
+  Graph(CapturePipeline& p, int num_views, int max_in_flight)
+      : limiter(g, static_cast<size_t>(max_in_flight)),
+        gather(g, flow::unlimited,
+               [](const JobPtr& job, auto& ports) {
+                 if (job->pending.fetch_sub(1) == 1) std::get<0>(ports).try_put(job);
+               }),
+        sequencer(g, [](const JobPtr& job) { return static_cast<size_t>(job->index); }),
+        tracker(g, flow::serial,
+                [&p](const JobPtr& job) {
+                  p.TrackJob(*job);
+                  return job;
+                }),
+        output(g, flow::serial, [&p, this](const JobPtr& job) {
+          p.Output(*job);
+          { std::lock_guard<std::mutex> lock(mutex); }
+          freed.notify_all();
+          return flow::continue_msg();
+        }) {
+    for (int v = 0; v < num_views; ++v) {
+      views.push_back(std::make_unique<flow::function_node<JobPtr, JobPtr>>(
+          g, flow::serial, [&p, v](const JobPtr& job) {
+            p.DetectView(*job, v);
+            return job;
+          }));
+      flow::make_edge(limiter, *views.back());
+      flow::make_edge(*views.back(), gather);
+    }
+    flow::make_edge(flow::output_port<0>(gather), sequencer);
+    flow::make_edge(sequencer, tracker);
+    flow::make_edge(tracker, output);
+    flow::make_edge(output, limiter.decrementer());
+  }
+};
+
+CapturePipeline::CapturePipeline(const Actor& actor, const std::vector<Camera>& cameras,
+                                 const PipelineOptions& options, const DetectorFactory& detectors,
+                                 Sink sink)
+    : actor_(actor),
+      cameras_(cameras),
+      options_(options),
+      sink_(std::move(sink)),
+      last_pose_(std::make_unique<LastPose>()) {
+  STAGECAP_CHECK(options_.Check());
+  STAGECAP_CHECK(!cameras_.empty());
+  for (int v = 0; v < static_cast<int>(cameras_.size()); ++v)
+    detectors_.push_back(detectors ? detectors(v) : nullptr);
+  tracker_ = std::make_unique<PoseTracker>(actor_, cameras_, options_.tracker);
+  graph_ =
+      std::make_unique<Graph>(*this, static_cast<int>(cameras_.size()), options_.max_in_flight);
+}
+
+CapturePipeline::~CapturePipeline() { Wait(); }
+
+bool CapturePipeline::Submit(SyncedFrameset frameset, std::int64_t frame) {
+  STAGECAP_CHECK_MSG(frameset.views.size() == cameras_.size(), "frameset has {} views, {} cameras",
+                     frameset.views.size(), cameras_.size());
+  ++submitted_;
+  auto job = std::make_shared<Job>();
+  job->index = next_index_;
+  job->frame = frame;
+  if (first_timestamp_ns_ < 0) first_timestamp_ns_ = frameset.timestamp_ns;
+  job->out.frame = frame;
+  job->out.sequence = frameset.sequence;
+  job->out.timestamp_ns = std::max<TimestampNs>(0, frameset.timestamp_ns - first_timestamp_ns_);
+  TimestampNs capture = 0;
+  for (const FramePtr& f : frameset.views) {
+    if (f && (capture == 0 || f->meta.host_timestamp_ns < capture))
+      capture = f->meta.host_timestamp_ns;
+  }
+  job->out.capture_host_ns = capture ? capture : frameset.emitted_host_ns;
+  const int nv = static_cast<int>(cameras_.size());
+  job->detections.resize(nv);
+  job->detection_ms.assign(nv, 0);
+  job->pending.store(nv);
+  job->frameset = std::move(frameset);
+  bool accepted = graph_->limiter.try_put(job);
+  if (!accepted && options_.when_behind == WhenBehind::kWait) {
+    std::unique_lock<std::mutex> lock(graph_->mutex);
+    while (!(accepted = graph_->limiter.try_put(job)))
+      graph_->freed.wait_for(lock, std::chrono::milliseconds(1));
+  }
+  if (!accepted) {
+    ++dropped_;
+    return false;
+  }
+  ++next_index_;
+  ++accepted_;
+  return true;
+}
+
+void CapturePipeline::Wait() {
+  if (graph_) graph_->g.wait_for_all();
+}
+
+PipelineStats CapturePipeline::stats() const {
+  PipelineStats s;
+  s.submitted = submitted_.load();
+  s.accepted = accepted_.load();
+  s.dropped = dropped_.load();
+  s.completed = completed_.load();
+  s.searching = searching_.load();
+  s.detector_errors = detector_errors_.load();
+  return s;
+}
+
+void CapturePipeline::DetectView(Job& job, int v) {
+  JointDetector* detector = detectors_[v].get();
+  const FramePtr& view = job.frameset.views[v];
+  if (!detector || !view) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  DetectionRequest req;
+  req.camera = v;
+  req.frame = job.frame;
+  req.image = view->image;  // shares the pooled buffer
+  if (options_.roi_from_track) {
+    std::lock_guard<std::mutex> lock(last_pose_->mutex);
+    if (last_pose_->valid) {
+      std::array<Joint2d, kNumCanonicalJoints> projected{};
+      for (int k = 0; k < kNumCanonicalJoints; ++k) {
+        if (const auto uv = cameras_[v].Project(last_pose_->joints[k])) {
+          projected[k].uv_px = *uv;
+          projected[k].confidence = 1;
+        }
+      }
+      req.roi = blazepose::RoiFromJoints(projected);
+    }
+  }
+  try {
+    job.detections[v] = ToViewDetections(detector->Detect(req));
+  } catch (const std::exception& e) {
+    ++detector_errors_;
+    Log()->warn("camera {} frame {}: detector failed: {}", cameras_[v].name, job.frame, e.what());
+  }
+  job.detection_ms[v] = MsSince(t0);
+}
+
+void CapturePipeline::TrackJob(Job& job) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int nv = static_cast<int>(cameras_.size());
+  PipelineOutput& out = job.out;
+  out.views.resize(nv);
+  TrackerInput in;
+  in.images.resize(nv);
+  in.detections = job.detections;
+  for (int v = 0; v < nv; ++v) {
+    out.views[v].status = job.frameset.status[v];
+    if (job.frameset.views[v]) in.images[v] = job.frameset.views[v]->image;
+    for (int k = 0; k < kNumCanonicalJoints; ++k)
+      out.views[v].detected_joints += job.detections[v].confidence[k] > 0;
+    out.detection_ms = std::max(out.detection_ms, job.detection_ms[v]);
+  }
+  if (reset_.exchange(false)) {
+    tracker_ = std::make_unique<PoseTracker>(actor_, cameras_, options_.tracker);
+    std::lock_guard<std::mutex> lock(last_pose_->mutex);
+    last_pose_->valid = false;
+    Log()->info("tracking reset at frame {}: re-initialising from detections", job.frame);
+  }
+  try {
+    const TrackerResult r = tracker_->Track(in);
+    out.state = r.initialised_now ? TrackState::kInitialised : TrackState::kTracking;
+    out.dofs = r.dofs;
+    out.canonical = actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(r.dofs));
+    for (int v = 0; v < nv; ++v) {
+      PipelineViewOutput& vo = out.views[v];
+      if (v < static_cast<int>(r.w_s.size())) vo.w_s = r.w_s[v];
+      if (v < static_cast<int>(r.w_d.size())) vo.w_d = r.w_d[v];
+      if (v < static_cast<int>(r.reliability.size())) vo.reliability = r.reliability[v];
+      if (v < static_cast<int>(r.quality.size())) {
+        vo.prior_iou = r.quality[v].prior_iou;
+        double change = 0;
+        for (double a : r.quality[v].area_change) change = std::max(change, a);
+        vo.area_change = change;
+      }
+    }
+    // Per joint: agreement of the projection with the detections,
+    // confidence-weighted over the views that detected it.
+    const double tau = options_.tracker.detection_tau_px;
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      double num = 0, den = 0;
+      for (int v = 0; v < nv; ++v) {
+        const double c = in.detections[v].confidence[k];
+        if (c <= 0) continue;
+        const auto uv = cameras_[v].Project(out.canonical[k]);
+        const double e2 = uv ? (*uv - in.detections[v].uv[k]).squaredNorm() : 1e12;
+        num += c * std::exp(-e2 / (2 * tau * tau));
+        den += c;
+      }
+      out.confidence[k] = den > 0 ? num / den : 0;
+    }
+    out.segmentation_ms = r.ms_segmentation;
+    out.image_sog_ms = r.ms_image_sog;
+    out.optimisation_ms = r.ms_optimisation;
+    std::lock_guard<std::mutex> lock(last_pose_->mutex);
+    last_pose_->valid = true;
+    last_pose_->joints = out.canonical;
+  } catch (const std::exception& e) {
+    out.state = TrackState::kSearching;
+    out.message = e.what();
+    ++searching_;
+  }
+  // The pooled buffers go back to their cameras now.
+  job.frameset.views.clear();
+  out.tracker_ms = MsSince(t0);
+}
+
+void CapturePipeline::Output(Job& job) {
+  try {
+    sink_(job.out);
+  } catch (const std::exception& e) {
+    Log()->error("frame {}: output failed: {}", job.frame, e.what());
+  }
+  ++completed_;
+}
+
+}  // namespace stagecap

@@ -1,0 +1,148 @@
+#pragma once
+// CapturePipeline: the per-frameset processing graph of stagecapd, a oneTBB
+// flow graph:
+//
+//   Submit -> limiter (max_in_flight tokens)
+//          -> per-view detection nodes (one per camera, serial each: a
+//             detector is single-threaded; the views run in parallel)
+//          -> gather (the last view to finish forwards the job)
+//          -> sequencer (submission order)
+//          -> tracker node (serial: PoseTracker::Track, which segments the
+//             views in parallel inside, oneTBB parallel_for, K rounds)
+//          -> output node (serial: the sink, then the token goes back to the
+//             limiter's decrement port).
+//
+// Why segmentation sits inside the tracker node: every round's segmentation
+// uses the pose prior of the current estimate, which needs the previous
+// frameset's result, so it cannot start before the tracker has finished the
+// previous frameset; detection does not, so the detection of frameset t+1
+// overlaps the tracking of t (with max_in_flight >= 2).
+//
+// Backpressure: with WhenBehind::kDrop, Submit never waits: a frameset that
+// finds no free token is dropped, counted, and Submit returns false (live
+// cameras: the pipeline never queues without bound and never stalls
+// acquisition). kWait blocks Submit until a token frees (replays that must
+// not skip frames; the synchronizer's own bounded queue then absorbs or drops).
+//
+// Frames travel as the synchronizer's pooled handles (never copied); a job
+// releases them after the tracker node. Every accepted frameset yields exactly
+// one PipelineOutput, in submission order: tracking, or searching (no pose
+// yet / initialisation impossible, with the reason) — never silence.
+// Exceptions of detectors and the tracker are caught in the nodes.
+//
+// Threading: Submit from one thread; RequestReset and stats from any; the sink
+// runs on a oneTBB worker, one call at a time. Wait() blocks until every
+// accepted frameset has left the sink.
+
+#include <array>
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "acquisition/synchronizer.h"
+#include "body/actor.h"
+#include "core/camera.h"
+#include "core/joints.h"
+#include "detection/joint_detector.h"
+#include "tracking/tracker.h"
+
+namespace stagecap {
+
+enum class WhenBehind { kDrop, kWait };
+
+struct PipelineOptions {
+  TrackerOptions tracker;
+  int max_in_flight = 2;  // >= 1 framesets inside the graph at once
+  WhenBehind when_behind = WhenBehind::kDrop;
+  // Detections are requested with a crop around the last tracked pose's
+  // projection (BlazePose), else without (the detector searches).
+  bool roi_from_track = true;
+  bool Check() const;
+};
+
+enum class TrackState { kSearching, kInitialised, kTracking };
+const char* TrackStateName(TrackState s);
+
+struct PipelineViewOutput {
+  ViewStatus status = ViewStatus::kMissing;
+  double w_s = 0, w_d = 0, reliability = 0, prior_iou = 0, area_change = 0;
+  int detected_joints = 0;
+};
+
+struct PipelineOutput {
+  std::int64_t frame = 0;           // session frame when replaying, else the frameset sequence
+  std::int64_t sequence = 0;        // synchronizer sequence
+  TimestampNs timestamp_ns = 0;     // relative to the first submitted frameset
+  TimestampNs capture_host_ns = 0;  // earliest view's host arrival (CLOCK_MONOTONIC)
+  TrackState state = TrackState::kSearching;
+  std::string message;  // why searching (empty when tracking)
+  std::optional<Eigen::VectorXd> dofs;
+  std::array<Eigen::Vector3d, kNumCanonicalJoints> canonical{};  // world, m (with dofs)
+  std::array<double, kNumCanonicalJoints> confidence{};          // [0, 1]
+  std::vector<PipelineViewOutput> views;
+  double detection_ms = 0;  // max over the views' nodes
+  double segmentation_ms = 0, image_sog_ms = 0, optimisation_ms = 0, tracker_ms = 0;
+};
+
+struct PipelineStats {
+  std::int64_t submitted = 0;  // framesets offered
+  std::int64_t accepted = 0;
+  std::int64_t dropped = 0;    // no token (kDrop)
+  std::int64_t completed = 0;  // left the sink
+  std::int64_t searching = 0;  // outputs without a pose
+  std::int64_t detector_errors = 0;
+};
+
+class CapturePipeline {
+ public:
+  using Sink = std::function<void(const PipelineOutput&)>;
+  // Makes the detector of one view; may return null (no detections for it).
+  using DetectorFactory = std::function<std::unique_ptr<JointDetector>(int view)>;
+
+  // `actor` and `cameras` must outlive the pipeline. The sink must not throw
+  // (what it throws is logged and swallowed).
+  CapturePipeline(const Actor& actor, const std::vector<Camera>& cameras,
+                  const PipelineOptions& options, const DetectorFactory& detectors, Sink sink);
+  ~CapturePipeline();  // waits for the framesets in flight
+  CapturePipeline(const CapturePipeline&) = delete;
+  CapturePipeline& operator=(const CapturePipeline&) = delete;
+
+  // `frame`: the number reported in the output (session frame when replaying).
+  // Returns false when the frameset was dropped (kDrop and no token free).
+  bool Submit(SyncedFrameset frameset, std::int64_t frame);
+  void Wait();
+  // The next frameset starts a new track (re-initialisation from detections).
+  void RequestReset() { reset_.store(true); }
+  PipelineStats stats() const;
+
+  struct Job;  // internal: one frameset inside the graph
+
+ private:
+  struct Graph;
+  void DetectView(Job& job, int view);
+  void TrackJob(Job& job);
+  void Output(Job& job);
+
+  const Actor& actor_;
+  const std::vector<Camera>& cameras_;
+  PipelineOptions options_;
+  Sink sink_;
+  std::vector<std::unique_ptr<JointDetector>> detectors_;
+  std::unique_ptr<PoseTracker> tracker_;
+  std::atomic<bool> reset_{false};
+  std::unique_ptr<Graph> graph_;
+  std::int64_t next_index_ = 0;
+  TimestampNs first_timestamp_ns_ = -1;
+  // The last tracked pose's canonical joints, for the detectors' crops.
+  struct LastPose;
+  std::unique_ptr<LastPose> last_pose_;
+  std::atomic<std::int64_t> submitted_{0}, accepted_{0}, dropped_{0}, completed_{0}, searching_{0},
+      detector_errors_{0};
+};
+
+}  // namespace stagecap

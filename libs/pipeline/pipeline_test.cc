@@ -1,0 +1,199 @@
+#include "pipeline/pipeline.h"
+
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+
+#include <catch2/catch.hpp>
+
+#include "detection/file_detector.h"
+#include "io/session.h"
+#include "sim/simulator.h"
+#include "support/shared_data.h"
+
+namespace stagecap {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path FixtureDir() { return testing::BinaryDir() / "test_fixtures/sim_switch"; }
+
+// Framesets made from a session's frames, as the replay cameras deliver them.
+SyncedFrameset MakeFrameset(SessionReader& session, std::int64_t f) {
+  SyncedFrameset fs;
+  fs.sequence = f;
+  fs.timestamp_ns = FrameTimestampNs(f, session.info().fps);
+  for (int c = 0; c < static_cast<int>(session.cameras().size()); ++c) {
+    auto buffer = std::make_shared<FrameBuffer>();
+    buffer->image = session.ReadFrame(c, f);
+    buffer->meta.camera = c;
+    buffer->meta.frame_id = f;
+    buffer->meta.host_timestamp_ns = MonotonicNowNs();
+    fs.views.push_back(buffer);
+    fs.status.push_back(ViewStatus::kPresent);
+    fs.common_timestamp_ns.push_back(fs.timestamp_ns);
+  }
+  return fs;
+}
+
+CapturePipeline::DetectorFactory SessionDetectors(const fs::path& dir,
+                                                  const std::vector<Camera>& cameras) {
+  return [dir, cameras](int view) {
+    std::vector<std::vector<PoseFrame>> per(cameras.size());
+    per[view] = ReadPoseFile(dir / "detections" / (cameras[view].name + ".jsonl"));
+    return std::make_unique<FileDetector>(std::move(per));
+  };
+}
+
+TEST_CASE("the flow graph computes what the tracker computes, frame by frame, in order",
+          "[pipeline]") {
+  if (!fs::exists(FixtureDir() / "session.yaml")) {
+    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+    return;
+  }
+  SessionReader session(FixtureDir());
+  const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
+  const auto& cameras = session.cameras();
+  const int frames = 12;
+  PipelineOptions o;
+  o.tracker.method = TrackingMethod::kBtDet;  // no segmentation: keeps the test short
+  o.max_in_flight = 3;
+  o.when_behind = WhenBehind::kWait;
+
+  std::vector<PipelineOutput> outputs;
+  std::mutex mutex;
+  {
+    CapturePipeline pipeline(actor, cameras, o, SessionDetectors(FixtureDir(), cameras),
+                             [&](const PipelineOutput& out) {
+                               std::lock_guard<std::mutex> lock(mutex);
+                               outputs.push_back(out);
+                             });
+    for (int f = 0; f < frames; ++f) REQUIRE(pipeline.Submit(MakeFrameset(session, f), f));
+    pipeline.Wait();
+    const PipelineStats s = pipeline.stats();
+    CHECK(s.accepted == frames);
+    CHECK(s.dropped == 0);
+    CHECK(s.completed == frames);
+  }
+  REQUIRE(outputs.size() == static_cast<size_t>(frames));
+
+  // The same frames through PoseTracker directly.
+  PoseTracker tracker(actor, cameras, o.tracker);
+  FileDetector detector([&] {
+    std::vector<fs::path> files;
+    for (const Camera& c : cameras)
+      files.push_back(FixtureDir() / "detections" / (c.name + ".jsonl"));
+    return files;
+  }());
+  const std::vector<PoseFrame> gt = ReadPoseFile(FixtureDir() / "gt/joints3d.jsonl");
+  double max_diff = 0, sum_err = 0;
+  int n_err = 0;
+  for (int f = 0; f < frames; ++f) {
+    INFO("frame " << f);
+    CHECK(outputs[f].frame == f);
+    CHECK(outputs[f].state == (f == 0 ? TrackState::kInitialised : TrackState::kTracking));
+    REQUIRE(outputs[f].dofs);
+    TrackerInput in;
+    for (int c = 0; c < static_cast<int>(cameras.size()); ++c) {
+      in.images.push_back(session.ReadFrame(c, f));
+      DetectionRequest req;
+      req.camera = c;
+      req.frame = f;
+      const JointDetection d = detector.Detect(req);
+      ViewDetections v;
+      for (int k = 0; k < kNumCanonicalJoints; ++k) {
+        v.uv[k] = d.joints[k].uv_px;
+        v.confidence[k] = d.joints[k].confidence;
+      }
+      in.detections.push_back(v);
+    }
+    const TrackerResult r = tracker.Track(in);
+    max_diff = std::max(max_diff, (r.dofs - *outputs[f].dofs).cwiseAbs().maxCoeff());
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      const auto it = gt[f].joints.find(std::string(JointName(static_cast<CanonicalJoint>(k))));
+      REQUIRE(it != gt[f].joints.end());
+      sum_err += (outputs[f].canonical[k] - it->second).norm();
+      ++n_err;
+      CHECK(outputs[f].confidence[k] >= 0);
+      CHECK(outputs[f].confidence[k] <= 1);
+    }
+  }
+  CHECK(max_diff < 1e-9);
+  // And it tracks: simulated detections (2 px noise) give a few cm.
+  CHECK(sum_err / n_err < 0.06);
+}
+
+TEST_CASE("a pipeline that is behind drops whole framesets and accounts for every one",
+          "[pipeline]") {
+  if (!fs::exists(FixtureDir() / "session.yaml")) {
+    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+    return;
+  }
+  SessionReader session(FixtureDir());
+  const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
+  const auto& cameras = session.cameras();
+  PipelineOptions o;
+  o.tracker.method = TrackingMethod::kBtDet;
+  o.max_in_flight = 1;
+  o.when_behind = WhenBehind::kDrop;
+  std::vector<SyncedFrameset> sets;
+  for (int f = 0; f < 20; ++f) sets.push_back(MakeFrameset(session, f));
+  std::vector<std::int64_t> frames;
+  std::mutex mutex;
+  CapturePipeline pipeline(actor, cameras, o, SessionDetectors(FixtureDir(), cameras),
+                           [&](const PipelineOutput& out) {
+                             std::lock_guard<std::mutex> lock(mutex);
+                             frames.push_back(out.frame);
+                           });
+  int accepted = 0;
+  for (int f = 0; f < 20; ++f) accepted += pipeline.Submit(std::move(sets[f]), f);
+  pipeline.Wait();
+  const PipelineStats s = pipeline.stats();
+  CHECK(s.submitted == 20);
+  CHECK(s.accepted == accepted);
+  CHECK(s.accepted + s.dropped == 20);
+  CHECK(s.dropped > 0);  // 20 framesets offered at once, one token
+  CHECK(s.completed == s.accepted);
+  REQUIRE(static_cast<int>(frames.size()) == accepted);
+  CHECK(std::is_sorted(frames.begin(), frames.end()));
+  CHECK(frames.front() == 0);  // the first always finds the token
+}
+
+TEST_CASE("missing views and a track that cannot start give outputs, not silence", "[pipeline]") {
+  if (!fs::exists(FixtureDir() / "session.yaml")) {
+    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+    return;
+  }
+  SessionReader session(FixtureDir());
+  const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
+  const auto& cameras = session.cameras();
+  PipelineOptions o;
+  o.tracker.method = TrackingMethod::kBtDet;
+  o.when_behind = WhenBehind::kWait;
+  std::vector<PipelineOutput> outputs;
+  std::mutex mutex;
+  CapturePipeline pipeline(actor, cameras, o, /*detectors=*/{}, [&](const PipelineOutput& out) {
+    std::lock_guard<std::mutex> lock(mutex);
+    outputs.push_back(out);
+  });
+  for (int f = 0; f < 3; ++f) {
+    SyncedFrameset fs = MakeFrameset(session, f);
+    fs.views[1].reset();
+    fs.status[1] = ViewStatus::kLost;
+    REQUIRE(pipeline.Submit(std::move(fs), f));
+  }
+  pipeline.Wait();
+  REQUIRE(outputs.size() == 3);
+  for (const PipelineOutput& out : outputs) {
+    CHECK(out.state == TrackState::kSearching);  // no detections: cannot initialise
+    CHECK_FALSE(out.message.empty());
+    CHECK_FALSE(out.dofs.has_value());
+    REQUIRE(out.views.size() == cameras.size());
+    CHECK(out.views[1].status == ViewStatus::kLost);
+    CHECK(out.views[0].status == ViewStatus::kPresent);
+  }
+  CHECK(pipeline.stats().searching == 3);
+}
+
+}  // namespace
+}  // namespace stagecap

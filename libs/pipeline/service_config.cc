@@ -1,0 +1,159 @@
+#include "pipeline/service_config.h"
+
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "core/options.h"
+#include "core/yaml_map.h"
+#include "io/session.h"
+
+namespace stagecap {
+
+namespace {
+
+ReplayPacing ParsePacing(YamlMap& m, const std::string& key, ReplayPacing def) {
+  const std::string v =
+      m.Get<std::string>(key, def == ReplayPacing::kRecorded ? "recorded" : "consumer");
+  if (v == "recorded") return ReplayPacing::kRecorded;
+  if (v == "consumer") return ReplayPacing::kConsumer;
+  m.Fail(key, fmt::format("unknown pacing '{}' (recorded, consumer)", v));
+}
+
+}  // namespace
+
+void UseReplaySession(ServiceConfig& config, const std::filesystem::path& session,
+                      const ReplayOptions& replay) {
+  SessionReader reader(session);  // validates; throws naming the session
+  config.replay_session = session;
+  config.studio.cameras.clear();
+  config.studio.calibration = session / "calibration.toml";
+  config.studio.group.sync.fps = reader.info().fps;
+  for (const Camera& cam : reader.cameras()) {
+    CameraConfig c;
+    c.name = cam.name;
+    c.backend = "replay";
+    c.id = cam.name;
+    c.session = session;
+    c.replay = replay;
+    c.stream.width = cam.width;
+    c.stream.height = cam.height;
+    c.stream.fps = reader.info().fps;
+    config.studio.cameras.push_back(c);
+  }
+  if (!config.actor && std::filesystem::exists(session / "actor/actor.yaml"))
+    config.actor = session / "actor/actor.yaml";
+}
+
+ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& source,
+                                 const std::filesystem::path& base_dir) {
+  YamlMap root = YamlMap::Parse(yaml, source);
+  ServiceConfig c;
+  const bool replay = root.Has("replay");
+  // A replay runs at the session's rate unless sync.fps says otherwise.
+  const bool fps_given = root.Map("sync").Has("fps");
+  c.studio = ReadStudioConfig(root, source, base_dir, /*require_cameras=*/!replay);
+  if (replay && !c.studio.cameras.empty())
+    root.Fail("cameras", "give either `replay` or `cameras`, not both");
+  if (root.Has("actor")) c.actor = base_dir / root.Get<std::string>("actor", "");
+  root.Get<std::string>("actor", "");
+
+  YamlMap p = root.Map("pipeline");
+  TrackerOptions& t = c.pipeline.tracker;
+  const std::string method = p.Get<std::string>("method", "full");
+  try {
+    t.method = ParseTrackingMethod(method);
+  } catch (const std::exception&) {
+    p.Fail("method", fmt::format("unknown method '{}' (bt, bt_det, full)", method));
+  }
+  t.rounds = p.Get("rounds", t.rounds);
+  if (t.rounds < 1) p.Fail("rounds", "must be >= 1");
+  t.iterations = p.Get("iterations", t.iterations);
+  if (t.iterations < 1) p.Fail("iterations", "must be >= 1");
+  const std::string det = p.Get<std::string>("detections", "session");
+  if (det == "session")
+    c.detections = DetectionSource::kSession;
+  else if (det == "blazepose")
+    c.detections = DetectionSource::kBlazePose;
+  else if (det == "external")
+    c.detections = DetectionSource::kExternal;
+  else if (det == "none")
+    c.detections = DetectionSource::kNone;
+  else
+    p.Fail("detections",
+           fmt::format("unknown detections '{}' (session, blazepose, external, none)", det));
+  c.blazepose_model = p.Get<std::string>("model", c.blazepose_model);
+  if (c.blazepose_model != "lite" && c.blazepose_model != "full" && c.blazepose_model != "heavy")
+    p.Fail("model", fmt::format("unknown model '{}' (lite, full, heavy)", c.blazepose_model));
+  if (p.Has("model_dir")) c.blazepose_model_dir = base_dir / p.Get<std::string>("model_dir", "");
+  p.Get<std::string>("model_dir", "");
+  c.external_endpoint = p.Get<std::string>("external_endpoint", c.external_endpoint);
+  c.pipeline.max_in_flight = p.Get("max_in_flight", c.pipeline.max_in_flight);
+  if (c.pipeline.max_in_flight < 1) p.Fail("max_in_flight", "must be >= 1");
+  const std::string behind = p.Get<std::string>("when_behind", "drop");
+  if (behind == "drop")
+    c.pipeline.when_behind = WhenBehind::kDrop;
+  else if (behind == "wait")
+    c.pipeline.when_behind = WhenBehind::kWait;
+  else
+    p.Fail("when_behind", fmt::format("unknown value '{}' (drop, wait)", behind));
+  p.Finish();
+
+  YamlMap pub = root.Map("publish");
+  c.publish.endpoint = pub.Get<std::string>("endpoint", c.publish.endpoint);
+  c.topic = pub.Get<std::string>("topic", "");
+  c.publish.send_hwm = pub.Get("send_hwm", c.publish.send_hwm);
+  if (c.publish.send_hwm < 1) pub.Fail("send_hwm", "must be >= 1");
+  c.publish.header_interval_s = pub.Get("header_interval_s", c.publish.header_interval_s);
+  if (c.publish.header_interval_s <= 0) pub.Fail("header_interval_s", "must be > 0");
+  c.publish.curve_secret_key = pub.Get<std::string>("curve_secret_key", "");
+  if (!c.publish.curve_secret_key.empty() && c.publish.curve_secret_key.size() != 40)
+    pub.Fail("curve_secret_key", "expected a Z85 key of 40 characters (stagecap keygen)");
+  if (!IsLocalEndpoint(c.publish.endpoint) && c.publish.curve_secret_key.empty())
+    pub.Fail("endpoint", fmt::format("'{}' is not a loopback address: binding it requires "
+                                     "publish.curve_secret_key (CURVE; stagecap keygen)",
+                                     c.publish.endpoint));
+  pub.Finish();
+
+  YamlMap ctl = root.Map("control");
+  c.control.endpoint = ctl.Get<std::string>("endpoint", c.control.endpoint);
+  if (!c.control.endpoint.empty() && !IsLocalEndpoint(c.control.endpoint))
+    ctl.Fail("endpoint",
+             fmt::format("'{}': the control socket binds to loopback only", c.control.endpoint));
+  ctl.Finish();
+
+  c.status_interval_s = root.Get("status_interval_s", c.status_interval_s);
+  if (c.status_interval_s <= 0) root.Fail("status_interval_s", "must be > 0");
+  c.exit_at_end = root.Get("exit_at_end", c.exit_at_end);
+
+  if (replay) {
+    YamlMap r = root.Map("replay");
+    const std::filesystem::path session = base_dir / r.Required<std::string>("session");
+    ReplayOptions ro;
+    ro.pacing = ParsePacing(r, "pacing", ReplayPacing::kRecorded);
+    ro.speed = r.Get("speed", 1.0);
+    if (ro.speed <= 0) r.Fail("speed", "must be > 0");
+    ro.loop = r.Get("loop", false);
+    r.Finish();
+    const double fps = c.studio.group.sync.fps;
+    try {
+      UseReplaySession(c, session, ro);
+    } catch (const std::exception& e) {
+      r.Fail("session", e.what());
+    }
+    if (fps_given) c.studio.group.sync.fps = fps;
+  }
+  root.Finish();
+  return c;
+}
+
+ServiceConfig LoadServiceConfig(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(fmt::format("{}: cannot read", path.string()));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseServiceConfig(ss.str(), path.string(), path.parent_path());
+}
+
+}  // namespace stagecap

@@ -1,0 +1,61 @@
+#pragma once
+// stagecapd's configuration (YAML): a studio config (acquisition/studio_config.h:
+// studio, calibration, sync, defaults, cameras, recording, reconnect_interval_s)
+// plus the service's own sections. Read strictly: unknown keys and bad values
+// are ConfigError naming the file, key and line. Paths are relative to the
+// file. See config/replay-demo.yaml and config/studio-gige-4cams.yaml.
+//
+//   replay:   {session: DIR, pacing: recorded|consumer, speed: 1.0, loop: false}
+//             # instead of `cameras`: every camera of the session, its
+//             # calibration, fps and actor
+//   actor:    actor/actor.yaml        # default: the replayed session's actor,
+//                                     # else the generated default actor
+//   pipeline: {method: full, detections: session|blazepose|external|none,
+//              model: full, model_dir: DIR, external_endpoint: tcp://127.0.0.1:5557,
+//              max_in_flight: 2, when_behind: drop|wait, rounds: 2, iterations: 25}
+//   publish:  {endpoint: tcp://127.0.0.1:5555, topic: <actor name>, send_hwm: 100,
+//              header_interval_s: 1, curve_secret_key: Z85}
+//   control:  {endpoint: tcp://127.0.0.1:5556}     # "" disables
+//   status_interval_s: 5
+//   exit_at_end: true        # a replay without loop ends the daemon (exit 0)
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "acquisition/studio_config.h"
+#include "pipeline/control.h"
+#include "pipeline/pipeline.h"
+#include "pipeline/publisher.h"
+
+namespace stagecap {
+
+enum class DetectionSource { kSession, kBlazePose, kExternal, kNone };
+
+struct ServiceConfig {
+  StudioConfig studio;
+  std::optional<std::filesystem::path> replay_session;  // cameras come from it
+  std::optional<std::filesystem::path> actor;
+  PipelineOptions pipeline;
+  DetectionSource detections = DetectionSource::kSession;
+  std::string blazepose_model = "full";
+  std::filesystem::path blazepose_model_dir;  // empty: the build's models
+  std::string external_endpoint = "tcp://127.0.0.1:5557";
+  PublisherOptions publish;
+  std::string topic;  // empty: the actor's name
+  ControlOptions control;
+  double status_interval_s = 5;
+  bool exit_at_end = true;
+};
+
+ServiceConfig LoadServiceConfig(const std::filesystem::path& path);
+ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& source,
+                                 const std::filesystem::path& base_dir);
+
+// Makes `config` replay `session` (cameras, calibration, fps from the
+// session; pacing etc. from `replay`). Throws std::runtime_error naming the
+// session when it cannot be read.
+void UseReplaySession(ServiceConfig& config, const std::filesystem::path& session,
+                      const ReplayOptions& replay);
+
+}  // namespace stagecap

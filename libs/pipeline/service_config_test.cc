@@ -1,0 +1,71 @@
+#include "pipeline/service_config.h"
+
+#include <filesystem>
+#include <iostream>
+
+#include <catch2/catch.hpp>
+
+#include "support/shared_data.h"
+
+namespace stagecap {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST_CASE("service config: a replay expands to the session's cameras", "[config]") {
+  const fs::path dir = testing::BinaryDir() / "test_fixtures/sim_switch";
+  if (!fs::exists(dir / "session.yaml")) {
+    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+    return;
+  }
+  const ServiceConfig c = ParseServiceConfig(
+      "studio: {name: t}\n"
+      "replay: {session: sim_switch, pacing: consumer}\n"
+      "pipeline: {method: bt_det, detections: session, when_behind: wait, max_in_flight: 3}\n"
+      "publish: {endpoint: 'tcp://127.0.0.1:6000', topic: alice}\n"
+      "control: {endpoint: ''}\n",
+      "mem.yaml", dir.parent_path());
+  REQUIRE(c.studio.cameras.size() == 3);
+  CHECK(c.studio.cameras[0].backend == "replay");
+  CHECK(c.studio.cameras[0].replay.pacing == ReplayPacing::kConsumer);
+  CHECK(c.studio.cameras[0].stream.width == 320);
+  CHECK(c.studio.group.sync.fps == 30);
+  REQUIRE(c.actor.has_value());
+  CHECK(c.actor->filename() == "actor.yaml");
+  CHECK(c.pipeline.tracker.method == TrackingMethod::kBtDet);
+  CHECK(c.pipeline.when_behind == WhenBehind::kWait);
+  CHECK(c.pipeline.max_in_flight == 3);
+  CHECK(c.topic == "alice");
+  CHECK(c.control.endpoint.empty());
+}
+
+TEST_CASE("service config: bad input is an error naming the file and key", "[config]") {
+  const std::string cams = "cameras:\n  - {name: cam_01, backend: aravis, id: Fake_1}\n";
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {cams + "pipeline: {methd: full}\n", "pipeline.methd"},
+      {cams + "pipeline: {method: magic}\n", "unknown method 'magic'"},
+      {cams + "pipeline: {detections: psychic}\n", "unknown detections"},
+      {cams + "pipeline: {max_in_flight: 0}\n", "max_in_flight"},
+      {cams + "pipeline: {when_behind: panic}\n", "when_behind"},
+      {cams + "publish: {endpoint: 'tcp://0.0.0.0:5555'}\n", "curve_secret_key"},
+      {cams + "publish: {curve_secret_key: short}\n", "40 characters"},
+      {cams + "control: {endpoint: 'tcp://10.0.0.1:5556'}\n", "loopback"},
+      {cams + "status_interval_s: 0\n", "status_interval_s"},
+      {cams + "replay: {session: /nonexistent/session}\n", "either `replay` or `cameras`"},
+      {"replay: {session: /nonexistent/session}\n", "/nonexistent/session"},
+      {"studio: {name: x}\n", "cameras"},
+  };
+  for (const auto& [yaml, why] : bad) {
+    INFO(yaml);
+    try {
+      ParseServiceConfig(yaml, "daemon.yaml", "/tmp");
+      FAIL("accepted");
+    } catch (const std::exception& e) {
+      CHECK_THAT(e.what(), Catch::Contains(why));
+      CHECK_THAT(e.what(), Catch::Contains("daemon.yaml"));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace stagecap
