@@ -77,6 +77,7 @@ void ReplayCamera::DoSetControls(const CameraControls& controls) {
 void ReplayCamera::DoStart() {
   stop_ = false;
   finished_ = false;
+  if (options_.gate) ++options_.gate->started;
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -86,6 +87,12 @@ void ReplayCamera::Run() {
   const TimestampNs t0 = index[0].timestamp_ns;
   const TimestampNs period_ns = static_cast<TimestampNs>(1e9 / reader_->info().fps);
   const TimestampNs duration_ns = index[n - 1].timestamp_ns - t0 + period_ns;
+  if (options_.gate) {
+    const TimestampNs give_up = MonotonicNowNs() + SecondsToNs(options_.gate->timeout_s);
+    while (!stop_.load() && options_.gate->started.load() < options_.gate->expected &&
+           MonotonicNowNs() < give_up)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   TimestampNs start_ns = MonotonicNowNs();
   if (options_.epoch) {
     TimestampNs expected = 0;

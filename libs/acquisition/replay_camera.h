@@ -32,6 +32,16 @@ class SessionReader;
 
 enum class ReplayPacing { kRecorded, kConsumer };
 
+// Cameras of one session that start together: each camera's first frame
+// waits (at most timeout_s, so a camera that fails to start holds nobody up
+// for long) until `expected` cameras have started, so the first frames of all
+// cameras land in the same framesets, whatever the time each takes to open.
+struct ReplayStartGate {
+  std::atomic<int> started{0};
+  int expected = 1;
+  double timeout_s = 5.0;
+};
+
 struct ReplayOptions {
   ReplayPacing pacing = ReplayPacing::kRecorded;
   // kRecorded: cameras sharing an epoch replay on one timeline (the first to
@@ -39,6 +49,7 @@ struct ReplayOptions {
   // session stay in step however long each takes to open. Null: own timeline.
   std::shared_ptr<std::atomic<TimestampNs>> epoch;
   double epoch_delay_s = 0.2;
+  std::shared_ptr<ReplayStartGate> gate;  // null: start at once
   bool loop = false;
   double speed = 1.0;  // > 0, kRecorded only
   bool Check() const;

@@ -158,8 +158,7 @@ StudioConfig ReadStudioConfig(YamlMap& root, const std::string& source,
     m.Finish();
     c.cameras.push_back(std::move(cam));
   }
-  if (c.cameras.empty() && require_cameras)
-    root.Fail("cameras", "at least one camera is needed");
+  if (c.cameras.empty() && require_cameras) root.Fail("cameras", "at least one camera is needed");
   return c;
 }
 
@@ -182,7 +181,18 @@ std::unique_ptr<CameraDevice> MakeCameraDevice(const CameraConfig& camera) {
 std::vector<GroupCamera> MakeGroupCameras(const StudioConfig& config) {
   std::vector<GroupCamera> out;
   // Replay cameras of one session share a timeline.
+  // ... and start together (the first frames of all in the same framesets).
   std::map<std::filesystem::path, std::shared_ptr<std::atomic<TimestampNs>>> epochs;
+  std::map<std::filesystem::path, std::shared_ptr<ReplayStartGate>> gates;
+  for (const CameraConfig& c : config.cameras) {
+    if (c.backend != "replay" || c.replay.gate) continue;
+    auto& g = gates[c.session];
+    if (!g) {
+      g = std::make_shared<ReplayStartGate>();
+      g->expected = 0;
+    }
+    ++g->expected;
+  }
   for (const CameraConfig& config_camera : config.cameras) {
     CameraConfig c = config_camera;
     if (c.backend == "replay" && !c.replay.epoch) {
@@ -190,6 +200,7 @@ std::vector<GroupCamera> MakeGroupCameras(const StudioConfig& config) {
       if (!e) e = std::make_shared<std::atomic<TimestampNs>>(0);
       c.replay.epoch = e;
     }
+    if (c.backend == "replay" && !c.replay.gate) c.replay.gate = gates[c.session];
     GroupCamera g;
     g.device = MakeCameraDevice(c);
     g.config = c.stream;

@@ -221,6 +221,16 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
         return m.MakeDetector(view);
       },
       [&m](const PipelineOutput& out) { m.Sink(out); });
+  // A consumer-paced replay is held back by its buffer pool: with few
+  // buffers the replay cameras wait for the pipeline instead of running ahead
+  // and overflowing the synchronizer's queue (which would drop framesets).
+  const int replay_buffers = m.config.pipeline.max_in_flight + 3;
+  for (CameraConfig& c : m.config.studio.cameras) {
+    if (c.backend == "replay" && c.replay.pacing == ReplayPacing::kConsumer)
+      c.stream.num_buffers = std::min(c.stream.num_buffers, replay_buffers);
+  }
+  SynchronizerOptions& so = m.config.studio.group.sync;
+  so.queue_capacity = std::max(so.queue_capacity, replay_buffers);
   m.group = std::make_unique<CameraGroup>(MakeGroupCameras(m.config.studio), m.config.studio.group);
   if (!m.config.control.endpoint.empty()) {
     m.control = std::make_unique<ControlServer>(

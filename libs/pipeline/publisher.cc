@@ -19,7 +19,9 @@ bool IsLocalEndpoint(const std::string& e) {
 
 struct SkeletonPublisher::Socket {
   zmq::context_t context{1};
-  zmq::socket_t pub{context, zmq::socket_type::pub};
+  // XPUB: a PUB that also reports subscriptions, so a new subscriber gets
+  // the header at once instead of waiting for the next periodic one.
+  zmq::socket_t pub{context, zmq::socket_type::xpub};
 };
 
 SkeletonPublisher::SkeletonPublisher(const PublisherOptions& options,
@@ -37,6 +39,7 @@ SkeletonPublisher::SkeletonPublisher(const PublisherOptions& options,
   try {
     socket_->pub.set(zmq::sockopt::sndhwm, options_.send_hwm);
     socket_->pub.set(zmq::sockopt::linger, 200);
+    socket_->pub.set(zmq::sockopt::xpub_verbose, 1);  // every subscription, not only the first
     if (!options_.curve_secret_key.empty()) {
       if (options_.curve_secret_key.size() != 40)
         throw std::invalid_argument("publish.curve_secret_key: expected 40 Z85 characters");
@@ -74,7 +77,14 @@ void SkeletonPublisher::SendHeader() {
 }
 
 void SkeletonPublisher::PublishHeaderIfDue() {
-  if (MonotonicNowNs() - last_header_ns_ >= SecondsToNs(options_.header_interval_s)) SendHeader();
+  bool subscribed = false;
+  zmq::message_t m;
+  while (socket_->pub.recv(m, zmq::recv_flags::dontwait)) {
+    if (m.size() > 0 && static_cast<const unsigned char*>(m.data())[0] == 1) subscribed = true;
+    ++subscriptions_;
+  }
+  if (subscribed || MonotonicNowNs() - last_header_ns_ >= SecondsToNs(options_.header_interval_s))
+    SendHeader();
 }
 
 void SkeletonPublisher::Publish(stream::v1::SkeletonFrame frame) {

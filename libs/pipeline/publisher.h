@@ -4,8 +4,10 @@
 //
 // Never slows the pipeline: PUB drops messages for a subscriber whose queue
 // holds send_hwm messages (ZeroMQ's high-water mark), and sends never block.
-// The header goes out at start and every header_interval_s (checked on each
-// Publish, and by PublishHeaderIfDue for idle periods).
+// The header goes out at start, to every new subscriber as soon as its
+// subscription arrives (the socket is an XPUB, which reports them), and every
+// header_interval_s (checked on each Publish, and by PublishHeaderIfDue for
+// idle periods).
 //
 // Security: binding to anything but loopback (tcp://127.0.0.1, localhost,
 // ipc://, inproc://) requires CURVE: curve_secret_key (Z85, 40 characters,
@@ -56,6 +58,7 @@ class SkeletonPublisher {
   std::unique_ptr<Socket> socket_;
   TimestampNs last_header_ns_ = 0;
   std::int64_t published_ = 0;
+  std::int64_t subscriptions_ = 0;
 };
 
 }  // namespace stagecap

@@ -30,6 +30,10 @@ void UseReplaySession(ServiceConfig& config, const std::filesystem::path& sessio
   config.studio.cameras.clear();
   config.studio.calibration = session / "calibration.toml";
   config.studio.group.sync.fps = reader.info().fps;
+  // The cameras of a session share frame numbers: match by frame id (a
+  // consumer-paced replay delivers at irregular host times, which would
+  // confuse matching by timestamp).
+  config.studio.group.sync.policy = SyncPolicy::kFrameId;
   for (const Camera& cam : reader.cameras()) {
     CameraConfig c;
     c.name = cam.name;

@@ -64,7 +64,7 @@ void RunSub(const SubArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   auto last_message = t0, last_print = t0;
   std::int64_t frames = 0, searching = 0, before_header = 0, gaps = 0, interval_frames = 0;
-  std::int64_t last_frame = -1, dropped_reported = 0;
+  std::int64_t last_frame = -1, dropped_reported = 0, last_written = -1, out_of_order = 0;
   std::vector<double> interval_latency;
   std::vector<double> all_latency;
   bool any = false;
@@ -95,7 +95,12 @@ void RunSub(const SubArgs& a) {
       all_latency.push_back(f.latency_ms());
       const bool tracking = f.canonical_size() > 0;
       searching += !tracking;
-      if (jsonl) jsonl->Write(PoseFrameFromMessage(h, f));
+      if (jsonl && f.frame() > last_written) {  // pose files need increasing frames
+        jsonl->Write(PoseFrameFromMessage(h, f));
+        last_written = f.frame();
+      } else if (jsonl) {
+        ++out_of_order;
+      }
       if (!a.bvh.empty() && tracking) {
         if (!bvh_header) bvh_header = h;
         motion.push_back(MotionFrameFromMessage(*bvh_header, f));
@@ -128,9 +133,12 @@ void RunSub(const SubArgs& a) {
   };
   fmt::print(
       "sub: {} frames ({} searching), {} before the first header, {} frame numbers skipped, "
-      "publisher reports {} framesets dropped; latency p50 {:.1f} ms p99 {:.1f} ms; {} malformed\n",
+      "publisher reports {} framesets dropped; latency p50 {:.1f} ms p99 {:.1f} ms; {} "
+      "malformed{}\n",
       frames, searching, before_header, gaps, dropped_reported, pct(0.5), pct(0.99),
-      sub.malformed());
+      sub.malformed(),
+      out_of_order ? fmt::format(", {} not in frame order (not written to the JSONL)", out_of_order)
+                   : "");
   if (!a.bvh.empty()) {
     if (!bvh_header || motion.empty())
       throw std::runtime_error(a.bvh + ": no tracked frame received, no BVH written");
