@@ -5,6 +5,8 @@
 #   scripts/setup.sh            install + configure + build
 #   scripts/setup.sh --no-build install only
 #   scripts/setup.sh --no-install configure + build only
+#   scripts/setup.sh --with-test-tools  also what only the tests use (Blender,
+#                               to check that our BVH imports; large)
 #
 # Idempotent: packages already installed are skipped by apt; an existing
 # build tree is reused. Works as root and through sudo.
@@ -13,12 +15,14 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 do_install=1
 do_build=1
+with_test_tools=0
 build_type="${STAGECAP_BUILD_TYPE:-Release}"
 build_dir="${STAGECAP_BUILD_DIR:-$here/build}"
 for arg in "$@"; do
   case "$arg" in
     --no-build) do_build=0 ;;
     --no-install) do_install=0 ;;
+    --with-test-tools) with_test_tools=1 ;;
     *) echo "setup.sh: unknown option '$arg'" >&2; exit 2 ;;
   esac
 done
@@ -53,7 +57,13 @@ packages=(
   python3-flatbuffers    # tools/models: reads the TFLite flatbuffers
   python3-numpy          # tools/models: weights, reference interpreter
   python3-onnx           # tools/models: writes the ONNX models
+  python3-protobuf       # tools/python/stagecap_subscribe.py (bindings from the .proto)
+  python3-zmq            # tools/python/stagecap_subscribe.py
 )
+# Only the tests need these (scripts/test.sh passes --with-test-tools).
+if [[ $with_test_tools -eq 1 ]]; then
+  packages+=(blender)  # headless BVH import check of `stagecap sub --bvh`
+fi
 # npm fetches the BlazePose model package (tools/models/fetch_models.sh);
 # Debian's npm only where the machine has none (e.g. from Node.js).
 command -v npm >/dev/null || packages+=(npm)

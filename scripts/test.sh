@@ -4,6 +4,6 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build_dir="${STAGECAP_BUILD_DIR:-$here/build}"
-"$here/scripts/setup.sh"
+"$here/scripts/setup.sh" --with-test-tools
 cd "$build_dir"
 ctest --output-on-failure --no-tests=error -j "${STAGECAP_JOBS:-$(nproc)}" "$@"

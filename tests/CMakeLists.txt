@@ -85,3 +85,40 @@ add_test(NAME "cli: record goes on without the camera that fails"
     -DEXPECT_CODE=0 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/studio_bad_camera.expect
     "-DEXPECT_STDOUT=recorded 30 framesets.*cam_01 +30 +0 +0 +0 +0.*cam_02 +30 +30"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+# The capture service end to end: a simulated session replayed through
+# stagecapd, received by `stagecap sub` and the Python subscriber, evaluated
+# against ground truth and against offline `stagecap track` (same table).
+add_test(NAME "service: replay through stagecapd streams what offline track computes"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/service_e2e.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_fixtures/sim_switch ${PROJECT_BINARY_DIR}/test_tmp/service_e2e
+    ${PROJECT_SOURCE_DIR} full 25655)
+set_tests_properties("service: replay through stagecapd streams what offline track computes"
+  PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session FIXTURES_SETUP service_stream
+  PASS_REGULAR_EXPRESSION "service e2e: PASSED" TIMEOUT 600)
+
+# The BVH that `stagecap sub --bvh` wrote, imported by Blender's own importer
+# (headless): one bone per joint, one frame per message.
+find_program(STAGECAP_BLENDER blender)
+if(STAGECAP_BLENDER)
+  add_test(NAME "service: BVH from stagecap sub imports into Blender"
+    COMMAND ${STAGECAP_BLENDER} -b --factory-startup -P ${CMAKE_CURRENT_SOURCE_DIR}/blender_bvh_check.py
+      -- ${PROJECT_BINARY_DIR}/test_tmp/service_e2e/streamed.bvh file 30)
+  set_tests_properties("service: BVH from stagecap sub imports into Blender" PROPERTIES
+    LABELS e2e FIXTURES_REQUIRED service_stream PASS_REGULAR_EXPRESSION "blender bvh: OK")
+else()
+  add_test(NAME "service: BVH from stagecap sub imports into Blender"
+    COMMAND ${CMAKE_COMMAND} -E echo "SKIPPED: blender is not installed (scripts/setup.sh --with-test-tools)")
+  set_tests_properties("service: BVH from stagecap sub imports into Blender" PROPERTIES
+    SKIP_REGULAR_EXPRESSION "SKIPPED:")
+endif()
+
+# stagecapd's start-up errors: a bad config names the file and key, exit 1.
+add_test(NAME "service: stagecapd rejects a bad config"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecapd>\;--config\;${CMAKE_CURRENT_SOURCE_DIR}/data/daemon_bad_key.yaml
+    -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/daemon_bad_key.expect
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+add_test(NAME "service: stagecapd usage error exits 2"
+  COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:stagecapd>\;--bogus -DEXPECT_CODE=2
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)

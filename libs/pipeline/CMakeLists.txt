@@ -13,3 +13,10 @@ stagecap_add_test(NAME pipeline
   SRCS pipeline_test.cc stream_test.cc control_test.cc service_config_test.cc
   DEPS pipeline sim
   LINK cppzmq)
+
+# Live cameras: Aravis' Fake cameras in-process, the fake GigE camera as a
+# child process on loopback (one GVCP port per host: resource lock).
+stagecap_add_test(NAME pipeline_live
+  SRCS service_live_test.cc
+  DEPS pipeline
+  LABELS integration RESOURCE_LOCK fake_gige_gvcp)

@@ -51,14 +51,15 @@ void UseReplaySession(ServiceConfig& config, const std::filesystem::path& sessio
 }
 
 ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& source,
-                                 const std::filesystem::path& base_dir) {
+                                 const std::filesystem::path& base_dir,
+                                 const std::optional<std::filesystem::path>& replay_session) {
   YamlMap root = YamlMap::Parse(yaml, source);
   ServiceConfig c;
-  const bool replay = root.Has("replay");
+  const bool replay = root.Has("replay") || replay_session.has_value();
   // A replay runs at the session's rate unless sync.fps says otherwise.
   const bool fps_given = root.Map("sync").Has("fps");
   c.studio = ReadStudioConfig(root, source, base_dir, /*require_cameras=*/!replay);
-  if (replay && !c.studio.cameras.empty())
+  if (root.Has("replay") && !c.studio.cameras.empty())
     root.Fail("cameras", "give either `replay` or `cameras`, not both");
   if (root.Has("actor")) c.actor = base_dir / root.Get<std::string>("actor", "");
   root.Get<std::string>("actor", "");
@@ -133,7 +134,9 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
 
   if (replay) {
     YamlMap r = root.Map("replay");
-    const std::filesystem::path session = base_dir / r.Required<std::string>("session");
+    const std::filesystem::path session =
+        replay_session ? *replay_session : base_dir / r.Required<std::string>("session");
+    r.Get<std::string>("session", "");
     ReplayOptions ro;
     ro.pacing = ParsePacing(r, "pacing", ReplayPacing::kRecorded);
     ro.speed = r.Get("speed", 1.0);
@@ -144,6 +147,7 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
     try {
       UseReplaySession(c, session, ro);
     } catch (const std::exception& e) {
+      if (replay_session) throw;
       r.Fail("session", e.what());
     }
     if (fps_given) c.studio.group.sync.fps = fps;
@@ -152,12 +156,13 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
   return c;
 }
 
-ServiceConfig LoadServiceConfig(const std::filesystem::path& path) {
+ServiceConfig LoadServiceConfig(const std::filesystem::path& path,
+                                const std::optional<std::filesystem::path>& replay_session) {
   std::ifstream in(path);
   if (!in) throw ConfigError(fmt::format("{}: cannot read", path.string()));
   std::stringstream ss;
   ss << in.rdbuf();
-  return ParseServiceConfig(ss.str(), path.string(), path.parent_path());
+  return ParseServiceConfig(ss.str(), path.string(), path.parent_path(), replay_session);
 }
 
 }  // namespace stagecap

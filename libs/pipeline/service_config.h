@@ -48,9 +48,14 @@ struct ServiceConfig {
   bool exit_at_end = true;
 };
 
-ServiceConfig LoadServiceConfig(const std::filesystem::path& path);
+// replay_session: replay this session instead of the config's cameras or
+// replay.session (stagecapd --replay); the replay section's pacing, speed and
+// loop still apply.
+ServiceConfig LoadServiceConfig(const std::filesystem::path& path,
+                                const std::optional<std::filesystem::path>& replay_session = {});
 ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& source,
-                                 const std::filesystem::path& base_dir);
+                                 const std::filesystem::path& base_dir,
+                                 const std::optional<std::filesystem::path>& replay_session = {});
 
 // Makes `config` replay `session` (cameras, calibration, fps from the
 // session; pacing etc. from `replay`). Throws std::runtime_error naming the

@@ -78,8 +78,10 @@ int main(int argc, char** argv) {
   auto log = stagecap::GetLogger("stagecapd");
   try {
     stagecap::ServiceConfig config;
-    if (!config_path.empty()) config = stagecap::LoadServiceConfig(config_path);
-    if (!replay.empty() || !pacing.empty()) {
+    std::optional<std::filesystem::path> replay_session;
+    if (!replay.empty()) replay_session = replay;
+    if (!config_path.empty()) config = stagecap::LoadServiceConfig(config_path, replay_session);
+    if ((!replay.empty() && config_path.empty()) || !pacing.empty()) {
       stagecap::ReplayOptions ro;
       if (!config.studio.cameras.empty() && config.studio.cameras[0].backend == "replay")
         ro = config.studio.cameras[0].replay;
