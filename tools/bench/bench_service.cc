@@ -1,0 +1,119 @@
+// bench_service: the capture service end to end, in-process — throughput and
+// capture->publish latency of stagecapd replaying a session (4 views 640x480
+// for the default scenarios), per method and pacing, with CPU use.
+//
+//   bench_service --session DIR [--methods bt,bt_det,full] [--pacing max,30,60]
+//                 [--max-in-flight 2]
+//
+// Pacings: "max" replays as fast as the pipeline takes frames (consumer
+// pacing, nothing dropped: the throughput ceiling); "30" / "60" replay in
+// real time at that rate (recorded pacing, speed = rate / session fps),
+// dropping whole framesets when the pipeline is behind, as live cameras do.
+// Latency = publish time - arrival of the frameset's first view on the host.
+// CPU = process CPU seconds / wall seconds (2.0 = both cores of this machine).
+#include <sys/resource.h>
+
+#include <atomic>
+#include <chrono>
+#include <sstream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "io/session.h"
+#include "pipeline/capture_service.h"
+#include "pipeline/subscriber.h"
+
+namespace {
+
+using namespace stagecap;
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string t; std::getline(ss, t, ',');)
+    if (!t.empty()) out.push_back(t);
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_service: stagecapd throughput and latency on a replayed session"};
+  std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
+  int max_in_flight = 2;
+  app.add_option("--session", session, "Session to replay")->required();
+  app.add_option("--methods", methods, "Comma-separated: bt, bt_det, full")->capture_default_str();
+  app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")->capture_default_str();
+  app.add_option("--max-in-flight", max_in_flight, "Framesets in the graph")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);
+
+  SessionReader reader(session);
+  const double session_fps = reader.info().fps;
+  const auto& cams = reader.cameras();
+  fmt::print("session {}: {} frames, {} views {}x{}, {:.0f} fps; {} hardware threads\n", session,
+             reader.num_frames(), cams.size(), cams[0].width, cams[0].height, session_fps,
+             std::thread::hardware_concurrency());
+  fmt::print("{:<7} {:<7} {:>8} {:>8} {:>9} {:>8} {:>10} {:>10} {:>6}  {}\n", "method", "pacing",
+             "frames", "dropped", "msg/s", "wall s", "lat p50 ms", "lat p99 ms", "CPU",
+             "per frame: seg / SoG / opt / tracker ms");
+  int port = 27755;
+  for (const std::string& method : Split(methods)) {
+    for (const std::string& pacing : Split(pacings)) {
+      ServiceConfig c;
+      ReplayOptions ro;
+      if (pacing == "max") {
+        ro.pacing = ReplayPacing::kConsumer;
+        c.pipeline.when_behind = WhenBehind::kWait;
+      } else {
+        ro.pacing = ReplayPacing::kRecorded;
+        ro.speed = std::stod(pacing) / session_fps;
+        c.pipeline.when_behind = WhenBehind::kDrop;
+      }
+      UseReplaySession(c, session, ro);
+      c.studio.group.sync.fps = session_fps;
+      c.pipeline.tracker.method = ParseTrackingMethod(method);
+      c.pipeline.max_in_flight = max_in_flight;
+      c.publish.endpoint = fmt::format("tcp://127.0.0.1:{}", port++);
+      c.control.endpoint.clear();
+      c.status_interval_s = 1e6;
+      CaptureService service(std::move(c));
+      SubscriberOptions so;
+      so.endpoint = service.publish_endpoint();
+      SkeletonSubscriber sub(so);  // a live consumer, as in a studio
+      std::atomic<bool> stop{false}, done{false};
+      std::int64_t received = 0;
+      std::thread reader_thread([&] {
+        while (!done.load())
+          if (auto m = sub.Receive(50); m && m->has_frame()) ++received;
+      });
+      rusage r0{}, r1{};
+      getrusage(RUSAGE_SELF, &r0);
+      const auto t0 = std::chrono::steady_clock::now();
+      service.Run(stop);
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      getrusage(RUSAGE_SELF, &r1);
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      done.store(true);
+      reader_thread.join();
+      auto secs = [](const rusage& u) {
+        return u.ru_utime.tv_sec + u.ru_stime.tv_sec +
+               1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+      };
+      const ServiceStatus s = service.status();
+      fmt::print(
+          "{:<7} {:<7} {:>8} {:>8} {:>9.2f} {:>8.1f} {:>10.1f} {:>10.1f} {:>6.2f}  {:.0f} / {:.1f} "
+          "/ {:.0f} / {:.0f}  (subscriber got {})\n",
+          method, pacing, s.published, s.dropped + s.sync_dropped, s.published / wall, wall,
+          s.latency.p50_ms, s.latency.p99_ms, (secs(r1) - secs(r0)) / wall,
+          s.mean_segmentation_ms, s.mean_image_sog_ms, s.mean_optimisation_ms, s.mean_tracker_ms,
+          received);
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
