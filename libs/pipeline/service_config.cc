@@ -34,6 +34,15 @@ void UseReplaySession(ServiceConfig& config, const std::filesystem::path& sessio
   // consumer-paced replay delivers at irregular host times, which would
   // confuse matching by timestamp).
   config.studio.group.sync.policy = SyncPolicy::kFrameId;
+  // Their recorded timestamps are one clock already (estimating per-camera
+  // offsets from the delivery times would place the cameras' first frames in
+  // different slots when they decode at different speeds).
+  config.studio.group.sync.estimate_clock_offsets = false;
+  // As fast as the consumer takes them: a late view is a slow decoder, not a
+  // lost camera; wait for it longer than a live deadline would.
+  if (replay.pacing == ReplayPacing::kConsumer)
+    config.studio.group.sync.deadline_periods =
+        std::max(config.studio.group.sync.deadline_periods, 60.0);
   for (const Camera& cam : reader.cameras()) {
     CameraConfig c;
     c.name = cam.name;
