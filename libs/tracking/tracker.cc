@@ -136,6 +136,10 @@ bool AdaptiveWeightOptions::Check() const {
   return true;
 }
 
+bool RecoveryOptions::Check() const {
+  return distance_m > 0 && frames >= 1 && min_views >= 2 && restart_joints >= 1;
+}
+
 bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(rounds, 1);
   STAGECAP_CHECK_OPTION_GE(iterations, 1);
@@ -145,6 +149,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(smooth_weight, 0.0);
   STAGECAP_CHECK_OPTION_GE(limit_weight, 0.0);
   STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
+  if (!recovery.Check()) return false;
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -331,6 +336,39 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
                              full ? SogSimilarity::kLabel : SogSimilarity::kColor, detections, w_s,
                              w_d, &result.final_cost);
     result.ms_optimisation += MsSince(t2);
+  }
+  if (use_det && o.recovery.enabled) {
+    // Disagreement with the robust triangulation of this frame's detections.
+    const auto tri = TriangulateFrame(cameras_, detections, o.triangulation);
+    const auto model =
+        actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(current));
+    CanonicalTargets targets;
+    int usable = 0, bad = 0;
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      if (!tri[k] || tri[k]->inliers < o.recovery.min_views) continue;
+      targets[k].p_world = tri[k]->p_world;
+      targets[k].weight = 1;
+      ++usable;
+      bad += (model[k] - tri[k]->p_world).norm() > o.recovery.distance_m;
+    }
+    disagreement_frames_ = bad > 0 ? disagreement_frames_ + 1 : 0;
+    if (disagreement_frames_ >= o.recovery.frames && usable >= 8) {
+      const SkeletonFitResult fit = bad >= o.recovery.restart_joints
+                                        ? FitSkeletonFromScratch(actor_.skeleton, targets)
+                                        : FitSkeletonToTargets(actor_.skeleton, targets, current);
+      const auto t3 = std::chrono::steady_clock::now();
+      current = FitPoseToViews(actor_, cameras_, o, fit.dofs, fit.dofs, image_sog,
+                               full ? SogSimilarity::kLabel : SogSimilarity::kColor, detections,
+                               w_s, w_d, &result.final_cost);
+      result.ms_optimisation += MsSince(t3);
+      result.recovered_joints = bad;
+      GetLogger("tracking")
+          ->debug("frame {}: {} joints disagreed with the triangulation for {} frames: re-fitted",
+                  frame_, bad, disagreement_frames_);
+      disagreement_frames_ = 0;
+      // The jump is a correction, not motion: restart the velocity.
+      history_.clear();
+    }
   }
   result.w_s = w_s;
   result.w_d = w_d;

@@ -64,6 +64,24 @@ struct AdaptiveWeightOptions {
   bool Check() const;
 };
 
+// Recovery when the fit and the detections disagree for several frames
+// (a limb locked in a wrong local optimum, e.g. after a dark phase): each
+// frame the detections are triangulated robustly (RANSAC over views); a
+// joint whose model position is further than distance_m from a joint
+// triangulated by at least min_views inlier views is "in disagreement".
+// After `frames` consecutive frames with a disagreement the pose is re-fitted
+// to the triangulated joints (warm start from the current pose; from scratch
+// when at least restart_joints disagree at once: the whole fit collapsed) and
+// refined by one more fit to the views. Needs detections (not kBt).
+struct RecoveryOptions {
+  bool enabled = true;
+  double distance_m = 0.10;  // > 0
+  int frames = 3;            // >= 1
+  int min_views = 3;         // >= 2
+  int restart_joints = 8;    // >= 1
+  bool Check() const;
+};
+
 struct TrackerOptions {
   TrackingMethod method = TrackingMethod::kFull;
   int rounds = 2;           // K (full); bt / bt_det fit once
@@ -81,6 +99,7 @@ struct TrackerOptions {
   double refined_prior_sigma_deg = 2.0;  // rounds 2.. (around the refined pose)
   AdaptiveWeightOptions adaptive;
   RobustTriangulationOptions triangulation;
+  RecoveryOptions recovery;
   bool Check() const;
 };
 
@@ -92,6 +111,7 @@ struct TrackerInput {
 struct TrackerResult {
   Eigen::VectorXd dofs;
   bool initialised_now = false;              // this frame started the track
+  int recovered_joints = 0;                  // > 0: this frame re-fitted to the triangulation
   std::vector<double> w_s, w_d;              // per view
   std::vector<SegmentationQuality> quality;  // per view, round 1 (full)
   std::vector<double> reliability;           // per view, r of the adaptive weights
@@ -136,6 +156,7 @@ class PoseTracker {
   std::vector<double> w_s_;
   std::vector<double> usual_iou_, usual_change_;
   std::vector<std::vector<double>> previous_area_;
+  int disagreement_frames_ = 0;           // consecutive frames with a joint in disagreement
   std::vector<Eigen::VectorXd> history_;  // last poses, newest last (at most 2)
   std::uint64_t frame_ = 0;
 };

@@ -115,5 +115,57 @@ TEST_CASE("detection-only fit converges onto exact 2D joints") {
   CHECK(MeanJointError(sk, fit, truth) < 0.005);
 }
 
+// An arm locked far from its detections (beyond the robust loss' reach): the
+// tracker notices the disagreement with the triangulated detections and
+// re-fits after RecoveryOptions::frames frames; without recovery it stays.
+TEST_CASE("a limb stuck far from the detections is recovered from the triangulation") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  const Eigen::VectorXd truth = TestPose(sk);
+  const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(truth));
+  TrackerInput in;
+  in.images.resize(cams.size());  // detections only
+  in.detections.resize(cams.size());
+  for (size_t v = 0; v < cams.size(); ++v) {
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      in.detections[v].uv[k] = *cams[v].Project(joints[k]);
+      in.detections[v].confidence[k] = 1;
+    }
+  }
+  Eigen::VectorXd stuck = truth;
+  stuck(sk.joint(sk.JointIndex("r_shoulder")).dofs[0]) -= 1.6;  // the arm swung far away
+  stuck = sk.ClampToLimits(stuck);
+  const int wrist = sk.CanonicalIndex(CanonicalJoint::kRWrist);
+  auto wrist_error = [&](const Eigen::VectorXd& q) {
+    return (sk.ForwardKinematics(q).world_p[wrist] - sk.ForwardKinematics(truth).world_p[wrist])
+        .norm();
+  };
+  REQUIRE(wrist_error(stuck) > 0.3);
+  for (bool enabled : {false, true}) {
+    TrackerOptions o;
+    o.method = TrackingMethod::kBtDet;
+    o.recovery.enabled = enabled;
+    PoseTracker tracker(actor, cams, o);
+    tracker.Initialize(stuck);
+    int recovered_at = -1;
+    Eigen::VectorXd q;
+    for (int f = 0; f < 6; ++f) {
+      const TrackerResult r = tracker.Track(in);
+      q = r.dofs;
+      if (r.recovered_joints > 0 && recovered_at < 0) recovered_at = f;
+    }
+    INFO("recovery " << enabled << ": wrist error " << wrist_error(q) << " m, recovered at frame "
+                     << recovered_at);
+    if (enabled) {
+      CHECK(recovered_at == o.recovery.frames - 1);
+      CHECK(wrist_error(q) < 0.01);
+    } else {
+      CHECK(recovered_at == -1);
+      CHECK(wrist_error(q) > 0.1);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace stagecap

@@ -145,6 +145,7 @@ void RunTrack(const TrackArgs& a) {
     weights << "frame,camera,w_s,w_d,reliability,prior_iou\n";
   }
   double seg = 0, sog = 0, opt = 0, det_ms = 0;
+  int recoveries = 0;
   std::optional<Eigen::VectorXd> last_dofs;
   for (std::int64_t f = 0; f < frames; ++f) {
     TrackerInput in;
@@ -178,6 +179,7 @@ void RunTrack(const TrackArgs& a) {
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
     const TrackerResult r = tracker.Track(in);
+    recoveries += r.recovered_joints > 0;
     last_dofs = r.dofs;
     seg += r.ms_segmentation;
     sog += r.ms_image_sog;
@@ -205,9 +207,10 @@ void RunTrack(const TrackArgs& a) {
   fmt::print(stderr, "\n");
   fmt::print(
       "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: detection {:.1f} ms, segmentation {:.1f} "
-      "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms -> {}\n",
+      "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms; {} recoveries from "
+      "the triangulation -> {}\n",
       a.method, frames, s, frames / s, det_ms / frames, seg / frames, sog / frames, opt / frames,
-      a.out);
+      recoveries, a.out);
 }
 
 // ---- eval ----
