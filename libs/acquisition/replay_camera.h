@@ -39,7 +39,7 @@ enum class ReplayPacing { kRecorded, kConsumer };
 struct ReplayStartGate {
   std::atomic<int> started{0};
   int expected = 1;
-  double timeout_s = 5.0;
+  double timeout_s = 30.0;  // opening a session under load can take seconds
 };
 
 struct ReplayOptions {

@@ -54,6 +54,7 @@ nlohmann::json ServiceStatus::ToJson() const {
   j["searching"] = searching;
   j["sync_incomplete"] = sync_incomplete;
   j["sync_dropped"] = sync_dropped;
+  j["sync_late"] = sync_late;
   j["latency_ms"] = {{"count", latency.count},
                      {"p50", latency.p50_ms},
                      {"p99", latency.p99_ms},
@@ -310,6 +311,7 @@ ServiceStatus CaptureService::Impl::service_status() const {
   const SynchronizerStats ss = group->sync().stats();
   s.sync_incomplete = ss.incomplete;
   s.sync_dropped = ss.dropped_overload;
+  for (const CameraSyncStats& c : ss.cameras) s.sync_late += c.late;
   s.cameras = group->status();
   {
     std::lock_guard<std::mutex> lock(publisher_mutex);

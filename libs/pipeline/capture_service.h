@@ -44,7 +44,7 @@ struct ServiceStatus {
   std::int64_t published = 0;  // skeleton messages sent
   std::int64_t dropped = 0;    // framesets dropped by the pipeline (behind)
   std::int64_t searching = 0;  // messages without a pose
-  std::int64_t sync_incomplete = 0, sync_dropped = 0;
+  std::int64_t sync_incomplete = 0, sync_dropped = 0, sync_late = 0;
   std::vector<GroupCameraState> cameras;
   LatencySummary latency;  // capture -> publish, all messages so far
   double mean_tracker_ms = 0, mean_detection_ms = 0, mean_segmentation_ms = 0,

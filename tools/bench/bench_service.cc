@@ -107,11 +107,11 @@ int main(int argc, char** argv) {
       const ServiceStatus s = service.status();
       fmt::print(
           "{:<7} {:<7} {:>8} {:>8} {:>9.2f} {:>8.1f} {:>10.1f} {:>10.1f} {:>6.2f}  {:.0f} / {:.1f} "
-          "/ {:.0f} / {:.0f}  (subscriber got {})\n",
+          "/ {:.0f} / {:.0f}  (subscriber got {}; sync: {} incomplete, {} late)\n",
           method, pacing, s.published, s.dropped + s.sync_dropped, s.published / wall, wall,
           s.latency.p50_ms, s.latency.p99_ms, (secs(r1) - secs(r0)) / wall,
           s.mean_segmentation_ms, s.mean_image_sog_ms, s.mean_optimisation_ms, s.mean_tracker_ms,
-          received);
+          received, s.sync_incomplete, s.sync_late);
       std::fflush(stdout);
     }
   }
