@@ -2,8 +2,11 @@
 //                [--init auto|gt] [--frames N] [--weights FILE.csv]
 // stagecap eval --session DIR --poses FILE [--json FILE] [--plot pck.png]
 // stagecap eval --session DIR --compare A.jsonl B.jsonl ... [--plot pck.png]
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
+#include <map>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -16,6 +19,7 @@
 #include "io/session.h"
 #include "sim/simulator.h"
 #include "tools/stagecap/commands.h"
+#include "tracking/skeleton_fit.h"
 #include "tracking/tracker.h"
 #include "tracking/triangulate.h"
 
@@ -70,11 +74,48 @@ ViewDetections FromJointDetection(const JointDetection& d) {
 
 struct TrackArgs {
   std::string session, method = "full", out, init = "auto", weights, detections = "session";
+  std::string actor;
+  int actor_frames = 30;
   std::string model = "full", model_dir;
   std::int64_t frames = -1;
   int rounds = 2;
   int iterations = 25;
 };
+
+// The actor to track: --actor, else the session's actor/actor.yaml, else
+// (a person without an actor file) the default actor with bone lengths
+// measured from the robustly triangulated detections of the first frames.
+Actor TrackingActor(const TrackArgs& a, SessionReader& session,
+                    const std::vector<std::vector<ViewDetections>>& detections) {
+  if (!a.actor.empty()) return LoadActor(a.actor);
+  const fs::path own = fs::path(a.session) / "actor/actor.yaml";
+  if (fs::exists(own)) return LoadActor(own);
+  const int nc = static_cast<int>(session.cameras().size());
+  std::vector<CanonicalTargets> frames;
+  for (std::int64_t f = 0; f < std::min<std::int64_t>(a.actor_frames, session.num_frames()); ++f) {
+    std::vector<ViewDetections> views(nc);
+    for (int c = 0; c < nc; ++c) views[c] = detections[c][f];
+    const auto tri = TriangulateFrame(session.cameras(), views);
+    CanonicalTargets t;
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      if (!tri[k]) continue;
+      t[k].p_world = tri[k]->p_world;
+      t[k].weight = 1;
+    }
+    frames.push_back(t);
+  }
+  BoneLengthReport report;
+  DefaultActorOptions o;
+  o.skeleton = FitBoneLengthsToTargets(Skeleton::Default(), frames, 3, &report);
+  fmt::print(
+      "{}: no actor file: default actor with bone lengths from the first {} frames' "
+      "triangulated detections:",
+      a.session, frames.size());
+  for (const auto& seg : report.segments)
+    fmt::print(" {} {:.0f}->{:.0f} mm", seg.name, 1000 * seg.rest_m, 1000 * seg.fitted_m);
+  fmt::print("\n");
+  return BuildDefaultActor(o);
+}
 
 void RunTrack(const TrackArgs& a) {
   SessionReader session(a.session);
@@ -125,7 +166,7 @@ void RunTrack(const TrackArgs& a) {
                a.out);
     return;
   }
-  const Actor actor = LoadActor(dir / "actor/actor.yaml");
+  const Actor actor = TrackingActor(a, session, detections);
   TrackerOptions o;
   o.method = ParseTrackingMethod(a.method);
   o.rounds = a.rounds;
@@ -316,13 +357,88 @@ void PlotPck(const std::vector<
   if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": cannot write");
 }
 
+// Against a peer's output (not ground truth), e.g. Pose2Sim's .trc imported
+// to reference/pose2sim.jsonl: per joint the median distance over the frames
+// both have, and the jitter of each (mean |p(t+1) - 2 p(t) + p(t-1)|, the
+// frame-to-frame acceleration, mm/frame^2) next to the reference's own.
+void CompareWithReference(const std::string& reference, const std::vector<std::string>& files) {
+  const std::vector<PoseFrame> ref = ReadPoseFile(reference);
+  auto index = [](const std::vector<PoseFrame>& v) {
+    std::map<std::int64_t, const PoseFrame*> m;
+    for (const PoseFrame& p : v) m[p.frame] = &p;
+    return m;
+  };
+  auto jitter = [](const std::map<std::int64_t, const PoseFrame*>& m, const std::string& j) {
+    double sum = 0;
+    int n = 0;
+    for (const auto& [f, p] : m) {
+      auto a = m.find(f - 1), c = m.find(f + 1);
+      if (a == m.end() || c == m.end()) continue;
+      auto pa = a->second->joints.find(j), pb = p->joints.find(j), pc = c->second->joints.find(j);
+      if (pa == a->second->joints.end() || pb == p->joints.end() || pc == c->second->joints.end())
+        continue;
+      sum += (pc->second - 2 * pb->second + pa->second).norm();
+      ++n;
+    }
+    return n ? 1000 * sum / n : std::nan("");
+  };
+  const auto ref_index = index(ref);
+  std::vector<std::vector<PoseFrame>> poses;
+  std::vector<std::map<std::int64_t, const PoseFrame*>> idx;
+  for (const std::string& f : files) poses.push_back(ReadPoseFile(f));
+  for (const auto& p : poses) idx.push_back(index(p));
+  fmt::print("against {} ({} frames): median distance cm [frames] | jitter mm/frame^2\n", reference,
+             ref.size());
+  fmt::print("{:<11}", "joint");
+  for (const std::string& f : files) fmt::print(" {:>26}", fs::path(f).stem().string());
+  fmt::print(" {:>12}\n", "ref jitter");
+  std::vector<std::vector<double>> all(files.size());
+  for (auto name : kCanonicalJointNames) {
+    const std::string j(name);
+    bool any = false;
+    for (const auto& [f, p] : ref_index) any = any || p->joints.count(j);
+    if (!any) continue;
+    fmt::print("{:<11}", j);
+    for (size_t m = 0; m < files.size(); ++m) {
+      std::vector<double> d;
+      for (const auto& [f, p] : ref_index) {
+        const auto it = idx[m].find(f);
+        if (it == idx[m].end()) continue;
+        const auto a = p->joints.find(j), b = it->second->joints.find(j);
+        if (a == p->joints.end() || b == it->second->joints.end()) continue;
+        d.push_back(100 * (a->second - b->second).norm());
+      }
+      all[m].insert(all[m].end(), d.begin(), d.end());
+      std::sort(d.begin(), d.end());
+      fmt::print(" {:>26}", d.empty() ? std::string("-")
+                                      : fmt::format("{:.1f} [{}] | {:.1f}", d[d.size() / 2],
+                                                    d.size(), jitter(idx[m], j)));
+    }
+    fmt::print(" {:>12.1f}\n", jitter(ref_index, j));
+  }
+  fmt::print("{:<11}", "ALL");
+  for (auto& d : all) {
+    std::sort(d.begin(), d.end());
+    fmt::print(" {:>26}", d.empty() ? std::string("-") : fmt::format("{:.1f}", d[d.size() / 2]));
+  }
+  fmt::print("\n");
+}
+
 struct EvalArgs {
+  std::string reference;
   std::string session, poses, json, plot, method;
   std::vector<std::string> compare;
   std::int64_t frames = -1;
 };
 
 void RunEval(const EvalArgs& a) {
+  if (!a.reference.empty()) {
+    std::vector<std::string> files = a.compare;
+    if (!a.poses.empty()) files.insert(files.begin(), a.poses);
+    if (files.empty()) throw std::runtime_error("eval: give --poses FILE or --compare FILE...");
+    CompareWithReference(a.reference, files);
+    return;
+  }
   SessionReader session(a.session);
   std::vector<PoseFrame> gt = session.GroundTruth3d();
   if (a.frames >= 0 && static_cast<std::int64_t>(gt.size()) > a.frames) gt.resize(a.frames);
@@ -377,6 +493,13 @@ void RegisterTrackCommands(CLI::App& app) {
   track->add_option("--init", t->init, "auto (from the detections) | gt (gt/dofs.jsonl)")
       ->capture_default_str();
   track->add_option("--frames", t->frames, "track the first N frames");
+  track->add_option("--actor", t->actor,
+                    "actor file (default: the session's actor/actor.yaml; without one, the "
+                    "default actor with bone lengths from the triangulated detections)");
+  track
+      ->add_option("--actor-frames", t->actor_frames,
+                   "frames whose triangulated detections measure the bone lengths")
+      ->capture_default_str();
   track->add_option("--rounds", t->rounds, "segment-fit rounds per frame (full)")
       ->capture_default_str();
   track->add_option("--iterations", t->iterations, "optimiser iterations per fit")
@@ -401,6 +524,10 @@ void RegisterTrackCommands(CLI::App& app) {
   ev->add_option("--method", e->method, "method name in the JSON (default: the file name)");
   ev->add_option("--plot", e->plot, "PNG with the PCK curves");
   ev->add_option("--frames", e->frames, "score the first N frames only");
+  ev->add_option("--reference", e->reference,
+                 "compare with this pose file instead of ground truth (a peer's output, e.g. "
+                 "reference/pose2sim.jsonl of an imported Pose2Sim session): median distance "
+                 "per joint and jitter");
   ev->callback([e] { RunEval(*e); });
 }
 
