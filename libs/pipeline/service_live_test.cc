@@ -5,9 +5,12 @@
 #include <thread>
 
 #include <catch2/catch.hpp>
+#include <unistd.h>
 
 #include "acquisition/fake_gv_process.h"
+#include "io/session.h"
 #include "pipeline/capture_service.h"
+#include "pipeline/control.h"
 #include "pipeline/subscriber.h"
 
 namespace stagecap {
@@ -135,6 +138,44 @@ status_interval_s: 1
   CHECK(r.lost_views[2] < r.lost_views[0] / 4);
   CHECK(s.cameras[0].status != GroupCameraStatus::kStreaming);
   CHECK(s.published + s.dropped == s.framesets);
+}
+
+TEST_CASE("control: record while tracking, reset, and malformed requests", "[service][live]") {
+  ServiceConfig config = ParseServiceConfig(kFake4, "live_test.yaml", "/tmp");
+  CaptureService service(std::move(config));
+  std::atomic<bool> stop{false};
+  int code = -1;
+  std::thread run([&] { code = service.Run(stop); });
+  const std::string ctl = service.control_endpoint();
+  REQUIRE_FALSE(ctl.empty());
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("stagecap_ctl_rec_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  auto reply = ControlRequest(ctl, {{"command", "start_recording"}, {"dir", dir.string()}});
+  CHECK(reply["ok"] == true);
+  // A second start is refused while recording; garbage gets an error reply.
+  CHECK(ControlRequest(ctl, {{"command", "start_recording"}, {"dir", "/tmp/x"}})["ok"] == false);
+  CHECK(ControlRequest(ctl, nlohmann::json("{not json"))["ok"] == false);
+  CHECK(ControlRequest(ctl, {{"command", "reset"}})["ok"] == true);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  reply = ControlRequest(ctl, {{"command", "status"}});
+  CHECK(reply["status"]["recording"] == true);
+  CHECK(reply["status"]["cameras"].size() == 4);
+  reply = ControlRequest(ctl, {{"command", "stop_recording"}});
+  REQUIRE(reply["ok"] == true);
+  const std::int64_t frames = reply["frames"].get<std::int64_t>();
+  CHECK(frames > 20);                                                          // ~1.5 s at 30 fps
+  CHECK(ControlRequest(ctl, {{"command", "stop_recording"}})["ok"] == false);  // not recording
+  CHECK(ControlRequest(ctl, {{"command", "shutdown"}})["ok"] == true);
+  run.join();  // "shutdown" stops Run like SIGTERM
+  CHECK(code == 0);
+  // The recording is a session that opens, with every frameset written.
+  SessionReader session(dir);
+  CHECK(session.num_frames() == frames);
+  CHECK(session.cameras().size() == 4);
+  CHECK_FALSE(session.ReadFrame(3, frames - 1).empty());
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
