@@ -68,12 +68,10 @@ class CaptureService {
   ServiceStatus status() const;
   std::string publish_endpoint() const;
   std::string control_endpoint() const;
-  void RequestStop() { stop_requested_.store(true); }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  std::atomic<bool> stop_requested_{false};
 };
 
 }  // namespace stagecap
