@@ -122,3 +122,20 @@ add_test(NAME "service: stagecapd rejects a bad config"
 add_test(NAME "service: stagecapd usage error exits 2"
   COMMAND ${CMAKE_COMMAND} -DCMD=$<TARGET_FILE:stagecapd>\;--bogus -DEXPECT_CODE=2
           -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+# export-bvh: a pose file (here the ground truth) -> skeleton fit -> BVH. With
+# the actor's skeleton the fit reproduces the joints (sub-mm RMS).
+add_test(NAME "cli: export-bvh fits the actor's skeleton to a pose file"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;export-bvh\;--poses\;${PROJECT_BINARY_DIR}/test_fixtures/sim_switch/gt/joints3d.jsonl\;--actor\;${PROJECT_BINARY_DIR}/test_fixtures/sim_switch/actor/actor.yaml\;--out\;${PROJECT_BINARY_DIR}/test_tmp/export_gt.bvh
+    -DEXPECT_CODE=0 "-DEXPECT_STDOUT=export-bvh: 30 frames, 26 joints, skeleton fit median RMS 0\\.[0-9] mm"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: export-bvh fits the actor's skeleton to a pose file" PROPERTIES
+  FIXTURES_REQUIRED sim_session FIXTURES_SETUP exported_bvh)
+if(STAGECAP_BLENDER)
+  add_test(NAME "cli: BVH from export-bvh imports into Blender"
+    COMMAND ${STAGECAP_BLENDER} -b --factory-startup -P ${CMAKE_CURRENT_SOURCE_DIR}/blender_bvh_check.py
+      -- ${PROJECT_BINARY_DIR}/test_tmp/export_gt.bvh file 30)
+  set_tests_properties("cli: BVH from export-bvh imports into Blender" PROPERTIES
+    FIXTURES_REQUIRED exported_bvh PASS_REGULAR_EXPRESSION "blender bvh: OK")
+endif()
