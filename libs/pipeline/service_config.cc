@@ -8,6 +8,7 @@
 #include "core/options.h"
 #include "core/yaml_map.h"
 #include "io/session.h"
+#include "tracking/detector_offsets.h"
 
 namespace stagecap {
 
@@ -103,6 +104,15 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
   if (p.Has("model_dir")) c.blazepose_model_dir = base_dir / p.Get<std::string>("model_dir", "");
   p.Get<std::string>("model_dir", "");
   c.external_endpoint = p.Get<std::string>("external_endpoint", c.external_endpoint);
+  if (p.Has("detection_offsets")) {
+    const std::filesystem::path f = base_dir / p.Get<std::string>("detection_offsets", "");
+    try {
+      t.detection_offsets_m = LoadDetectorOffsets(f);
+    } catch (const std::exception& e) {
+      p.Fail("detection_offsets", e.what());
+    }
+  }
+  p.Get<std::string>("detection_offsets", "");
   c.pipeline.max_in_flight = p.Get("max_in_flight", c.pipeline.max_in_flight);
   if (c.pipeline.max_in_flight < 1) p.Fail("max_in_flight", "must be >= 1");
   const std::string behind = p.Get<std::string>("when_behind", "drop");

@@ -165,8 +165,22 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
   return (1 - w) * energy / total_self + w * e_model;
 }
 
+DetectorJointOffsets ZeroDetectorOffsets() {
+  DetectorJointOffsets o;
+  for (auto& v : o) v.setZero();
+  return o;
+}
+
+Eigen::Vector3d DetectedPoint(const Skeleton& sk, const SkeletonState& state, int k,
+                              const DetectorJointOffsets* offsets) {
+  const int joint = sk.CanonicalIndex(static_cast<CanonicalJoint>(k));
+  if (!offsets) return state.world_p[joint];
+  return state.world_p[joint] + state.world_R[joint] * (*offsets)[k];
+}
+
 double DetectionEnergy(const Skeleton& sk, const SkeletonState& state, const Camera& camera,
-                       const ViewDetections& det, double tau_px, Eigen::VectorXd* gradient) {
+                       const ViewDetections& det, double tau_px, Eigen::VectorXd* gradient,
+                       const DetectorJointOffsets* offsets) {
   if (gradient) gradient->setZero(sk.num_dofs());
   double total_c = 0, energy = 0;
   const double tau2 = tau_px * tau_px;
@@ -175,7 +189,7 @@ double DetectionEnergy(const Skeleton& sk, const SkeletonState& state, const Cam
     const double c = det.confidence[k];
     if (c <= 0) continue;
     const int joint = sk.CanonicalIndex(static_cast<CanonicalJoint>(k));
-    const Eigen::Vector3d& p = state.world_p[joint];
+    const Eigen::Vector3d p = DetectedPoint(sk, state, k, offsets);  // rigid with `joint`
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, 3> J_uv;
     total_c += c;

@@ -69,8 +69,20 @@ struct ViewDetections {
   bool empty() const;
 };
 
-// Returns E in [0, 1); gradient as above.
+// Where a detector puts each canonical joint relative to our skeleton's
+// joint: an offset in that joint's frame (metres; zero = the detector means
+// exactly our joint). BlazePose's hips, for one, sit higher and narrower
+// than our hip joints; detector_offsets.h fits these on a simulated session.
+using DetectorJointOffsets = std::array<Eigen::Vector3d, kNumCanonicalJoints>;
+DetectorJointOffsets ZeroDetectorOffsets();
+
+// The point a detector reports for canonical joint k: world_p[j] + world_R[j] o_k.
+Eigen::Vector3d DetectedPoint(const Skeleton& skeleton, const SkeletonState& state, int k,
+                              const DetectorJointOffsets* offsets);
+
+// Returns E in [0, 1); gradient as above. offsets: null = zero.
 double DetectionEnergy(const Skeleton& skeleton, const SkeletonState& state, const Camera& camera,
-                       const ViewDetections& detections, double tau_px, Eigen::VectorXd* gradient);
+                       const ViewDetections& detections, double tau_px, Eigen::VectorXd* gradient,
+                       const DetectorJointOffsets* offsets = nullptr);
 
 }  // namespace stagecap

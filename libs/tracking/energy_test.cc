@@ -117,6 +117,19 @@ TEST_CASE("detection energy: gradient equals finite differences; outliers are bo
   CHECK(e < 1);
   const Eigen::VectorXd numeric = NumericGradient(q, energy, 1e-6);
   CHECK((analytic - numeric).norm() <= 1e-5 * numeric.norm() + 1e-12);
+  // With detector offsets (points rigidly attached to the joints' frames).
+  DetectorJointOffsets offsets = ZeroDetectorOffsets();
+  for (int k = 0; k < kNumCanonicalJoints; ++k)
+    offsets[k] = Eigen::Vector3d(0.03, -0.02, 0.05 * (k % 2));
+  auto energy_o = [&](const Eigen::VectorXd& x) {
+    return DetectionEnergy(sk, sk.ForwardKinematics(x), cam, det, 8.0, nullptr, &offsets);
+  };
+  Eigen::VectorXd analytic_o;
+  const double e_o =
+      DetectionEnergy(sk, sk.ForwardKinematics(q), cam, det, 8.0, &analytic_o, &offsets);
+  CHECK(e_o != Approx(e));
+  const Eigen::VectorXd numeric_o = NumericGradient(q, energy_o, 1e-6);
+  CHECK((analytic_o - numeric_o).norm() <= 1e-5 * numeric_o.norm() + 1e-12);
   // The outlier costs at most its confidence share, however far it is.
   ViewDetections far = det;
   far.uv[4] += Eigen::Vector2d(5000, 0);

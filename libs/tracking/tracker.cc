@@ -53,8 +53,9 @@ class TrackingObjective : public ceres::FirstOrderFunction {
         if (gradient) g -= w_s_[v] * gv;
       }
       if (v < detections_.size() && w_d_[v] > 0 && !detections_[v].empty()) {
-        const double e = DetectionEnergy(sk, state, cameras_[v], detections_[v],
-                                         o_.detection_tau_px, gradient ? &gv : nullptr);
+        const double e =
+            DetectionEnergy(sk, state, cameras_[v], detections_[v], o_.detection_tau_px,
+                            gradient ? &gv : nullptr, &o_.detection_offsets_m);
         f += w_d_[v] * e;
         if (gradient) g += w_d_[v] * gv;
       }

@@ -89,6 +89,8 @@ struct TrackerOptions {
   double sog_weight = 1.0;  // global w_s
   double detection_weight = 1.0;
   double detection_tau_px = 8.0;
+  // Where the detector's points sit relative to our joints (energy.h).
+  DetectorJointOffsets detection_offsets_m = ZeroDetectorOffsets();
   double smooth_weight = 0.05;
   double limit_weight = 100.0;
   int roi_margin_px = 40;  // image SoG region around the predicted projection

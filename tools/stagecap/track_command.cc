@@ -19,6 +19,7 @@
 #include "io/session.h"
 #include "sim/simulator.h"
 #include "tools/stagecap/commands.h"
+#include "tracking/detector_offsets.h"
 #include "tracking/skeleton_fit.h"
 #include "tracking/tracker.h"
 #include "tracking/triangulate.h"
@@ -74,7 +75,7 @@ ViewDetections FromJointDetection(const JointDetection& d) {
 
 struct TrackArgs {
   std::string session, method = "full", out, init = "auto", weights, detections = "session";
-  std::string actor;
+  std::string actor, detection_offsets;
   int actor_frames = 30;
   std::string model = "full", model_dir;
   std::int64_t frames = -1;
@@ -171,6 +172,8 @@ void RunTrack(const TrackArgs& a) {
   o.method = ParseTrackingMethod(a.method);
   o.rounds = a.rounds;
   o.iterations = a.iterations;
+  if (!a.detection_offsets.empty())
+    o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
   if (!session.info().has_detections && a.detections == "session" &&
       o.method != TrackingMethod::kBt && a.init == "auto")
     throw std::runtime_error(a.session + ": no detections/ (use --method bt --init gt)");
@@ -252,6 +255,36 @@ void RunTrack(const TrackArgs& a) {
       "the triangulation -> {}\n",
       a.method, frames, s, frames / s, det_ms / frames, seg / frames, sog / frames, opt / frames,
       recoveries, a.out);
+}
+
+// ---- detect-offsets ----
+
+struct OffsetArgs {
+  std::string session, detections, out, detector = "blazepose full";
+  std::int64_t frames = -1;
+};
+
+void RunDetectOffsets(const OffsetArgs& a) {
+  SessionReader session(a.session);
+  const fs::path dir(a.session);
+  const Actor actor = LoadActor(dir / "actor/actor.yaml");
+  std::vector<Eigen::VectorXd> dofs = ReadGroundTruthDofs(dir);
+  if (a.frames >= 0 && static_cast<std::int64_t>(dofs.size()) > a.frames) dofs.resize(a.frames);
+  const auto detections = SessionDetections(session, a.detections);
+  DetectorOffsetReport report;
+  const DetectorJointOffsets offsets =
+      FitDetectorOffsets(actor.skeleton, session.cameras(), dofs, detections, {}, &report);
+  fmt::print(
+      "{} frames x {} views; median reprojection error of the detections at the true "
+      "pose, px\n{:<11} {:>6} {:>8} {:>8}   offset in the joint's frame (mm)\n",
+      dofs.size(), session.cameras().size(), "joint", "obs", "before", "after");
+  for (const auto& j : report.joints) {
+    fmt::print("{:<11} {:>6} {:>8.1f} {:>8.1f}   ({:+.0f} {:+.0f} {:+.0f})\n", j.name,
+               j.observations, j.median_before_px, j.median_after_px, 1000 * j.offset_m.x(),
+               1000 * j.offset_m.y(), 1000 * j.offset_m.z());
+  }
+  SaveDetectorOffsets(a.out, offsets, a.detector, a.session + " + " + a.detections);
+  fmt::print("wrote {}\n", a.out);
 }
 
 // ---- eval ----
@@ -511,10 +544,27 @@ void RegisterTrackCommands(CLI::App& app) {
                    "in-process, crops from the previous pose) or a folder with detections/ "
                    "(e.g. from `stagecap detect`)")
       ->capture_default_str();
+  track->add_option(
+      "--detection-offsets", t->detection_offsets,
+      "where the detector's points sit relative to our joints (YAML from "
+      "`stagecap detect-offsets`, e.g. config/detection/blazepose_full_offsets.yaml)");
   track->add_option("--model", t->model, "BlazePose model: lite | full | heavy")
       ->capture_default_str();
   track->add_option("--model-dir", t->model_dir, "folder of the converted BlazePose models");
   track->callback([t] { RunTrack(*t); });
+  auto oa = std::make_shared<OffsetArgs>();
+  CLI::App* off = app.add_subcommand(
+      "detect-offsets",
+      "Fit where a detector's 2D points sit relative to our joints, on a simulated session");
+  off->add_option("--session", oa->session, "simulated session (gt/dofs.jsonl, actor/)")
+      ->required();
+  off->add_option("--detections", oa->detections,
+                  "folder with detections/ of that session (e.g. from `stagecap detect`)")
+      ->required();
+  off->add_option("--out", oa->out, "offsets YAML to write")->required();
+  off->add_option("--detector", oa->detector, "name recorded in the file")->capture_default_str();
+  off->add_option("--frames", oa->frames, "use the first N frames");
+  off->callback([oa] { RunDetectOffsets(*oa); });
   auto e = std::make_shared<EvalArgs>();
   CLI::App* ev = app.add_subcommand("eval", "Score pose files against a session's ground truth");
   ev->add_option("--session", e->session, "session directory with gt/joints3d.jsonl")->required();
