@@ -139,3 +139,14 @@ if(STAGECAP_BLENDER)
   set_tests_properties("cli: BVH from export-bvh imports into Blender" PROPERTIES
     FIXTURES_REQUIRED exported_bvh PASS_REGULAR_EXPRESSION "blender bvh: OK")
 endif()
+
+# Detections from another process over ZeroMQ (a studio's own detector):
+# stagecapd tracks with them exactly as offline tracking with the same
+# detections from the session.
+add_test(NAME "service: external detections over ZeroMQ drive the tracker"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/external_detections_e2e.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_fixtures/sim_switch ${PROJECT_BINARY_DIR}/test_tmp/external_e2e
+    ${PROJECT_SOURCE_DIR} 25755)
+set_tests_properties("service: external detections over ZeroMQ drive the tracker"
+  PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session
+  PASS_REGULAR_EXPRESSION "external detections e2e: PASSED" TIMEOUT 600)
