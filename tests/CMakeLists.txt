@@ -150,3 +150,10 @@ add_test(NAME "service: external detections over ZeroMQ drive the tracker"
 set_tests_properties("service: external detections over ZeroMQ drive the tracker"
   PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session
   PASS_REGULAR_EXPRESSION "external detections e2e: PASSED" TIMEOUT 600)
+
+# SIGTERM: the daemon finishes what is in flight and exits 0.
+add_test(NAME "service: stagecapd stops cleanly on SIGTERM"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon_signal.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_tmp/daemon_signal 25855)
+set_tests_properties("service: stagecapd stops cleanly on SIGTERM" PROPERTIES
+  LABELS integration PASS_REGULAR_EXPRESSION "daemon signal: PASSED")
