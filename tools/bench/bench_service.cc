@@ -16,6 +16,7 @@
 #include <atomic>
 #include <chrono>
 #include <sstream>
+#include <optional>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -44,10 +45,13 @@ int main(int argc, char** argv) {
   CLI::App app{"bench_service: stagecapd throughput and latency on a replayed session"};
   std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
   int max_in_flight = 2;
+  bool stalled = false;
   app.add_option("--session", session, "Session to replay")->required();
   app.add_option("--methods", methods, "Comma-separated: bt, bt_det, full")->capture_default_str();
   app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")->capture_default_str();
   app.add_option("--max-in-flight", max_in_flight, "Framesets in the graph")->capture_default_str();
+  app.add_flag("--stalled-subscriber", stalled,
+               "Also connect a subscriber that never reads (must not change the figures)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
 
@@ -84,6 +88,12 @@ int main(int argc, char** argv) {
       SubscriberOptions so;
       so.endpoint = service.publish_endpoint();
       SkeletonSubscriber sub(so);  // a live consumer, as in a studio
+      std::optional<SkeletonSubscriber> dead;
+      if (stalled) {
+        SubscriberOptions dso = so;
+        dso.receive_hwm = 1;
+        dead.emplace(dso);  // connected, never read
+      }
       std::atomic<bool> stop{false}, done{false};
       std::int64_t received = 0;
       std::thread reader_thread([&] {
