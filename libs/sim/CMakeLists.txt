@@ -12,8 +12,8 @@ endforeach()
 configure_file(builtin_scenarios.h.in ${PROJECT_BINARY_DIR}/libs/sim/builtin_scenarios.h @ONLY)
 
 stagecap_add_library(NAME sim
-  SRCS room.cc scenario.cc simulator.cc
-  DEPS core body io
+  SRCS board_render.cc room.cc scenario.cc simulator.cc
+  DEPS core body io calibration
   LINK TBB::tbb opencv_imgcodecs
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 

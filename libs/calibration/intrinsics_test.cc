@@ -1,0 +1,233 @@
+#include "calibration/intrinsics.h"
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+
+#include <catch2/catch.hpp>
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/calibration_io.h"
+#include "sim/board_render.h"
+#include "support/shared_data.h"
+
+namespace stagecap {
+namespace {
+
+Camera TrueCamera() {
+  Camera c;
+  c.name = "cam_01";
+  c.width = 640;
+  c.height = 480;
+  c.fx = 540;
+  c.fy = 536;
+  c.cx = 323.5;
+  c.cy = 236.0;
+  c.distortion = {-0.12, 0.03, 0.0005, -0.0003, 0};
+  return c;
+}
+
+std::vector<BoardView> RenderViews(const Camera& cam, const BoardOptions& board, int count,
+                                   std::uint64_t seed) {
+  const auto poses = RandomBoardPoses(cam, board, count, 0.45, 0.9, 40, seed);
+  REQUIRE(static_cast<int>(poses.size()) == count);
+  std::vector<BoardView> views;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    BoardRenderOptions ro;
+    ro.seed = seed + i;
+    const cv::Mat img = RenderBoard(cam, board, poses[i], ro);
+    views.push_back({fmt::format("view_{:02d}", i), DetectBoard(img, board)});
+  }
+  return views;
+}
+
+}  // namespace
+
+TEST_CASE("rendered chessboard corners are detected at their true sub-pixel positions") {
+  const Camera cam = TrueCamera();
+  BoardOptions board;  // 9x6, 25 mm
+  const auto poses = RandomBoardPoses(cam, board, 3, 0.45, 0.8, 35, 7);
+  REQUIRE(poses.size() == 3);
+  for (const Rigid3d& pose : poses) {
+    const BoardDetection det = DetectBoard(RenderBoard(cam, board, pose), board);
+    REQUIRE(det.found);
+    const auto truth = ProjectBoardCorners(cam, board, pose);
+    REQUIRE(truth.size() == det.uv.size());
+    // The chessboard's corner order may be reversed; match each corner to the nearest truth.
+    std::vector<double> err;
+    for (const auto& uv : det.uv) {
+      double best = 1e9;
+      for (const auto& [id, t] : truth) best = std::min(best, (uv - t).norm());
+      err.push_back(best);
+    }
+    std::sort(err.begin(), err.end());
+    CHECK(err[err.size() / 2] < 0.15);
+    CHECK(err.back() < 0.5);
+  }
+}
+
+TEST_CASE("intrinsics from rendered chessboard views recover the true camera") {
+  const Camera truth = TrueCamera();
+  BoardOptions board;
+  const auto views = RenderViews(truth, board, 12, 100);
+  IntrinsicsOptions opt;
+  const IntrinsicsResult r = CalibrateIntrinsics("cam_01", views, board, opt);
+  INFO(FormatIntrinsicsReport(r));
+  CHECK(r.used_views >= 11);
+  CHECK(r.rms_px < 0.3);
+  CHECK(std::abs(r.camera.fx / truth.fx - 1) < 0.005);
+  CHECK(std::abs(r.camera.fy / truth.fy - 1) < 0.005);
+  CHECK(std::abs(r.camera.cx - truth.cx) < 2.0);
+  CHECK(std::abs(r.camera.cy - truth.cy) < 2.0);
+  CHECK(std::abs(r.camera.distortion[0] - truth.distortion[0]) < 0.02);
+  CHECK(r.coverage > 0.3);
+  // Undistortion agrees with the truth over the image.
+  for (const Eigen::Vector2d& uv : {Eigen::Vector2d(100, 80), Eigen::Vector2d(540, 400)}) {
+    const Eigen::Vector2d a = truth.NormalizedFromImage(uv), b = r.camera.NormalizedFromImage(uv);
+    CHECK((a - b).norm() * truth.fx < 1.0);
+  }
+}
+
+TEST_CASE("intrinsics from rendered ChArUco views, partial views included") {
+  const Camera truth = TrueCamera();
+  BoardOptions board;
+  board.type = BoardType::kCharuco;
+  board.cols = 7;
+  board.rows = 5;
+  board.square_m = 0.04;
+  board.marker_m = 0.03;
+  const auto views = RenderViews(truth, board, 10, 300);
+  int found = 0;
+  for (const auto& v : views) found += v.detection.found;
+  CHECK(found >= 9);
+  const IntrinsicsResult r = CalibrateIntrinsics("cam_01", views, board, {});
+  INFO(FormatIntrinsicsReport(r));
+  CHECK(r.rms_px < 0.3);
+  CHECK(std::abs(r.camera.fx / truth.fx - 1) < 0.005);
+  CHECK(std::abs(r.camera.fy / truth.fy - 1) < 0.005);
+  CHECK(std::abs(r.camera.cx - truth.cx) < 2.0);
+  CHECK(std::abs(r.camera.cy - truth.cy) < 2.0);
+  // ChArUco ids are absolute: a detected corner sits at its true projection.
+  const auto poses = RandomBoardPoses(truth, board, 1, 0.5, 0.6, 20, 301);
+  const BoardDetection det = DetectBoard(RenderBoard(truth, board, poses[0]), board);
+  REQUIRE(det.found);
+  const auto exact = ProjectBoardCorners(truth, board, poses[0]);
+  for (size_t k = 0; k < det.ids.size(); ++k) {
+    for (const auto& [id, uv] : exact) {
+      if (id == det.ids[k]) CHECK((uv - det.uv[k]).norm() < 0.5);
+    }
+  }
+}
+
+TEST_CASE("views without a board are listed with a reason; too few views is a clear error") {
+  const Camera truth = TrueCamera();
+  BoardOptions board;
+  auto views = RenderViews(truth, board, 2, 500);
+  views.push_back({"blank.png", DetectBoard(cv::Mat(480, 640, CV_8U, cv::Scalar(128)), board)});
+  BoardOptions wrong = board;
+  wrong.cols = 7;  // wrong board parameters: nothing found
+  CHECK_FALSE(
+      DetectBoard(RenderBoard(truth, board, RandomBoardPoses(truth, board, 1, 0.5, 0.6, 10, 3)[0]),
+                  wrong)
+          .found);
+  try {
+    CalibrateIntrinsics("cam_01", views, board, {});
+    FAIL("expected a CalibrationError");
+  } catch (const CalibrationError& e) {
+    const std::string msg = e.what();
+    CHECK(msg.find("only 2 of 3 views") != std::string::npos);
+    CHECK(msg.find("at least 3") != std::string::npos);
+  }
+  views.push_back(RenderViews(truth, board, 1, 900)[0]);
+  views.back().source = "view_extra";
+  const IntrinsicsResult r = CalibrateIntrinsics("cam_01", views, board, {});
+  REQUIRE(r.skipped.size() == 1);
+  CHECK(r.skipped[0].first == "blank.png");
+  CHECK(r.skipped[0].second.find("no 9x6 chessboard found") != std::string::npos);
+  CHECK(FormatIntrinsicsReport(r).find("blank.png") != std::string::npos);
+}
+
+TEST_CASE("board YAML round trip and errors name the key") {
+  BoardOptions b;
+  b.type = BoardType::kCharuco;
+  b.cols = 8;
+  b.rows = 6;
+  b.square_m = 0.04;
+  b.marker_m = 0.03;
+  const auto dir = testing::MakeTempDir("board_yaml");
+  { std::ofstream(dir / "b.yaml") << FormatBoardYaml(b); }
+  const BoardOptions r = ReadBoardYaml(dir / "b.yaml");
+  CHECK(r.type == BoardType::kCharuco);
+  CHECK(r.cols == 8);
+  CHECK(r.rows == 6);
+  CHECK(r.square_m == Approx(0.04));
+  CHECK(r.marker_m == Approx(0.03));
+  { std::ofstream(dir / "bad.yaml") << "board: {cols: 5, sqare_m: 0.1}\n"; }
+  CHECK_THROWS_WITH(ReadBoardYaml(dir / "bad.yaml"), Catch::Contains("board.sqare_m"));
+}
+
+// Real data: the Pose2Sim demo's intrinsics images against its Qualisys calibration.
+TEST_CASE("intrinsics of the Pose2Sim demo cameras agree with the Qualisys reference") {
+  const auto root = STAGECAP_REQUIRE_SHARED_DATA("real/pose2sim_single/calibration");
+  if (root.empty()) return;
+  const std::vector<Camera> ref = ReadCalibrationToml(root / "Calib_qualisys.toml");
+  BoardOptions board;
+  board.cols = 4;
+  board.rows = 7;
+  board.square_m = 0.06;
+  for (int c = 0; c < 4; ++c) {
+    const auto files = ListImages(root / fmt::format("intrinsics/int_cam{:02d}_img", c + 1));
+    const auto views = DetectBoardInImages(files, board);
+    const IntrinsicsResult r = CalibrateIntrinsics(ref[c].name, views, board, {});
+    const Camera& q = ref[c];
+    // The reference intrinsics held fixed explain these images worse than ours.
+    const double ref_rms = EvaluateIntrinsics(q, views, board);
+    INFO(FormatIntrinsicsReport(r) << "reference intrinsics on these views: rms " << ref_rms);
+    CHECK(r.rms_px < 0.5);
+    CHECK(std::abs(r.camera.fx / q.fx - 1) < 0.02);
+    CHECK(std::abs(r.camera.fy / q.fy - 1) < 0.02);
+    // The principal point differs from Qualisys' by 15-50 px (1-10 %), see
+    // docs/calibration.md: ours is consistent across the four cameras and
+    // fits the images better than the reference does.
+    CHECK(std::abs(r.camera.cx / q.cx - 1) < 0.12);
+    CHECK(std::abs(r.camera.cy / q.cy - 1) < 0.04);
+    CHECK(r.rms_px < ref_rms);
+    std::cout << fmt::format(
+        "{}: fx {:.1f} ({:+.2f} %) fy {:.1f} ({:+.2f} %) cx {:.1f} ({:+.2f} %) cy {:.1f} "
+        "({:+.2f} %) rms {:.3f} px; reference intrinsics rms {:.3f} px\n",
+        q.name, r.camera.fx, 100 * (r.camera.fx / q.fx - 1), r.camera.fy,
+        100 * (r.camera.fy / q.fy - 1), r.camera.cx, 100 * (r.camera.cx / q.cx - 1), r.camera.cy,
+        100 * (r.camera.cy / q.cy - 1), r.rms_px, ref_rms);
+  }
+}
+
+TEST_CASE("intrinsics of OpenCV's stereo sample set (9x6 chessboard)") {
+  const auto root = STAGECAP_REQUIRE_SHARED_DATA("calibration/opencv_stereo_chessboard_9x6");
+  if (root.empty()) return;
+  BoardOptions board;    // 9x6 inner corners
+  board.square_m = 1.0;  // the sample's unit square
+  std::vector<Camera> cams;
+  for (const std::string side : {"left", "right"}) {
+    std::vector<std::filesystem::path> files;
+    for (const auto& f : ListImages(root)) {
+      if (f.filename().string().rfind(side, 0) == 0) files.push_back(f);
+    }
+    REQUIRE(files.size() == 13);
+    const IntrinsicsResult r =
+        CalibrateIntrinsics(side, DetectBoardInImages(files, board), board, {});
+    INFO(FormatIntrinsicsReport(r));
+    std::cout << FormatIntrinsicsReport(r);
+    CHECK(r.used_views >= 11);
+    CHECK(r.rms_px < 0.5);
+    CHECK(r.camera.fx > 500);
+    CHECK(r.camera.fx < 560);
+    CHECK(std::abs(r.camera.cx - 320) < 30);
+    CHECK(std::abs(r.camera.cy - 240) < 30);
+    cams.push_back(r.camera);
+  }
+  // The two cameras are the same model: focal lengths agree within 2 %.
+  CHECK(std::abs(cams[0].fx / cams[1].fx - 1) < 0.02);
+}
+
+}  // namespace stagecap
