@@ -4,10 +4,12 @@ add_executable(stagecap
   main.cc
   actor_command.cc
   calib_check_command.cc
+  calibrate_command.cc
   cameras_command.cc
   demo_command.cc
   detect_command.cc
   import_command.cc
+  keypoint_dirs.cc
   record_command.cc
   render_command.cc
   segment_command.cc

@@ -14,6 +14,7 @@
 #include "core/calibration_io.h"
 #include "core/logging.h"
 #include "tools/stagecap/commands.h"
+#include "tools/stagecap/keypoint_dirs.h"
 
 namespace stagecap::cli {
 namespace {
@@ -27,53 +28,6 @@ struct CalibCheckArgs {
   std::string export_path;
   double min_confidence = 0.3;
 };
-
-std::string Normalize(const std::string& s) {
-  std::string out;
-  for (unsigned char c : s) {
-    if (std::isalnum(c)) out += static_cast<char>(std::tolower(c));
-  }
-  return out;
-}
-
-// Pairs every camera with a keypoint directory: by name ("cam_01" ~
-// "cam01_json"), else by sorted order when the counts agree.
-std::vector<std::filesystem::path> MatchKeypointDirs(const std::vector<Camera>& cameras,
-                                                     const std::filesystem::path& root) {
-  std::error_code ec;
-  if (!std::filesystem::is_directory(root, ec)) {
-    throw std::runtime_error(
-        fmt::format("{}: --keypoints must be a directory with one "
-                    "sub-directory of JSON files per camera",
-                    root.string()));
-  }
-  std::vector<std::filesystem::path> dirs;
-  for (const auto& e : std::filesystem::directory_iterator(root)) {
-    if (e.is_directory()) dirs.push_back(e.path());
-  }
-  std::sort(dirs.begin(), dirs.end());
-  std::vector<std::filesystem::path> matched;
-  for (const Camera& c : cameras) {
-    std::vector<std::filesystem::path> hits;
-    for (const auto& d : dirs) {
-      if (Normalize(d.filename().string()).rfind(Normalize(c.name), 0) == 0) hits.push_back(d);
-    }
-    if (hits.size() != 1) break;
-    matched.push_back(hits[0]);
-  }
-  if (matched.size() == cameras.size()) return matched;
-  if (dirs.size() == cameras.size()) {
-    GetLogger("calibration")
-        ->warn(
-            "{}: keypoint folders do not carry the camera names; pairing "
-            "them with the cameras in sorted order",
-            root.string());
-    return dirs;
-  }
-  throw std::runtime_error(
-      fmt::format("{}: found {} keypoint folders for {} cameras and could not pair them by name",
-                  root.string(), dirs.size(), cameras.size()));
-}
 
 std::optional<Eigen::Vector2i> ParseSize(const std::string& s) {
   if (s.empty()) return std::nullopt;

@@ -14,6 +14,7 @@ namespace stagecap::cli {
 void RegisterVersionCommand(CLI::App& app);
 void PrintVersion();
 void RegisterCalibCheckCommand(CLI::App& app);
+void RegisterCalibrateCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);
 void RegisterActorCommand(CLI::App& app);

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
 
   stagecap::cli::RegisterVersionCommand(app);
   stagecap::cli::RegisterCalibCheckCommand(app);
+  stagecap::cli::RegisterCalibrateCommands(app);
   stagecap::cli::RegisterDemoCommand(app);
   stagecap::cli::RegisterRenderCommand(app);
   stagecap::cli::RegisterActorCommand(app);
