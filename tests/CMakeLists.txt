@@ -85,3 +85,51 @@ add_test(NAME "cli: record goes on without the camera that fails"
     -DEXPECT_CODE=0 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/studio_bad_camera.expect
     "-DEXPECT_STDOUT=recorded 30 framesets.*cam_01 +30 +0 +0 +0 +0.*cam_02 +30 +30"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+# stagecap calibrate (docs/calibration.md). Rendered ChArUco views from a ring of
+# known cameras, then the board extrinsics must recover them in the floor
+# board's world frame (no alignment).
+set(CALIB_BOARDS ${PROJECT_BINARY_DIR}/test_fixtures/calib_boards)
+add_test(NAME "fixture: calibrate simulate-board"
+  COMMAND stagecap calibrate simulate-board --out ${CALIB_BOARDS} --board-type charuco --cols 7
+          --rows 5 --square 0.16 --frames 9 --ring-height 3.0)
+set_tests_properties("fixture: calibrate simulate-board" PROPERTIES FIXTURES_SETUP calib_boards)
+add_test(NAME "cli: calibrate extrinsics --method board recovers the rendered cameras"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;calibrate\;extrinsics\;--method\;board\;--intrinsics\;${CALIB_BOARDS}/truth.toml\;--board-type\;charuco\;--cols\;7\;--rows\;5\;--square\;0.16\;--images\;${CALIB_BOARDS}/cam_01\;--images\;${CALIB_BOARDS}/cam_02\;--images\;${CALIB_BOARDS}/cam_03\;--images\;${CALIB_BOARDS}/cam_04\;--reference-frame\;0\;--out\;${CALIB_BOARDS}/board.toml\;--png\;${CALIB_BOARDS}/board.png\;--truth\;${CALIB_BOARDS}/truth.toml\;--truth-no-align\;--max-center-cm\;1.0\;--max-rotation-deg\;0.2
+    -DEXPECT_CODE=0 "-DEXPECT_STDOUT=within tolerance"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: calibrate extrinsics --method board recovers the rendered cameras"
+  PROPERTIES FIXTURES_REQUIRED calib_boards)
+# Bad input: a folder whose images show no board of the given kind: each is
+# listed with the reason and the command fails with the counts.
+add_test(NAME "cli: calibrate intrinsics without a usable view is a clear error"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;calibrate\;intrinsics\;--images\;${CALIB_BOARDS}/cam_01
+    -DEXPECT_CODE=1 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/calibrate_no_board.expect
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: calibrate intrinsics without a usable view is a clear error"
+  PROPERTIES FIXTURES_REQUIRED calib_boards)
+# Person calibration on the simulator's small test session (3 cameras, 30
+# frames at 320x240: loose tolerance; the accuracy claim is the unit test's).
+add_test(NAME "cli: calibrate extrinsics --method person on the simulated session"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;calibrate\;extrinsics\;--method\;person\;--session\;${PROJECT_BINARY_DIR}/test_fixtures/sim_switch\;--height\;1.6\;--out\;${PROJECT_BINARY_DIR}/test_tmp/calib_person.toml\;--truth\;${PROJECT_BINARY_DIR}/test_fixtures/sim_switch/calibration.toml\;--max-center-cm\;6\;--max-rotation-deg\;2.5
+    -DREQUIRE_PATH=/usr/share/assimp/models/BVH/01_01.bvh -DEXPECT_CODE=0 "-DEXPECT_STDOUT=within tolerance"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: calibrate extrinsics --method person on the simulated session"
+  PROPERTIES FIXTURES_REQUIRED sim_session SKIP_REGULAR_EXPRESSION "SKIPPED:")
+# Real data (skipped without ../shared): intrinsics of the Pose2Sim cameras and
+# the person calibration from their OpenPose keypoints vs the Qualisys one.
+add_test(NAME "cli: calibrate intrinsics on the Pose2Sim images"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;calibrate\;intrinsics\;--cols\;4\;--rows\;7\;--square\;0.06\;--images\;${P2S}/calibration/intrinsics/int_cam01_img\;--images\;${P2S}/calibration/intrinsics/int_cam02_img\;--out\;${PROJECT_BINARY_DIR}/test_tmp/p2s_intrinsics.toml
+    -DREQUIRE_PATH=${P2S} -DEXPECT_CODE=0 "-DEXPECT_STDOUT=cam_02: 1088x1920  fx 167[0-9]"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: calibrate intrinsics on the Pose2Sim images" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+add_test(NAME "cli: calibrate extrinsics --method person on Pose2Sim keypoints"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;calibrate\;extrinsics\;--method\;person\;--intrinsics\;${P2S}/calibration/Calib_qualisys.toml\;--keypoints\;${P2S}/openpose_2d_associated\;--out\;${PROJECT_BINARY_DIR}/test_tmp/p2s_person.toml\;--truth\;${P2S}/calibration/Calib_qualisys.toml\;--max-center-cm\;6\;--max-rotation-deg\;1.5
+    -DREQUIRE_PATH=${P2S} -DEXPECT_CODE=0 "-DEXPECT_STDOUT=within tolerance"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: calibrate extrinsics --method person on Pose2Sim keypoints" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")

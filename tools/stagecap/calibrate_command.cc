@@ -18,6 +18,7 @@
 #include "calibration/intrinsics.h"
 #include "calibration/report.h"
 #include "core/calibration_io.h"
+#include "core/camera_ring.h"
 #include "core/joints.h"
 #include "io/openpose.h"
 #include "io/session.h"
@@ -29,6 +30,13 @@ namespace stagecap::cli {
 namespace {
 
 namespace fs = std::filesystem;
+
+// Creates the folder a file will be written to.
+const std::string& ForWriting(const std::string& path) {
+  const fs::path parent = fs::path(path).parent_path();
+  if (!parent.empty()) fs::create_directories(parent);
+  return path;
+}
 
 struct BoardArgs {
   std::string file;
@@ -118,7 +126,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
     cameras.push_back(r.camera);
   }
   if (!a.out.empty()) {
-    WriteCalibrationToml(cameras, a.out);
+    WriteCalibrationToml(cameras, ForWriting(a.out));
     fmt::print("\nwrote {} (intrinsics; extrinsics identity until `calibrate extrinsics`)\n",
                a.out);
   }
@@ -224,21 +232,45 @@ std::vector<std::vector<BoardDetection>> DetectBoardFolders(const std::vector<st
   return det;
 }
 
-void PrintComparison(const std::vector<Camera>& est, const std::string& truth_path) {
+struct CompareArgs {
+  std::string calib, truth;
+  bool no_align = false;
+  double max_center_cm = 0, max_rotation_deg = 0;  // 0 = no check
+};
+
+void PrintComparison(const std::vector<Camera>& est, const std::string& truth_path,
+                     const CompareArgs& check = {}) {
   const auto truth = ReadCalibration(truth_path);
   if (truth.size() != est.size()) {
     throw std::runtime_error(
         fmt::format("{}: {} cameras, the estimate has {}", truth_path, truth.size(), est.size()));
   }
-  const CalibrationComparison cmp = CompareExtrinsics(est, truth, true);
-  fmt::print("\ncompared with {} after a similarity alignment (scale {:.4f}):\n", truth_path,
-             cmp.truth_from_estimate.scale);
+  const CalibrationComparison cmp = CompareExtrinsics(est, truth, !check.no_align);
+  if (check.no_align) {
+    fmt::print("\ncompared with {} in the same world frame (no alignment):\n", truth_path);
+  } else {
+    fmt::print("\ncompared with {} after a similarity alignment (scale {:.4f}):\n", truth_path,
+               cmp.truth_from_estimate.scale);
+  }
   fmt::print("camera      centre_error_cm  rotation_error_deg\n");
   for (const auto& e : cmp.cameras) {
     fmt::print("{:<12}{:>15.2f}{:>20.3f}\n", e.name, 100 * e.center_error_m, e.rotation_error_deg);
   }
   fmt::print("max         {:>15.2f}{:>20.3f}\n", 100 * cmp.max_center_error_m,
              cmp.max_rotation_error_deg);
+  const bool centre_bad =
+      check.max_center_cm > 0 && 100 * cmp.max_center_error_m > check.max_center_cm;
+  const bool rotation_bad =
+      check.max_rotation_deg > 0 && cmp.max_rotation_error_deg > check.max_rotation_deg;
+  if (centre_bad || rotation_bad) {
+    fmt::print(stderr,
+               "calibrate compare: FAILED: errors above --max-center-cm {} / "
+               "--max-rotation-deg {}\n",
+               check.max_center_cm, check.max_rotation_deg);
+    SetExitCode(1);
+  } else if (check.max_center_cm > 0 || check.max_rotation_deg > 0) {
+    fmt::print("within tolerance\n");
+  }
 }
 
 // ------------------------------------------------------------ extrinsics
@@ -252,23 +284,24 @@ struct ExtrinsicsArgs {
   std::string session, keypoints, layout = "body25b";
   double height = 0, min_confidence = 0.3;
   std::string baseline;
+  CompareArgs check;
 };
 
 void WriteOutputs(const std::vector<Camera>& cams, const ExtrinsicsArgs& a,
                   const std::vector<std::vector<KeyedObservation>>& keyed) {
   if (!a.out.empty()) {
-    WriteCalibrationToml(cams, a.out);
+    WriteCalibrationToml(cams, ForWriting(a.out));
     fmt::print("\nwrote {}\n", a.out);
   }
   if (!keyed.empty()) {
     const CalibrationReport rep = ComputeReprojectionReport(cams, keyed);
     fmt::print("\n{}", FormatReprojectionReport(rep));
     if (!a.png.empty()) {
-      cv::imwrite(a.png, DrawCalibrationLayout(cams, rep));
+      cv::imwrite(ForWriting(a.png), DrawCalibrationLayout(cams, rep));
       fmt::print("wrote {}\n", a.png);
     }
   }
-  if (!a.truth.empty()) PrintComparison(cams, a.truth);
+  if (!a.truth.empty()) PrintComparison(cams, a.truth, a.check);
 }
 
 void RunExtrinsics(const ExtrinsicsArgs& a) {
@@ -383,7 +416,7 @@ void RunReport(const ReportArgs& a) {
   const CalibrationReport rep = ComputeReprojectionReport(cams, keyed, ro);
   fmt::print("{}: {} cameras\n{}", a.calib, cams.size(), FormatReprojectionReport(rep));
   if (!a.png.empty()) {
-    cv::imwrite(a.png, DrawCalibrationLayout(cams, rep));
+    cv::imwrite(ForWriting(a.png), DrawCalibrationLayout(cams, rep));
     fmt::print("wrote {}\n", a.png);
   }
   if (!a.truth.empty()) PrintComparison(cams, a.truth);
@@ -392,15 +425,31 @@ void RunReport(const ReportArgs& a) {
 // ------------------------------------------------------------ simulate-board
 struct SimBoardArgs {
   std::string calib, out;
+  int ring_cameras = 4;
+  double ring_radius = 3.0, ring_height = 2.6;
   BoardArgs board;
   int frames = 12;
   std::uint64_t seed = 1;
 };
 
 void RunSimulateBoard(const SimBoardArgs& a) {
-  const std::vector<Camera> cams = ReadCalibration(a.calib);
+  std::vector<Camera> cams;
+  if (!a.calib.empty()) {
+    cams = ReadCalibration(a.calib);
+  } else {
+    CameraRingOptions ro;
+    ro.num_cameras = a.ring_cameras;
+    ro.radius_m = a.ring_radius;
+    ro.height_m = a.ring_height;
+    ro.look_at_world = Eigen::Vector3d(0, 0, 0.6);
+    ro.distortion = {-0.08, 0.01, 0, 0, 0};
+    cams = MakeCameraRing(ro);
+  }
+  fs::create_directories(a.out);
+  WriteCalibrationToml(cams, fs::path(a.out) / "truth.toml");
   const BoardOptions board = MakeBoard(a.board);
-  // Frame 0: flat on the floor at the world origin; then tilted poses above it.
+  // Frame 0: flat on the floor at the world origin (board z = -world z);
+  // then upright poses facing a pair of neighbouring cameras (+-25 deg) at 0.6-1.4 m height.
   std::vector<Rigid3d> poses;
   const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, -1).asDiagonal();
   const Eigen::Vector3d half(0.5 * (board.CornerCols() - 1) * board.square_m,
@@ -410,12 +459,24 @@ void RunSimulateBoard(const SimBoardArgs& a) {
   std::mt19937_64 rng(a.seed);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int f = 1; f < a.frames; ++f) {
-    const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.5 * u(rng), Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(0.5 * u(rng), Eigen::Vector3d::UnitY()) *
-                               Eigen::AngleAxisd(3.1 * u(rng), Eigen::Vector3d::UnitZ()))
-                                  .toRotationMatrix() *
-                              flip;
-    const Eigen::Vector3d c(0.3 * u(rng), 0.3 * u(rng), 0.5 + 0.4 * (u(rng) + 1));
+    // Facing between two neighbouring cameras, so that both see it.
+    const size_t k = (f - 1) % cams.size();
+    const Eigen::Vector3d target =
+        0.5 * (cams[k].CenterWorld() + cams[(k + 1) % cams.size()].CenterWorld());
+    const Eigen::Vector3d c(0.4 * u(rng), 0.4 * u(rng), 1.0 + 0.4 * u(rng));
+    // Board z (into the board) points away from the cameras.
+    Eigen::Vector3d z = (c - target).normalized();
+    z = (Eigen::AngleAxisd(0.45 * u(rng), Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(0.3 * u(rng), z.cross(Eigen::Vector3d::UnitZ()).normalized()) * z)
+            .normalized();
+    // Board y roughly down (world -z), spun by up to +-30 deg about z.
+    Eigen::Vector3d y = -Eigen::Vector3d::UnitZ();
+    y = (y - y.dot(z) * z).normalized();
+    y = Eigen::AngleAxisd(0.5 * u(rng), z) * y;
+    Eigen::Matrix3d r;
+    r.col(0) = y.cross(z);
+    r.col(1) = y;
+    r.col(2) = z;
     poses.emplace_back(r, c - r * half);
   }
   for (size_t c = 0; c < cams.size(); ++c) {
@@ -429,6 +490,7 @@ void RunSimulateBoard(const SimBoardArgs& a) {
     }
     fmt::print("{}: {} views in {}\n", cams[c].name, poses.size(), dir.string());
   }
+  fmt::print("cameras (ground truth): {}\n", (fs::path(a.out) / "truth.toml").string());
 }
 
 }  // namespace
@@ -470,6 +532,11 @@ void RegisterCalibrateCommands(CLI::App& app) {
   ex->add_option("--out", ea->out, "write calibration.toml");
   ex->add_option("--png", ea->png, "write the layout and reprojection picture");
   ex->add_option("--truth", ea->truth, "compare with this calibration (similarity-aligned)");
+  ex->add_flag("--truth-no-align", ea->check.no_align, "compare without the alignment");
+  ex->add_option("--max-center-cm", ea->check.max_center_cm,
+                 "with --truth: exit 1 when a centre is off by more");
+  ex->add_option("--max-rotation-deg", ea->check.max_rotation_deg,
+                 "with --truth: exit 1 when a rotation is off by more");
   AddBoardOptions(ex, &ea->board);
   ex->add_option("--images", ea->images, "board: one image folder per camera, in camera order");
   ex->add_option("--reference-frame", ea->reference_frame,
@@ -503,16 +570,24 @@ void RegisterCalibrateCommands(CLI::App& app) {
       ->capture_default_str();
   rp->callback([ra] { RunReport(*ra); });
 
-  auto ca = std::make_shared<std::pair<std::string, std::string>>();
+  auto ca = std::make_shared<CompareArgs>();
   auto* cm = cal->add_subcommand("compare", "camera centre and rotation differences");
-  cm->add_option("--calib", ca->first, "estimated calibration")->required();
-  cm->add_option("--truth", ca->second, "reference calibration")->required();
-  cm->callback([ca] { PrintComparison(ReadCalibration(ca->first), ca->second); });
+  cm->add_option("--calib", ca->calib, "estimated calibration")->required();
+  cm->add_option("--truth", ca->truth, "reference calibration")->required();
+  cm->add_flag("--no-align", ca->no_align, "compare in the world frames as they are");
+  cm->add_option("--max-center-cm", ca->max_center_cm, "exit 1 when a centre is off by more");
+  cm->add_option("--max-rotation-deg", ca->max_rotation_deg,
+                 "exit 1 when a rotation is off by more");
+  cm->callback([ca] { PrintComparison(ReadCalibration(ca->calib), ca->truth, *ca); });
 
   auto sa = std::make_shared<SimBoardArgs>();
   auto* sb =
       cal->add_subcommand("simulate-board", "render board views from known cameras (ground truth)");
-  sb->add_option("--calib", sa->calib, "cameras")->required();
+  sb->add_option("--calib", sa->calib, "cameras (default: a ring, see --ring-*)");
+  sb->add_option("--ring-cameras", sa->ring_cameras, "ring: cameras")->capture_default_str();
+  sb->add_option("--ring-radius", sa->ring_radius, "ring: radius, metres")->capture_default_str();
+  sb->add_option("--ring-height", sa->ring_height, "ring: camera height, metres")
+      ->capture_default_str();
   sb->add_option("--out", sa->out, "output folder (one image folder per camera)")->required();
   AddBoardOptions(sb, &sa->board);
   sb->add_option("--frames", sa->frames, "board poses (frame 0 flat at the origin)")
