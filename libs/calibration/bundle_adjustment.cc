@@ -278,6 +278,8 @@ CalibrationComparison CompareExtrinsics(const std::vector<Camera>& estimate,
     dst.push_back(truth[i].CenterWorld());
   }
   if (similarity && estimate.size() >= 3) out.truth_from_estimate = AlignSimilarity(src, dst);
+  const Eigen::Vector3d up = out.truth_from_estimate.rotation * Eigen::Vector3d::UnitZ();
+  out.up_error_deg = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
   std::vector<Camera> aligned = estimate;
   TransformCameras(out.truth_from_estimate, aligned);
   for (size_t i = 0; i < estimate.size(); ++i) {

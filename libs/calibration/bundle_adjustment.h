@@ -115,6 +115,9 @@ struct CalibrationComparison {
   Similarity3d truth_from_estimate;
   std::vector<CameraPoseError> cameras;
   double max_center_error_m = 0, max_rotation_error_deg = 0;
+  // Angle between the estimate's world z and the truth's after the
+  // alignment: how well the estimate's "up" matches (both frames are z up).
+  double up_error_deg = 0;
 };
 CalibrationComparison CompareExtrinsics(const std::vector<Camera>& estimate,
                                         const std::vector<Camera>& truth, bool similarity = true);

@@ -662,7 +662,7 @@ PersonExtrinsicsResult ExtrinsicsFromPerson(const std::vector<Camera>& cameras,
       const Eigen::Vector3d normal = es.eigenvectors().col(0);
       const double spread = std::sqrt(std::max(0.0, es.eigenvalues()(1)));
       const double angle = std::acos(std::min(1.0, std::abs(normal.dot(up)))) * 180.0 / M_PI;
-      if (spread > 0.15 * h && angle < 20.0) {
+      if (spread > 0.05 * h && angle < 20.0) {
         say(fmt::format("up: floor plane through the stance feet ({:.1f} deg from the body axis)",
                         angle));
         up = normal.dot(up) > 0 ? normal : -normal;

@@ -161,6 +161,8 @@ TEST_CASE("person extrinsics from simulated joint detections match the truth") {
   const PersonExtrinsicsResult r = ExtrinsicsFromPerson(Unposed(truth), det, opt);
   const CalibrationComparison cmp = CompareExtrinsics(r.cameras, truth, true);
   for (const auto& e : cmp.cameras) {
+    std::cout << fmt::format("person, simulated: {}: centre {:.2f} cm, rotation {:.3f} deg\n",
+                             e.name, 100 * e.center_error_m, e.rotation_error_deg);
     INFO(fmt::format("{}: centre {:.4f} m, rotation {:.4f} deg", e.name, e.center_error_m,
                      e.rotation_error_deg));
     CHECK(e.center_error_m < 0.02);

@@ -254,6 +254,10 @@ std::vector<BoardView> SelectVideoFrames(const fs::path& video, const BoardOptio
                                          const BoardDetectionOptions& detection,
                                          int* frames_without_board) {
   STAGECAP_CHECK(options.Check());
+  std::error_code ec;
+  if (!fs::is_regular_file(video, ec)) {
+    throw CalibrationError(fmt::format("{}: cannot open the video (no such file)", video.string()));
+  }
   cv::VideoCapture cap(video.string());
   if (!cap.isOpened()) {
     throw CalibrationError(fmt::format("{}: cannot open the video", video.string()));

@@ -7,6 +7,8 @@
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "core/calibration_io.h"
 #include "sim/board_render.h"
@@ -146,6 +148,42 @@ TEST_CASE("views without a board are listed with a reason; too few views is a cl
   CHECK(r.skipped[0].first == "blank.png");
   CHECK(r.skipped[0].second.find("no 9x6 chessboard found") != std::string::npos);
   CHECK(FormatIntrinsicsReport(r).find("blank.png") != std::string::npos);
+}
+
+TEST_CASE("automatic frame selection from a board video keeps distinct views") {
+  const Camera truth = TrueCamera();
+  BoardOptions board;
+  const auto dir = testing::MakeTempDir("board_video");
+  const auto path = dir / "board.avi";
+  // 8 distinct poses, each held for 6 frames, with blank frames between.
+  const auto poses = RandomBoardPoses(truth, board, 8, 0.45, 0.9, 35, 40);
+  REQUIRE(poses.size() == 8);
+  {
+    cv::VideoWriter w(path.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30,
+                      cv::Size(truth.width, truth.height), true);
+    REQUIRE(w.isOpened());
+    cv::Mat bgr;
+    for (const Rigid3d& p : poses) {
+      cv::cvtColor(RenderBoard(truth, board, p), bgr, cv::COLOR_GRAY2BGR);
+      for (int k = 0; k < 6; ++k) w.write(bgr);
+      w.write(cv::Mat(truth.height, truth.width, CV_8UC3, cv::Scalar(90, 90, 90)));
+    }
+  }
+  FrameSelectionOptions sel;
+  sel.step = 1;
+  int missing = 0;
+  const auto views = SelectVideoFrames(path, board, sel, {}, &missing);
+  CHECK(missing == 8);  // the blank frames
+  // One view per distinct pose (the repeats are not kept).
+  CHECK(views.size() >= 7);
+  CHECK(views.size() <= 8);
+  CHECK(views[0].source == "board.avi#0");
+  const IntrinsicsResult r = CalibrateIntrinsics("cam_01", views, board, {});
+  CHECK(std::abs(r.camera.fx / truth.fx - 1) < 0.01);
+  sel.max_views = 3;
+  CHECK(SelectVideoFrames(path, board, sel).size() == 3);
+  CHECK_THROWS_WITH(SelectVideoFrames(dir / "missing.avi", board, sel),
+                    Catch::Contains("missing.avi: cannot open the video"));
 }
 
 TEST_CASE("board YAML round trip and errors name the key") {

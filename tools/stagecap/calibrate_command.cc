@@ -258,6 +258,7 @@ void PrintComparison(const std::vector<Camera>& est, const std::string& truth_pa
   }
   fmt::print("max         {:>15.2f}{:>20.3f}\n", 100 * cmp.max_center_error_m,
              cmp.max_rotation_error_deg);
+  if (!check.no_align) fmt::print("world up (z) differs by {:.2f} deg\n", cmp.up_error_deg);
   const bool centre_bad =
       check.max_center_cm > 0 && 100 * cmp.max_center_error_m > check.max_center_cm;
   const bool rotation_bad =
