@@ -37,6 +37,7 @@ packages=(
   libcli11-dev
   libeigen3-dev
   libfmt-dev
+  libopencv-contrib-dev   # opencv2/aruco: ChArUco boards (calibration)
   libopencv-dev
   libprotobuf-dev
   libspdlog-dev          # compiled spdlog on external fmt
