@@ -133,3 +133,7 @@ add_test(NAME "cli: calibrate extrinsics --method person on Pose2Sim keypoints"
     -DREQUIRE_PATH=${P2S} -DEXPECT_CODE=0 "-DEXPECT_STDOUT=within tolerance"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 set_tests_properties("cli: calibrate extrinsics --method person on Pose2Sim keypoints" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+add_test(NAME "cli: calibrate board prints the default board"
+  COMMAND stagecap calibrate board)
+set_tests_properties("cli: calibrate board prints the default board" PROPERTIES
+  PASS_REGULAR_EXPRESSION "type: chessboard.*cols: 9.*rows: 6.*square_m: 0.025")

@@ -1,5 +1,6 @@
 #include "calibration/extrinsics.h"
 
+#include <fstream>
 #include <iostream>
 #include <random>
 
@@ -101,6 +102,25 @@ TEST_CASE("board extrinsics: a camera that never sees the board is a clear error
   std::vector<std::vector<BoardDetection>> det(3, std::vector<BoardDetection>(2));
   CHECK_THROWS_WITH(ExtrinsicsFromBoard(truth, det, board, {}),
                     Catch::Contains("cam_01 sees the board") && Catch::Contains("none of its 2"));
+}
+
+TEST_CASE("scene points file: records and errors with file and line") {
+  const auto dir = std::filesystem::temp_directory_path() / "stagecap_points_test";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream(dir / "ok.txt")
+        << "# known points\npoint a 0 0 0\npoint b 1 0 0.5  # on a stand\n"
+           "obs cam_01 a 320.5 240\nobs cam_01 b 400 200\n";
+    std::ofstream(dir / "bad.txt") << "point a 0 0 0\nobs cam_01 a 320.5\n";
+    std::ofstream(dir / "unknown.txt") << "obs cam_01 z 1 2\n";
+  }
+  const ScenePoints sp = ReadScenePoints(dir / "ok.txt");
+  CHECK(sp.world.size() == 2);
+  CHECK(sp.world.at("b").z() == Approx(0.5));
+  CHECK(sp.observations.at("cam_01").at("a").x() == Approx(320.5));
+  CHECK_THROWS_WITH(ReadScenePoints(dir / "bad.txt"),
+                    Catch::Contains("bad.txt:2") && Catch::Contains("obs CAMERA POINT U V"));
+  CHECK_THROWS_WITH(ReadScenePoints(dir / "unknown.txt"), Catch::Contains("point 'z'"));
 }
 
 TEST_CASE("points extrinsics: PnP from known scene points") {

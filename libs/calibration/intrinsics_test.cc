@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <random>
 
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
@@ -89,6 +90,26 @@ TEST_CASE("intrinsics from rendered chessboard views recover the true camera") {
     const Eigen::Vector2d a = truth.NormalizedFromImage(uv), b = r.camera.NormalizedFromImage(uv);
     CHECK((a - b).norm() * truth.fx < 1.0);
   }
+}
+
+TEST_CASE("a view with corrupted corners is rejected as an outlier") {
+  const Camera truth = TrueCamera();
+  BoardOptions board;
+  auto views = RenderViews(truth, board, 8, 700);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 4.0);
+  for (auto& uv : views[3].detection.uv) uv += Eigen::Vector2d(n(rng), n(rng));
+  const IntrinsicsResult r = CalibrateIntrinsics("cam_01", views, board, {});
+  INFO(FormatIntrinsicsReport(r));
+  REQUIRE(r.views.size() == 8);
+  CHECK(r.views[3].rejected);
+  for (int i = 0; i < 8; ++i) {
+    if (i != 3) CHECK_FALSE(r.views[i].rejected);
+  }
+  CHECK(r.used_views == 7);
+  CHECK(r.rms_px < 0.3);
+  CHECK(std::abs(r.camera.fx / truth.fx - 1) < 0.005);
+  CHECK(FormatIntrinsicsReport(r).find("rejected (outlier)") != std::string::npos);
 }
 
 TEST_CASE("intrinsics from rendered ChArUco views, partial views included") {

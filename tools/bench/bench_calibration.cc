@@ -69,6 +69,8 @@ int main(int argc, char** argv) {
           cams[c].cam_from_world.translation + 0.05 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
     }
     BundleAdjustmentOptions bo;
+    bo.scale_anchor_a = 0;  // the scale gauge (camera 0 fixed fixes the rest)
+    bo.scale_anchor_b = 1;
     const BundleAdjustmentSummary s = BundleAdjustPoints(cams, points, obs, {0}, bo);
     std::vector<Camera> unposed = truth;
     for (Camera& c : unposed) c.cam_from_world = Rigid3d();

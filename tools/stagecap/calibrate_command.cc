@@ -6,6 +6,7 @@
 //   calibrate report --calib FILE (--session DIR | --keypoints DIR | --images DIR ...)
 //   calibrate compare --calib FILE --truth FILE
 //   calibrate simulate-board --calib FILE --out DIR   rendered board views (ground truth)
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 #include <random>
@@ -284,7 +285,7 @@ struct ExtrinsicsArgs {
   std::string points;
   std::string session, keypoints, layout = "body25b";
   double height = 0, min_confidence = 0.3;
-  std::string baseline;
+  std::string baseline, scale_from;
   CompareArgs check;
 };
 
@@ -371,7 +372,36 @@ void RunExtrinsics(const ExtrinsicsArgs& a) {
       }
       opt.baseline_m = std::stod(a.baseline.substr(c2 + 1));
     }
-    const PersonExtrinsicsResult r = ExtrinsicsFromPerson(cams, in.detections, opt);
+    PersonExtrinsicsResult r = ExtrinsicsFromPerson(cams, in.detections, opt);
+    if (!a.scale_from.empty()) {
+      // Metric scale from another calibration of the same cameras (e.g. a
+      // board): the median ratio of camera-to-camera distances, applied about
+      // the world origin (the floor stays at z = 0).
+      const std::vector<Camera> ref = ReadCalibration(a.scale_from);
+      std::vector<double> ratios;
+      for (size_t i = 0; i < cams.size(); ++i) {
+        for (size_t j = i + 1; j < cams.size(); ++j) {
+          const Camera *ri = nullptr, *rj = nullptr;
+          for (const Camera& c : ref) {
+            if (c.name == cams[i].name) ri = &c;
+            if (c.name == cams[j].name) rj = &c;
+          }
+          if (ri == nullptr || rj == nullptr) continue;
+          const double d = (r.cameras[i].CenterWorld() - r.cameras[j].CenterWorld()).norm();
+          if (d > 0) ratios.push_back((ri->CenterWorld() - rj->CenterWorld()).norm() / d);
+        }
+      }
+      if (ratios.empty()) {
+        throw std::runtime_error(fmt::format(
+            "--scale-from {}: no two cameras with the same names as ours", a.scale_from));
+      }
+      std::sort(ratios.begin(), ratios.end());
+      Similarity3d sim;
+      sim.scale = ratios[ratios.size() / 2];
+      TransformCameras(sim, r.cameras);
+      fmt::print("scale from {}: x{:.4f} (median over {} camera pairs)\n", a.scale_from, sim.scale,
+                 ratios.size());
+    }
     for (size_t c = 0; c < cams.size(); ++c) {
       fmt::print("{}: {} observations, rms {:.2f} px\n", r.cameras[c].name,
                  r.observations_per_camera[c], r.rms_px_per_camera[c]);
@@ -551,6 +581,8 @@ void RegisterCalibrateCommands(CLI::App& app) {
                  "person: height of the highest joint above the lowest foot joint when standing "
                  "(metres), sets the scale");
   ex->add_option("--baseline", ea->baseline, "person: CAM_A,CAM_B,METRES known camera distance");
+  ex->add_option("--scale-from", ea->scale_from,
+                 "person: metric scale from another calibration of these cameras (e.g. a board's)");
   ex->add_option("--min-confidence", ea->min_confidence, "person: detections below are ignored")
       ->capture_default_str();
   ex->callback([ea] { RunExtrinsics(*ea); });
