@@ -1,7 +1,7 @@
 # Libraries, lower layers first. A library may only depend on libraries added
 # above it (stagecap_add_library enforces this), so the data path reads top to
 # bottom: core -> body -> io -> acquisition -> detection -> segmentation ->
-# tracking -> sim / eval / calibration -> pipeline.
+# tracking -> calibration -> sim (renders boards for calibration) -> pipeline.
 add_subdirectory(core)
 add_subdirectory(body)
 add_subdirectory(io)

@@ -165,9 +165,17 @@ cv::Mat DrawCalibrationLayout(const std::vector<Camera>& cameras, const Calibrat
       cv::circle(img, to_px(centre), 5, blue, -1, cv::LINE_AA);
       cv::arrowedLine(img, to_px(centre), to_px(centre + 0.08 * extent * axis), blue, 2,
                       cv::LINE_AA, 0, 0.25);
-      cv::putText(img, c.name, to_px(centre) + cv::Point(7, -7), cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                  black, 1, cv::LINE_AA);
+      // Labels near the right edge go to the left of the camera.
+      const cv::Point at = to_px(centre);
+      const cv::Point offset = at.x > ox + panel - 80 ? cv::Point(-75, -9) : cv::Point(7, -7);
+      cv::putText(img, c.name, at + offset, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
     }
+  }
+  if (magnify <= 0) {
+    const double s0 =
+        cameras.empty() || cameras[0].width <= 0 ? 1.0 : double(thumb_w - 8) / cameras[0].width;
+    magnify = std::clamp(6.0 / std::max(report.median_px * s0, 1e-9), 1.0, 50.0);
+    magnify = std::round(magnify);
   }
   for (int c = 0; c < n; ++c) {
     const int x0 = (c % per_row) * thumb_w, y0 = panel + 30 + (c / per_row) * (thumb_h + 30);

@@ -60,8 +60,9 @@ CalibrationReport ComputeReprojectionReport(
 
 std::string FormatReprojectionReport(const CalibrationReport& report);
 
-// The layout picture (CV_8UC3). `magnify` scales the error vectors.
+// The layout picture (CV_8UC3). `magnify` scales the error vectors; 0 =
+// automatic (the median error drawn ~6 px long, x1 .. x50).
 cv::Mat DrawCalibrationLayout(const std::vector<Camera>& cameras, const CalibrationReport& report,
-                              double magnify = 10.0);
+                              double magnify = 0);
 
 }  // namespace stagecap
