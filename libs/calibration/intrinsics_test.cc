@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "calibration/extrinsics.h"
 #include "core/calibration_io.h"
 #include "sim/board_render.h"
 #include "support/shared_data.h"
@@ -287,6 +288,28 @@ TEST_CASE("intrinsics of OpenCV's stereo sample set (9x6 chessboard)") {
   }
   // The two cameras are the same model: focal lengths agree within 2 %.
   CHECK(std::abs(cams[0].fx / cams[1].fx - 1) < 0.02);
+
+  // Stereo extrinsics from the same pairs (board method): the right camera
+  // sits about 3.3 squares to the left camera's right (x), nearly parallel.
+  std::vector<std::vector<BoardDetection>> det(2);
+  for (int c = 0; c < 2; ++c) {
+    for (const auto& f : ListImages(root)) {
+      if (f.filename().string().rfind(c == 0 ? "left" : "right", 0) != 0) continue;
+      det[c].push_back(DetectBoard(cv::imread(f.string(), cv::IMREAD_GRAYSCALE), board));
+    }
+  }
+  const BoardExtrinsicsResult ext = ExtrinsicsFromBoard(cams, det, board, {});
+  const Rigid3d right_from_left =
+      ext.cameras[1].cam_from_world * ext.cameras[0].cam_from_world.Inverse();
+  std::cout << fmt::format(
+      "stereo: right_from_left t = ({:.4f}, {:.4f}, {:.4f}) squares, BA rms {:.3f} px\n",
+      right_from_left.translation.x(), right_from_left.translation.y(),
+      right_from_left.translation.z(), ext.ba.final_rms_px);
+  CHECK(ext.ba.final_rms_px < 0.4);
+  CHECK(right_from_left.translation.x() == Approx(-3.33).margin(0.1));
+  CHECK(std::abs(right_from_left.translation.y()) < 0.15);
+  CHECK(std::abs(right_from_left.translation.z()) < 0.15);
+  CHECK(Eigen::AngleAxisd(right_from_left.rotation).angle() < 2.0 * M_PI / 180);
 }
 
 }  // namespace stagecap
