@@ -116,12 +116,35 @@ IntrinsicsResult CalibrateIntrinsics(const std::string& camera_name,
     CvViews cv_views = ToCv(active, board);
     K = cv::Mat::eye(3, 3, CV_64F);
     if (options.fix_aspect_ratio) K.at<double>(0, 0) = K.at<double>(1, 1) = 1.0;
-    D = cv::Mat::zeros(5, 1, CV_64F);
-    cv::Mat std_extr, per_view_err;
-    cv::calibrateCamera(cv_views.object, cv_views.image, size, K, D, rvecs, tvecs, std_intr,
-                        std_extr, per_view_err, flags);
-    for (size_t a = 0; a < active.size(); ++a) {
-      per_view[active_index[a]] = per_view_err.at<double>(static_cast<int>(a));
+    if (options.fisheye) {
+      // Equidistant model [k1..k4]; per-view RMS from its own projection.
+      D = cv::Mat::zeros(4, 1, CV_64F);
+      int fflags = cv::fisheye::CALIB_RECOMPUTE_EXTRINSIC | cv::fisheye::CALIB_FIX_SKEW;
+      if (options.fix_principal_point) fflags |= cv::fisheye::CALIB_FIX_PRINCIPAL_POINT;
+      rvecs.clear();
+      tvecs.clear();
+      cv::fisheye::calibrate(
+          cv_views.object, cv_views.image, size, K, D, rvecs, tvecs, fflags,
+          cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-10));
+      std_intr = cv::Mat::zeros(4, 1, CV_64F);  // not estimated by cv::fisheye
+      for (size_t a = 0; a < active.size(); ++a) {
+        std::vector<cv::Point2f> proj;
+        cv::fisheye::projectPoints(cv_views.object[a], proj, rvecs[a], tvecs[a], K, D);
+        double sum2 = 0;
+        for (size_t i = 0; i < proj.size(); ++i) {
+          const cv::Point2f e = proj[i] - cv_views.image[a][i];
+          sum2 += e.dot(e);
+        }
+        per_view[active_index[a]] = std::sqrt(sum2 / std::max<size_t>(1, proj.size()));
+      }
+    } else {
+      D = cv::Mat::zeros(5, 1, CV_64F);
+      cv::Mat std_extr, per_view_err;
+      cv::calibrateCamera(cv_views.object, cv_views.image, size, K, D, rvecs, tvecs, std_intr,
+                          std_extr, per_view_err, flags);
+      for (size_t a = 0; a < active.size(); ++a) {
+        per_view[active_index[a]] = per_view_err.at<double>(static_cast<int>(a));
+      }
     }
     // Outliers: the worst view above the threshold, one at a time.
     std::vector<double> errs;
@@ -182,33 +205,38 @@ IntrinsicsResult CalibrateIntrinsics(const std::string& camera_name,
   cam.fy = K.at<double>(1, 1);
   cam.cx = K.at<double>(0, 2);
   cam.cy = K.at<double>(1, 2);
-  for (int i = 0; i < 5; ++i) cam.distortion[i] = D.at<double>(i);
+  cam.model = options.fisheye ? CameraModel::kFisheye : CameraModel::kOpenCv;
+  cam.distortion = {};
+  for (int i = 0; i < D.rows * D.cols && i < 5; ++i) cam.distortion[i] = D.at<double>(i);
   return result;
 }
 
 double EvaluateIntrinsics(const Camera& camera, const std::vector<BoardView>& views,
                           const BoardOptions& board) {
-  cv::Mat k(3, 3, CV_64F), d(5, 1, CV_64F);
-  const Eigen::Matrix3d ke = camera.K();
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) k.at<double>(i, j) = ke(i, j);
-  }
-  for (int i = 0; i < 5; ++i) d.at<double>(i) = camera.distortion[i];
+  // Any lens model: PnP on the undistorted plane, errors in distorted pixels.
+  const cv::Mat k = cv::Mat::eye(3, 3, CV_64F);
   double sum2 = 0;
   int n = 0;
   for (const BoardView& v : views) {
     if (!v.detection.found || v.detection.ids.size() < 4) continue;
-    const CvViews cvv = ToCv({&v}, board);
-    cv::Mat rvec, tvec;
-    if (!cv::solvePnP(cvv.object[0], cvv.image[0], k, d, rvec, tvec, false, cv::SOLVEPNP_IPPE)) {
-      continue;
+    std::vector<cv::Point3d> obj;
+    std::vector<cv::Point2d> xn;
+    for (size_t i = 0; i < v.detection.ids.size(); ++i) {
+      const Eigen::Vector3d p = board.ObjectPoint(v.detection.ids[i]);
+      const Eigen::Vector2d q = camera.NormalizedFromImage(v.detection.uv[i]);
+      obj.emplace_back(p.x(), p.y(), p.z());
+      xn.emplace_back(q.x(), q.y());
     }
-    cv::solvePnPRefineLM(cvv.object[0], cvv.image[0], k, d, rvec, tvec);
-    std::vector<cv::Point2f> proj;
-    cv::projectPoints(cvv.object[0], rvec, tvec, k, d, proj);
-    for (size_t i = 0; i < proj.size(); ++i) {
-      const cv::Point2f e = proj[i] - cvv.image[0][i];
-      sum2 += e.dot(e);
+    cv::Mat rvec, tvec;
+    if (!cv::solvePnP(obj, xn, k, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_IPPE)) continue;
+    cv::solvePnPRefineLM(obj, xn, k, cv::noArray(), rvec, tvec);
+    const Rigid3d cam_from_board = Rigid3d::FromRodrigues(
+        Eigen::Vector3d(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2)),
+        Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
+    for (size_t i = 0; i < obj.size(); ++i) {
+      const Eigen::Vector3d p_cam = cam_from_board * board.ObjectPoint(v.detection.ids[i]);
+      if (p_cam.z() <= Camera::kMinDepthM) continue;
+      sum2 += (camera.ImageFromCam(p_cam) - v.detection.uv[i]).squaredNorm();
       ++n;
     }
   }
@@ -313,11 +341,12 @@ std::vector<BoardView> SelectVideoFrames(const fs::path& video, const BoardOptio
 std::string FormatIntrinsicsReport(const IntrinsicsResult& r) {
   const Camera& c = r.camera;
   std::string s = fmt::format(
-      "{}: {}x{}  fx {:.2f}  fy {:.2f}  cx {:.2f}  cy {:.2f}\n"
+      "{}: {}x{}  fx {:.2f}  fy {:.2f}  cx {:.2f}  cy {:.2f}{}\n"
       "  distortion [{:.5f}, {:.5f}, {:.6f}, {:.6f}, {:.5f}]\n"
       "  sigma fx {:.1f} fy {:.1f} cx {:.1f} cy {:.1f} px\n"
       "  RMS {:.3f} px over {} views; coverage {:.0f} % of the image\n",
-      c.name, c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.distortion[0], c.distortion[1],
+      c.name, c.width, c.height, c.fx, c.fy, c.cx, c.cy,
+      c.model == CameraModel::kFisheye ? "  (fisheye)" : "", c.distortion[0], c.distortion[1],
       c.distortion[2], c.distortion[3], c.distortion[4], r.sigma_fx_fy_cx_cy[0],
       r.sigma_fx_fy_cx_cy[1], r.sigma_fx_fy_cx_cy[2], r.sigma_fx_fy_cx_cy[3], r.rms_px,
       r.used_views, 100.0 * r.coverage);

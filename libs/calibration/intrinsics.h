@@ -3,7 +3,8 @@
 //
 // Pipeline: detect the board in every image (board.h); views without a board
 // are listed with the reason and skipped; OpenCV's calibrateCamera (pinhole,
-// radial-tangential [k1, k2, p1, p2(, k3)]) on the detected views; views whose
+// radial-tangential [k1, k2, p1, p2(, k3)]) or cv::fisheye::calibrate
+// (equidistant [k1..k4]) on the detected views; views whose
 // RMS reprojection error exceeds max(outlier_factor * median, outlier_min_px)
 // are rejected one at a time (worst first) and the calibration repeated.
 // Result: a Camera (name, size, K, distortion; cam_from_world = identity),
@@ -31,9 +32,12 @@ struct IntrinsicsOptions {
   bool zero_tangential = false;      // p1 = p2 = 0
   bool fix_aspect_ratio = false;     // fx = fy
   bool fix_principal_point = false;  // at the image centre
-  double outlier_factor = 3.0;       // > 1
-  double outlier_min_px = 1.0;       // never reject views below this RMS, > 0
-  int coverage_grid = 10;            // cells per side, >= 2
+  // OpenCV's equidistant fisheye model [k1..k4] (cv::fisheye::calibrate)
+  // instead of the pinhole one; radial/tangential/aspect options do not apply.
+  bool fisheye = false;
+  double outlier_factor = 3.0;  // > 1
+  double outlier_min_px = 1.0;  // never reject views below this RMS, > 0
+  int coverage_grid = 10;       // cells per side, >= 2
   bool Check() const;
 };
 

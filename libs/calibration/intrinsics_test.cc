@@ -93,6 +93,41 @@ TEST_CASE("intrinsics from rendered chessboard views recover the true camera") {
   }
 }
 
+TEST_CASE("fisheye intrinsics from rendered views of a wide-angle camera") {
+  Camera truth;
+  truth.name = "cam_01";
+  truth.width = 640;
+  truth.height = 480;
+  truth.fx = 262;
+  truth.fy = 261;
+  truth.cx = 321.5;
+  truth.cy = 241.0;
+  truth.model = CameraModel::kFisheye;
+  truth.distortion = {0.03, -0.01, 0.004, -0.001, 0};
+  BoardOptions board;
+  const auto poses = RandomBoardPoses(truth, board, 12, 0.25, 0.45, 40, 77);
+  REQUIRE(poses.size() == 12);
+  std::vector<BoardView> views;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    views.push_back(
+        {fmt::format("view_{:02d}", i), DetectBoard(RenderBoard(truth, board, poses[i]), board)});
+  }
+  IntrinsicsOptions opt;
+  opt.fisheye = true;
+  const IntrinsicsResult r = CalibrateIntrinsics("cam_01", views, board, opt);
+  INFO(FormatIntrinsicsReport(r));
+  CHECK(r.camera.model == CameraModel::kFisheye);
+  CHECK(r.used_views >= 10);
+  CHECK(r.rms_px < 0.3);
+  CHECK(std::abs(r.camera.fx / truth.fx - 1) < 0.01);
+  CHECK(std::abs(r.camera.fy / truth.fy - 1) < 0.01);
+  CHECK(std::abs(r.camera.cx - truth.cx) < 2.0);
+  CHECK(std::abs(r.camera.cy - truth.cy) < 2.0);
+  // The model explains the views as well as the truth does.
+  CHECK(EvaluateIntrinsics(r.camera, views, board) < 0.3);
+  CHECK(EvaluateIntrinsics(truth, views, board) < 0.3);
+}
+
 TEST_CASE("a view with corrupted corners is rejected as an outlier") {
   const Camera truth = TrueCamera();
   BoardOptions board;

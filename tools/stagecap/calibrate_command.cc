@@ -88,7 +88,7 @@ struct IntrinsicsArgs {
   std::string out;
   int min_views = 3, max_views = 40, step = 5;
   int radial = 2;
-  bool zero_tangential = false, fix_aspect = false, fix_principal_point = false;
+  bool zero_tangential = false, fix_aspect = false, fix_principal_point = false, fisheye = false;
 };
 
 void RunIntrinsics(const IntrinsicsArgs& a) {
@@ -102,6 +102,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   opt.min_views = a.min_views;
   opt.radial = a.radial;
   opt.fix_principal_point = a.fix_principal_point;
+  opt.fisheye = a.fisheye;
   opt.zero_tangential = a.zero_tangential;
   opt.fix_aspect_ratio = a.fix_aspect;
   std::vector<Camera> cameras;
@@ -551,6 +552,7 @@ void RegisterCalibrateCommands(CLI::App& app) {
   in->add_option("--radial", ia->radial, "radial coefficients estimated (0..3: k1, k2, k3)")
       ->capture_default_str();
   in->add_flag("--fix-principal-point", ia->fix_principal_point, "principal point at the centre");
+  in->add_flag("--fisheye", ia->fisheye, "equidistant fisheye model [k1..k4]");
   in->add_flag("--zero-tangential", ia->zero_tangential, "p1 = p2 = 0");
   in->add_flag("--fix-aspect", ia->fix_aspect, "fx = fy");
   in->callback([ia] { RunIntrinsics(*ia); });
