@@ -137,3 +137,10 @@ add_test(NAME "cli: calibrate board prints the default board"
   COMMAND stagecap calibrate board)
 set_tests_properties("cli: calibrate board prints the default board" PROPERTIES
   PASS_REGULAR_EXPRESSION "type: chessboard.*cols: 9.*rows: 6.*square_m: 0.025")
+add_test(NAME "cli: calibrate report reprojects the rendered boards with the true cameras"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;calibrate\;report\;--calib\;${CALIB_BOARDS}/truth.toml\;--board-type\;charuco\;--cols\;7\;--rows\;5\;--square\;0.16\;--images\;${CALIB_BOARDS}/cam_01\;--images\;${CALIB_BOARDS}/cam_02\;--images\;${CALIB_BOARDS}/cam_03\;--images\;${CALIB_BOARDS}/cam_04\;--png\;${CALIB_BOARDS}/report.png
+    -DEXPECT_CODE=0 "-DEXPECT_STDOUT=overall median 0\\.[01][0-9] px"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: calibrate report reprojects the rendered boards with the true cameras"
+  PROPERTIES FIXTURES_REQUIRED calib_boards)
