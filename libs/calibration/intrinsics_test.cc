@@ -179,7 +179,7 @@ TEST_CASE("intrinsics from rendered ChArUco views, partial views included") {
   }
 }
 
-TEST_CASE("views without a board are listed with a reason; too few views is a clear error") {
+TEST_CASE("views without a board are listed with a reason, and too few views is a clear error") {
   const Camera truth = TrueCamera();
   BoardOptions board;
   auto views = RenderViews(truth, board, 2, 500);
