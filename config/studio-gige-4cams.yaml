@@ -26,6 +26,9 @@ pipeline:
   method: full
   detections: blazepose   # or external: a detector process PUSHes to external_endpoint
   model: full             # lite | full | heavy (build/models/mediapipe_pose)
+  # Where BlazePose's points sit relative to our joints (stagecap detect-offsets);
+  # measured on simulated sessions: ALL 4.45 -> 3.50 cm, neck 3.5 -> 1.9 cm.
+  detection_offsets: detection/blazepose_full_offsets.yaml
   max_in_flight: 2
   when_behind: drop       # live: drop whole framesets, never stall the cameras
 publish:
