@@ -356,6 +356,10 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
                         now.stats.dropped_no_buffer - drops_before);
   }
   *previous = s.cameras;
+  const PipelineStats ps = pipeline->stats();
+  if (ps.detector_runs + ps.detections_reused > 0)
+    cams += fmt::format("; detector runs {}, reused {} (budget {:.1f} ms/view)", ps.detector_runs,
+                        ps.detections_reused, config.pipeline.detection_budget_ms);
   log->info(
       "status: {:.1f} msg/s, published {}, dropped {} (pipeline) {} (sync), searching {}; "
       "latency p50 {:.1f} ms p99 {:.1f} ms; stage ms: detection {:.1f} segmentation {:.1f} "

@@ -11,6 +11,7 @@
 #include "core/check.h"
 #include "core/logging.h"
 #include "detection/blazepose.h"
+#include "detection/schedule.h"
 
 namespace stagecap {
 
@@ -39,7 +40,17 @@ ViewDetections ToViewDetections(const JointDetection& d) {
 
 }  // namespace
 
-bool PipelineOptions::Check() const { return max_in_flight >= 1 && tracker.Check(); }
+bool PipelineOptions::Check() const {
+  return max_in_flight >= 1 && tracker.Check() && detection_budget_ms >= 0 &&
+         detection_max_stride >= 1 && stale_confidence > 0 && stale_confidence <= 1;
+}
+
+struct CapturePipeline::ViewSchedule {
+  explicit ViewSchedule(const DetectionScheduleOptions& o) : schedule(o) {}
+  DetectionSchedule schedule;
+  ViewDetections last;
+  bool has_last = false;
+};
 
 const char* TrackStateName(TrackState s) {
   switch (s) {
@@ -125,8 +136,17 @@ CapturePipeline::CapturePipeline(const Actor& actor, const std::vector<Camera>& 
       last_pose_(std::make_unique<LastPose>()) {
   STAGECAP_CHECK(options_.Check());
   STAGECAP_CHECK(!cameras_.empty());
-  for (int v = 0; v < static_cast<int>(cameras_.size()); ++v)
+  for (int v = 0; v < static_cast<int>(cameras_.size()); ++v) {
     detectors_.push_back(detectors ? detectors(v) : nullptr);
+    if (options_.detection_budget_ms > 0) {
+      DetectionScheduleOptions so;
+      so.frame_budget_ms = options_.detection_budget_ms;
+      so.max_stride = options_.detection_max_stride;
+      schedules_.push_back(std::make_unique<ViewSchedule>(so));
+    } else {
+      schedules_.push_back(nullptr);
+    }
+  }
   tracker_ = std::make_unique<PoseTracker>(actor_, cameras_, options_.tracker);
   graph_ =
       std::make_unique<Graph>(*this, static_cast<int>(cameras_.size()), options_.max_in_flight);
@@ -183,6 +203,8 @@ PipelineStats CapturePipeline::stats() const {
   s.completed = completed_.load();
   s.searching = searching_.load();
   s.detector_errors = detector_errors_.load();
+  s.detector_runs = detector_runs_.load();
+  s.detections_reused = detections_reused_.load();
   return s;
 }
 
@@ -190,6 +212,16 @@ void CapturePipeline::DetectView(Job& job, int v) {
   JointDetector* detector = detectors_[v].get();
   const FramePtr& view = job.frameset.views[v];
   if (!detector || !view) return;
+  ViewSchedule* sched = schedules_[v].get();
+  if (sched && sched->has_last && !sched->schedule.ShouldRun(job.frame)) {
+    // Over budget: reuse this view's last detection, trusted less with age.
+    const double scale =
+        std::pow(options_.stale_confidence, static_cast<double>(sched->schedule.Age(job.frame)));
+    job.detections[v] = sched->last;
+    for (double& c : job.detections[v].confidence) c *= scale;
+    ++detections_reused_;
+    return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   DetectionRequest req;
   req.camera = v;
@@ -215,6 +247,12 @@ void CapturePipeline::DetectView(Job& job, int v) {
     Log()->warn("camera {} frame {}: detector failed: {}", cameras_[v].name, job.frame, e.what());
   }
   job.detection_ms[v] = MsSince(t0);
+  ++detector_runs_;
+  if (sched) {
+    sched->schedule.Report(job.frame, job.detection_ms[v]);
+    sched->last = job.detections[v];
+    sched->has_last = true;
+  }
 }
 
 void CapturePipeline::TrackJob(Job& job) {

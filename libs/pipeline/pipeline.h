@@ -62,6 +62,14 @@ struct PipelineOptions {
   // Detections are requested with a crop around the last tracked pose's
   // projection (BlazePose), else without (the detector searches).
   bool roi_from_track = true;
+  // Detection budget per view and frame (detection/schedule.h): when a
+  // view's detector takes longer, it runs every k-th frame and the frames in
+  // between reuse its last detection with the confidence scaled by
+  // stale_confidence^age. 0 = detect every frame (recorded / external
+  // detections, replays that must match offline tracking).
+  double detection_budget_ms = 0;  // >= 0
+  int detection_max_stride = 8;    // >= 1
+  double stale_confidence = 0.7;   // (0, 1]
   bool Check() const;
 };
 
@@ -96,6 +104,8 @@ struct PipelineStats {
   std::int64_t completed = 0;  // left the sink
   std::int64_t searching = 0;  // outputs without a pose
   std::int64_t detector_errors = 0;
+  std::int64_t detector_runs = 0;      // over all views
+  std::int64_t detections_reused = 0;  // view-frames that reused an older detection
 };
 
 class CapturePipeline {
@@ -133,6 +143,8 @@ class CapturePipeline {
   PipelineOptions options_;
   Sink sink_;
   std::vector<std::unique_ptr<JointDetector>> detectors_;
+  struct ViewSchedule;
+  std::vector<std::unique_ptr<ViewSchedule>> schedules_;  // per view (its node only)
   std::unique_ptr<PoseTracker> tracker_;
   std::atomic<bool> reset_{false};
   std::unique_ptr<Graph> graph_;
@@ -142,7 +154,7 @@ class CapturePipeline {
   struct LastPose;
   std::unique_ptr<LastPose> last_pose_;
   std::atomic<std::int64_t> submitted_{0}, accepted_{0}, dropped_{0}, completed_{0}, searching_{0},
-      detector_errors_{0};
+      detector_errors_{0}, detector_runs_{0}, detections_reused_{0};
 };
 
 }  // namespace stagecap

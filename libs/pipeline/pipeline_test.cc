@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 #include <mutex>
+#include <thread>
 
 #include <catch2/catch.hpp>
 
@@ -193,6 +194,63 @@ TEST_CASE("missing views and a track that cannot start give outputs, not silence
     CHECK(out.views[0].status == ViewStatus::kPresent);
   }
   CHECK(pipeline.stats().searching == 3);
+}
+
+// A detector slower than its budget runs every k-th frame; the frames in
+// between reuse its last detection with a lower confidence.
+TEST_CASE("a slow detector is scheduled every k-th frame and its result reused", "[pipeline]") {
+  if (!fs::exists(FixtureDir() / "session.yaml")) {
+    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+    return;
+  }
+  SessionReader session(FixtureDir());
+  const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
+  const auto& cameras = session.cameras();
+  struct Slow : JointDetector {
+    std::unique_ptr<JointDetector> inner;
+    std::atomic<int>* calls;
+    JointDetection Detect(const DetectionRequest& r) override {
+      ++*calls;
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+      return inner->Detect(r);
+    }
+    std::string Name() const override { return "slow"; }
+  };
+  std::atomic<int> calls{0};
+  const auto files = SessionDetectors(FixtureDir(), cameras);
+  PipelineOptions o;
+  o.tracker.method = TrackingMethod::kBtDet;
+  o.when_behind = WhenBehind::kWait;
+  o.detection_budget_ms = 10;  // a third of what the detector takes
+  std::vector<PipelineOutput> outputs;
+  std::mutex mutex;
+  {
+    CapturePipeline pipeline(
+        actor, cameras, o,
+        [&](int v) {
+          auto s = std::make_unique<Slow>();
+          s->inner = files(v);
+          s->calls = &calls;
+          return s;
+        },
+        [&](const PipelineOutput& out) {
+          std::lock_guard<std::mutex> lock(mutex);
+          outputs.push_back(out);
+        });
+    for (int f = 0; f < 18; ++f) REQUIRE(pipeline.Submit(MakeFrameset(session, f), f));
+    pipeline.Wait();
+    const PipelineStats s = pipeline.stats();
+    const int views = static_cast<int>(cameras.size());
+    CHECK(s.detector_runs == calls.load());
+    CHECK(s.detector_runs + s.detections_reused == 18 * views);
+    CHECK(s.detector_runs < 18 * views / 2);  // stride ~3 after the first runs
+    CHECK(s.detections_reused > 0);
+  }
+  REQUIRE(outputs.size() == 18);
+  for (const PipelineOutput& out : outputs) {
+    CHECK(out.state != TrackState::kSearching);  // every frame has (possibly reused) detections
+    for (const PipelineViewOutput& v : out.views) CHECK(v.detected_joints > 0);
+  }
 }
 
 }  // namespace

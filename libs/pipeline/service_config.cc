@@ -113,6 +113,11 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
     }
   }
   p.Get<std::string>("detection_offsets", "");
+  // BlazePose runs every frame unless it is slower than the frame period;
+  // recorded and external detections cost nothing to look up.
+  const bool budget_given = p.Has("detection_budget_ms");
+  c.pipeline.detection_budget_ms = p.Get("detection_budget_ms", 0.0);
+  if (c.pipeline.detection_budget_ms < 0) p.Fail("detection_budget_ms", "must be >= 0");
   c.pipeline.max_in_flight = p.Get("max_in_flight", c.pipeline.max_in_flight);
   if (c.pipeline.max_in_flight < 1) p.Fail("max_in_flight", "must be >= 1");
   const std::string behind = p.Get<std::string>("when_behind", "drop");
@@ -171,6 +176,8 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
     }
     if (fps_given) c.studio.group.sync.fps = fps;
   }
+  if (!budget_given && c.detections == DetectionSource::kBlazePose)
+    c.pipeline.detection_budget_ms = 1000.0 / c.studio.group.sync.fps;
   root.Finish();
   return c;
 }
