@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/joints.h"
 #include "core/yaml_map.h"
 #include "sim/builtin_scenarios.h"
 
@@ -355,6 +356,20 @@ Scenario ParseScenario(const std::string& text, const std::string& source) {
     k.occluded_confidence = d.Get("occluded_confidence", k.occluded_confidence);
     for (double p : {k.outlier_prob, k.swap_prob, k.miss_prob}) {
       if (p < 0 || p > 1) d.Fail("outlier_prob", "probabilities must be in [0, 1]");
+    }
+    for (YamlMap& m : d.Sequence("dropouts")) {
+      ScenarioDetections::Dropout o;
+      o.cameras = m.Get<std::vector<int>>("cameras", {});
+      for (int c : o.cameras)
+        if (c < 0 || c >= s.cameras.count) m.Fail("cameras", fmt::format("no camera {}", c));
+      o.joints = m.Get<std::vector<std::string>>("joints", {});
+      for (const std::string& j : o.joints)
+        if (!CanonicalJointFromName(j)) m.Fail("joints", fmt::format("unknown joint '{}'", j));
+      o.from_s = m.Required<double>("from_s");
+      o.to_s = m.Required<double>("to_s");
+      if (o.to_s <= o.from_s) m.Fail("to_s", "must be after from_s");
+      m.Finish();
+      k.dropouts.push_back(o);
     }
     d.Finish();
   }

@@ -112,6 +112,16 @@ struct ScenarioDetections {
   double miss_prob = 0.0;     // a joint is not reported
   double occluded_sigma_scale = 2.0;
   double occluded_confidence = 0.35;
+  // Stretches where the detector loses joints in some views (motion blur,
+  // clothing it misreads, a prop in front): no detection of `joints` (empty
+  // = all) in `cameras` (indices; empty = all) for frames with time in
+  // [from_s, to_s).
+  struct Dropout {
+    std::vector<int> cameras;
+    std::vector<std::string> joints;
+    double from_s = 0, to_s = 0;
+  };
+  std::vector<Dropout> dropouts;
 };
 
 struct Scenario {

@@ -26,7 +26,8 @@ std::string ErrorOf(const std::string& yaml) {
 
 TEST_CASE("built-in scenarios parse") {
   const auto names = BuiltinScenarioNames();
-  CHECK(names == std::vector<std::string>{"harsh", "stage_lights", "studio_constant"});
+  CHECK(names ==
+        std::vector<std::string>{"detector_dropout", "harsh", "stage_lights", "studio_constant"});
   if (!std::filesystem::exists("/usr/share/assimp/models/BVH/01_01.bvh")) {
     std::cout
         << "SKIPPED: Debian's assimp-testmodels is not installed (scripts/setup.sh installs it)\n";
@@ -41,6 +42,10 @@ TEST_CASE("built-in scenarios parse") {
     CHECK(s.cameras.fps == 30);
   }
   CHECK(LoadScenario("harsh").lighting.keyframes.size() == 4);
+  const Scenario d = LoadScenario("detector_dropout");
+  REQUIRE(d.detections.dropouts.size() == 4);
+  CHECK(d.detections.dropouts[0].cameras == std::vector<int>{0, 1, 2});
+  CHECK(d.detections.dropouts[0].joints.size() == 4);
 }
 
 TEST_CASE("unknown keys and bad values name their path") {
@@ -63,6 +68,14 @@ TEST_CASE("unknown keys and bad values name their path") {
                      "room: {walls: {pattern: image, image: /nonexistent/wall.png}}\n"),
              Catch::Contains("room.walls.image") && Catch::Contains("/nonexistent/wall.png"));
   CHECK_THAT(ErrorOf("motion: {bvh: x}\n"), Catch::Contains("stagecap_scenario: missing"));
+  CHECK_THAT(ErrorOf(std::string(kMinimal) +
+                     "detections: {dropouts: [{cameras: [7], from_s: 0, to_s: 1}]}\n"),
+             Catch::Contains("detections.dropouts[0].cameras") && Catch::Contains("no camera 7"));
+  CHECK_THAT(ErrorOf(std::string(kMinimal) +
+                     "detections: {dropouts: [{joints: [l_wirst], from_s: 0, to_s: 1}]}\n"),
+             Catch::Contains("unknown joint 'l_wirst'"));
+  CHECK_THAT(ErrorOf(std::string(kMinimal) + "detections: {dropouts: [{from_s: 2, to_s: 1}]}\n"),
+             Catch::Contains("to_s") && Catch::Contains("after from_s"));
   CHECK_THROWS_WITH(LoadScenario("nonexistent_scenario"),
                     Catch::Contains("nonexistent_scenario") && Catch::Contains("stage_lights"));
 }

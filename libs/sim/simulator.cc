@@ -1,5 +1,6 @@
 #include "sim/simulator.h"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -30,6 +31,20 @@ bool SimulationOptions::Check() const {
 }
 
 namespace {
+
+// A scheduled detector dropout covers this camera, joint and time.
+bool DroppedOut(const ScenarioDetections& det, int camera, const std::string& joint, double t) {
+  for (const ScenarioDetections::Dropout& o : det.dropouts) {
+    if (t < o.from_s || t >= o.to_s) continue;
+    if (!o.cameras.empty() &&
+        std::find(o.cameras.begin(), o.cameras.end(), camera) == o.cameras.end())
+      continue;
+    if (!o.joints.empty() && std::find(o.joints.begin(), o.joints.end(), joint) == o.joints.end())
+      continue;
+    return true;
+  }
+  return false;
+}
 
 // One RNG stream per (seed, camera, frame, purpose).
 std::mt19937_64 Stream(std::uint64_t seed, int camera, std::int64_t frame, int purpose) {
@@ -432,6 +447,7 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
         gt2d.joints[name] = Eigen::Vector3d(uv.x(), uv.y(), visible ? 1.0 : 0.0);
         // Detection.
         if (!inside || u01(drng) < det.miss_prob) continue;
+        if (DroppedOut(det, c, name, f / fps)) continue;
         Eigen::Vector2d d;
         double conf;
         if (u01(drng) < det.outlier_prob) {
