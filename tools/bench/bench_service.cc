@@ -11,17 +11,16 @@
 // dropping whole framesets when the pipeline is behind, as live cameras do.
 // Latency = publish time - arrival of the frameset's first view on the host.
 // CPU = process CPU seconds / wall seconds (2.0 = both cores of this machine).
-#include <sys/resource.h>
-
 #include <atomic>
 #include <chrono>
-#include <sstream>
 #include <optional>
+#include <sstream>
 #include <thread>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 
 #include "io/session.h"
 #include "pipeline/capture_service.h"
@@ -48,7 +47,8 @@ int main(int argc, char** argv) {
   bool stalled = false;
   app.add_option("--session", session, "Session to replay")->required();
   app.add_option("--methods", methods, "Comma-separated: bt, bt_det, full")->capture_default_str();
-  app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")->capture_default_str();
+  app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")
+      ->capture_default_str();
   app.add_option("--max-in-flight", max_in_flight, "Framesets in the graph")->capture_default_str();
   app.add_flag("--stalled-subscriber", stalled,
                "Also connect a subscriber that never reads (must not change the figures)");
@@ -119,9 +119,9 @@ int main(int argc, char** argv) {
           "{:<7} {:<7} {:>8} {:>8} {:>9.2f} {:>8.1f} {:>10.1f} {:>10.1f} {:>6.2f}  {:.0f} / {:.1f} "
           "/ {:.0f} / {:.0f}  (subscriber got {}; sync: {} incomplete, {} late)\n",
           method, pacing, s.published, s.dropped + s.sync_dropped, s.published / wall, wall,
-          s.latency.p50_ms, s.latency.p99_ms, (secs(r1) - secs(r0)) / wall,
-          s.mean_segmentation_ms, s.mean_image_sog_ms, s.mean_optimisation_ms, s.mean_tracker_ms,
-          received, s.sync_incomplete, s.sync_late);
+          s.latency.p50_ms, s.latency.p99_ms, (secs(r1) - secs(r0)) / wall, s.mean_segmentation_ms,
+          s.mean_image_sog_ms, s.mean_optimisation_ms, s.mean_tracker_ms, received,
+          s.sync_incomplete, s.sync_late);
       std::fflush(stdout);
     }
   }
