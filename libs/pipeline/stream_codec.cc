@@ -79,8 +79,17 @@ pb::SkeletonFrame MakeSkeletonFrame(const Skeleton& skeleton, const PipelineOutp
   if (out.dofs) {
     const SkeletonState s = skeleton.ForwardKinematics(*out.dofs);
     const MotionFrame m = MotionFrameFromDofs(skeleton, *out.dofs);
+    // Per skeleton joint: its canonical joint's confidence, or its nearest
+    // canonical ancestor's.
+    std::vector<int> canonical_of(skeleton.num_joints(), -1);
+    for (int k = 0; k < kNumCanonicalJoints; ++k)
+      canonical_of[skeleton.CanonicalIndex(static_cast<CanonicalJoint>(k))] = k;
     for (int j = 0; j < skeleton.num_joints(); ++j) {
+      int a = j;
+      while (a >= 0 && canonical_of[a] < 0) a = skeleton.joint(a).parent;
+      const double confidence = a >= 0 ? out.confidence[canonical_of[a]] : 0.0;
       pb::JointSample* js = f.add_joints();
+      js->set_confidence(static_cast<float>(confidence));
       SetVec(s.world_p[j], js->mutable_position());
       const Eigen::Quaterniond& q = m.local_rotations[j];
       js->mutable_local_rotation()->set_w(q.w());

@@ -28,7 +28,7 @@ PipelineOutput SomeOutput(const Skeleton& sk, double t) {
   }
   out.dofs = d;
   out.canonical = sk.CanonicalPositions(sk.ForwardKinematics(d));
-  for (int k = 0; k < kNumCanonicalJoints; ++k) out.confidence[k] = 0.5;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) out.confidence[k] = 0.3 + 0.03 * k;
   out.views.resize(2);
   out.views[1].status = ViewStatus::kLost;
   return out;
@@ -53,6 +53,9 @@ TEST_CASE("skeleton frames round-trip through protobuf bytes", "[stream]") {
   const pb::SkeletonFrame& f = back.frame();
   CHECK(f.frame() == 7);
   CHECK(f.views(1).status() == pb::VIEW_STATUS_LOST);
+  const int wrist = sk.CanonicalIndex(CanonicalJoint::kLWrist);
+  CHECK(f.joints(wrist).confidence() ==
+        Approx(out.confidence[static_cast<int>(CanonicalJoint::kLWrist)]));
   const PoseFrame p = PoseFrameFromMessage(header, f);
   REQUIRE(p.joints.size() == kNumCanonicalJoints);
   for (int k = 0; k < kNumCanonicalJoints; ++k)
