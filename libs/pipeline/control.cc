@@ -67,14 +67,16 @@ void ControlServer::Run() {
       if (zmq::poll(&item, 1, std::chrono::milliseconds(100)) <= 0) continue;
       zmq::message_t request;
       if (!socket_->rep.recv(request, zmq::recv_flags::dontwait)) continue;
-      std::string text = request.to_string();
+      const std::string text = request.to_string();
       // A multi-part request is malformed; read the rest so REP can reply.
+      bool multipart = false;
       while (request.more()) {
         if (!socket_->rep.recv(request, zmq::recv_flags::none)) break;
-        text = "\x01";  // not JSON
+        multipart = true;
       }
       bool error = false;
-      const std::string reply = HandleText(text, handler_, &error);
+      const std::string reply =
+          HandleText(multipart ? std::string() : text, handler_, &error);  // "" is not JSON
       ++requests_;
       if (error) {
         ++errors_;
