@@ -367,6 +367,19 @@ PersonRoi RoiFromAlignmentPoints(const Eigen::Vector2d& center_px, const Eigen::
   return roi;
 }
 
+std::optional<PersonRoi> RoiFromWorldJoints(
+    const Camera& camera, const std::array<Eigen::Vector3d, kNumCanonicalJoints>& joints_world,
+    double roi_scale) {
+  std::array<Joint2d, kNumCanonicalJoints> projected{};
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    if (const auto uv = camera.Project(joints_world[k])) {
+      projected[k].uv_px = *uv;
+      projected[k].confidence = 1;
+    }
+  }
+  return RoiFromJoints(projected, roi_scale);
+}
+
 std::optional<PersonRoi> RoiFromJoints(const std::array<Joint2d, kNumCanonicalJoints>& joints,
                                        double roi_scale) {
   const Joint2d& pelvis = joints[static_cast<int>(CanonicalJoint::kPelvis)];

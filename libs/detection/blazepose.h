@@ -31,6 +31,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "core/camera.h"
 #include "detection/joint_detector.h"
 
 namespace stagecap {
@@ -129,6 +130,11 @@ PersonRoi RoiFromAlignmentPoints(const Eigen::Vector2d& center_px, const Eigen::
 // distance x roi_scale. nullopt without a confident pelvis and neck.
 std::optional<PersonRoi> RoiFromJoints(const std::array<Joint2d, kNumCanonicalJoints>& joints,
                                        double roi_scale = 1.25);
+// The same for 3D canonical joints (world, metres, e.g. the last tracked
+// pose) projected by `camera`; joints behind it are left out.
+std::optional<PersonRoi> RoiFromWorldJoints(
+    const Camera& camera, const std::array<Eigen::Vector3d, kNumCanonicalJoints>& joints_world,
+    double roi_scale = 1.25);
 
 // Affine map (2x3) from crop pixel coordinates (pixel centres at integers,
 // crop of side crop_px) to image pixel coordinates, for `roi`.

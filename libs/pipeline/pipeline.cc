@@ -28,16 +28,6 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-ViewDetections ToViewDetections(const JointDetection& d) {
-  ViewDetections v;
-  if (!d.person_found) return v;
-  for (int k = 0; k < kNumCanonicalJoints; ++k) {
-    v.uv[k] = d.joints[k].uv_px;
-    v.confidence[k] = d.joints[k].confidence;
-  }
-  return v;
-}
-
 }  // namespace
 
 bool PipelineOptions::Check() const {
@@ -229,16 +219,7 @@ void CapturePipeline::DetectView(Job& job, int v) {
   req.image = view->image;  // shares the pooled buffer
   if (options_.roi_from_track) {
     std::lock_guard<std::mutex> lock(last_pose_->mutex);
-    if (last_pose_->valid) {
-      std::array<Joint2d, kNumCanonicalJoints> projected{};
-      for (int k = 0; k < kNumCanonicalJoints; ++k) {
-        if (const auto uv = cameras_[v].Project(last_pose_->joints[k])) {
-          projected[k].uv_px = *uv;
-          projected[k].confidence = 1;
-        }
-      }
-      req.roi = blazepose::RoiFromJoints(projected);
-    }
+    if (last_pose_->valid) req.roi = blazepose::RoiFromWorldJoints(cameras_[v], last_pose_->joints);
   }
   try {
     job.detections[v] = ToViewDetections(detector->Detect(req));

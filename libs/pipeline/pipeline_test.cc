@@ -19,6 +19,12 @@ namespace fs = std::filesystem;
 
 fs::path FixtureDir() { return testing::BinaryDir() / "test_fixtures/sim_switch"; }
 
+bool FixturePresent() {
+  if (fs::exists(FixtureDir() / "session.yaml")) return true;
+  std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+  return false;
+}
+
 // Framesets made from a session's frames, as the replay cameras deliver them.
 SyncedFrameset MakeFrameset(SessionReader& session, std::int64_t f) {
   SyncedFrameset fs;
@@ -48,10 +54,7 @@ CapturePipeline::DetectorFactory SessionDetectors(const fs::path& dir,
 
 TEST_CASE("the flow graph computes what the tracker computes, frame by frame, in order",
           "[pipeline]") {
-  if (!fs::exists(FixtureDir() / "session.yaml")) {
-    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
-    return;
-  }
+  if (!FixturePresent()) return;
   SessionReader session(FixtureDir());
   const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
   const auto& cameras = session.cameras();
@@ -100,13 +103,7 @@ TEST_CASE("the flow graph computes what the tracker computes, frame by frame, in
       DetectionRequest req;
       req.camera = c;
       req.frame = f;
-      const JointDetection d = detector.Detect(req);
-      ViewDetections v;
-      for (int k = 0; k < kNumCanonicalJoints; ++k) {
-        v.uv[k] = d.joints[k].uv_px;
-        v.confidence[k] = d.joints[k].confidence;
-      }
-      in.detections.push_back(v);
+      in.detections.push_back(ToViewDetections(detector.Detect(req)));
     }
     const TrackerResult r = tracker.Track(in);
     max_diff = std::max(max_diff, (r.dofs - *outputs[f].dofs).cwiseAbs().maxCoeff());
@@ -126,10 +123,7 @@ TEST_CASE("the flow graph computes what the tracker computes, frame by frame, in
 
 TEST_CASE("a pipeline that is behind drops whole framesets and accounts for every one",
           "[pipeline]") {
-  if (!fs::exists(FixtureDir() / "session.yaml")) {
-    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
-    return;
-  }
+  if (!FixturePresent()) return;
   SessionReader session(FixtureDir());
   const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
   const auto& cameras = session.cameras();
@@ -161,10 +155,7 @@ TEST_CASE("a pipeline that is behind drops whole framesets and accounts for ever
 }
 
 TEST_CASE("missing views and a track that cannot start give outputs, not silence", "[pipeline]") {
-  if (!fs::exists(FixtureDir() / "session.yaml")) {
-    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
-    return;
-  }
+  if (!FixturePresent()) return;
   SessionReader session(FixtureDir());
   const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
   const auto& cameras = session.cameras();
@@ -199,10 +190,7 @@ TEST_CASE("missing views and a track that cannot start give outputs, not silence
 // A detector slower than its budget runs every k-th frame; the frames in
 // between reuse its last detection with a lower confidence.
 TEST_CASE("a slow detector is scheduled every k-th frame and its result reused", "[pipeline]") {
-  if (!fs::exists(FixtureDir() / "session.yaml")) {
-    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
-    return;
-  }
+  if (!FixturePresent()) return;
   SessionReader session(FixtureDir());
   const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
   const auto& cameras = session.cameras();

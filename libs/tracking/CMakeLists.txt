@@ -1,6 +1,6 @@
 stagecap_add_library(NAME tracking
   SRCS detector_offsets.cc energy.cc image_sog.cc skeleton_fit.cc tracker.cc triangulate.cc
-  DEPS core body io segmentation
+  DEPS core body io detection segmentation
   LINK TBB::tbb Ceres::ceres
   PRIVATE_LINK fmt::fmt yaml-cpp)
 

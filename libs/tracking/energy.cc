@@ -165,6 +165,16 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
   return (1 - w) * energy / total_self + w * e_model;
 }
 
+ViewDetections ToViewDetections(const JointDetection& d) {
+  ViewDetections v;
+  if (!d.person_found) return v;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    v.uv[k] = d.joints[k].uv_px;
+    v.confidence[k] = d.joints[k].confidence;
+  }
+  return v;
+}
+
 DetectorJointOffsets ZeroDetectorOffsets() {
   DetectorJointOffsets o;
   for (auto& v : o) v.setZero();

@@ -31,6 +31,7 @@
 #include "body/sog.h"
 #include "core/camera.h"
 #include "core/joints.h"
+#include "detection/joint_detector.h"
 #include "tracking/image_sog.h"
 
 namespace stagecap {
@@ -68,6 +69,10 @@ struct ViewDetections {
   std::array<double, kNumCanonicalJoints> confidence{};  // 0 = not detected
   bool empty() const;
 };
+
+// A detector's result for one view (detection/joint_detector.h) as the
+// tracker's detections; no person = no joints.
+ViewDetections ToViewDetections(const JointDetection& detection);
 
 // Where a detector puts each canonical joint relative to our skeleton's
 // joint: an offset in that joint's frame (metres; zero = the detector means

@@ -216,15 +216,9 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   if (!initialised()) {
     if (static_cast<int>(in.detections.size()) != V)
       throw std::runtime_error("tracker: no track and no detections to start from");
-    const auto tri = TriangulateFrame(cameras_, in.detections, o.triangulation);
-    CanonicalTargets targets;
     int n = 0;
-    for (int k = 0; k < kNumCanonicalJoints; ++k) {
-      if (!tri[k]) continue;
-      targets[k].p_world = tri[k]->p_world;
-      targets[k].weight = 1;
-      ++n;
-    }
+    const CanonicalTargets targets =
+        TriangulatedTargets(TriangulateFrame(cameras_, in.detections, o.triangulation), 0, &n);
     if (n < 8) {
       throw std::runtime_error(
           fmt::format("tracker: only {} joints triangulated, cannot start the track", n));
@@ -343,14 +337,11 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     const auto tri = TriangulateFrame(cameras_, detections, o.triangulation);
     const auto model =
         actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(current));
-    CanonicalTargets targets;
     int usable = 0, bad = 0;
+    const CanonicalTargets targets = TriangulatedTargets(tri, o.recovery.min_views, &usable);
     for (int k = 0; k < kNumCanonicalJoints; ++k) {
-      if (!tri[k] || tri[k]->inliers < o.recovery.min_views) continue;
-      targets[k].p_world = tri[k]->p_world;
-      targets[k].weight = 1;
-      ++usable;
-      bad += (model[k] - tri[k]->p_world).norm() > o.recovery.distance_m;
+      if (targets[k].weight > 0)
+        bad += (model[k] - targets[k].p_world).norm() > o.recovery.distance_m;
     }
     disagreement_frames_ = bad > 0 ? disagreement_frames_ + 1 : 0;
     if (disagreement_frames_ >= o.recovery.frames && usable >= 8) {

@@ -116,4 +116,19 @@ Eigen::Vector3d JointFilter::Filter(const Eigen::Vector3d& p, double dt_s) {
   return x_;
 }
 
+CanonicalTargets TriangulatedTargets(
+    const std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints>& joints,
+    int min_inliers, int* count) {
+  CanonicalTargets targets;
+  int n = 0;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    if (!joints[k] || joints[k]->inliers < min_inliers) continue;
+    targets[k].p_world = joints[k]->p_world;
+    targets[k].weight = 1;
+    ++n;
+  }
+  if (count) *count = n;
+  return targets;
+}
+
 }  // namespace stagecap

@@ -18,7 +18,8 @@
 
 #include "core/camera.h"
 #include "core/joints.h"
-#include "tracking/energy.h"  // ViewDetections
+#include "tracking/energy.h"        // ViewDetections
+#include "tracking/skeleton_fit.h"  // CanonicalTargets
 
 namespace stagecap {
 
@@ -45,6 +46,12 @@ std::optional<TriangulatedJoint> TriangulateRobust(const std::vector<Camera>& ca
 std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints> TriangulateFrame(
     const std::vector<Camera>& cameras, const std::vector<ViewDetections>& views,
     const RobustTriangulationOptions& options = {});
+
+// Skeleton-fit targets (weight 1) from the joints triangulated with at least
+// min_inliers views; *count: how many.
+CanonicalTargets TriangulatedTargets(
+    const std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints>& joints,
+    int min_inliers = 0, int* count = nullptr);
 
 struct JointFilterOptions {
   double min_cutoff_hz = 1.5;  // cut-off at rest, > 0

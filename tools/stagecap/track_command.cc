@@ -63,16 +63,6 @@ std::vector<std::vector<ViewDetections>> SessionDetections(SessionReader& sessio
   return out;
 }
 
-ViewDetections FromJointDetection(const JointDetection& d) {
-  ViewDetections v;
-  if (!d.person_found) return v;
-  for (int k = 0; k < kNumCanonicalJoints; ++k) {
-    v.uv[k] = d.joints[k].uv_px;
-    v.confidence[k] = d.joints[k].confidence;
-  }
-  return v;
-}
-
 struct TrackArgs {
   std::string session, method = "full", out, init = "auto", weights, detections = "session";
   std::string actor, detection_offsets;
@@ -96,14 +86,7 @@ Actor TrackingActor(const TrackArgs& a, SessionReader& session,
   for (std::int64_t f = 0; f < std::min<std::int64_t>(a.actor_frames, session.num_frames()); ++f) {
     std::vector<ViewDetections> views(nc);
     for (int c = 0; c < nc; ++c) views[c] = detections[c][f];
-    const auto tri = TriangulateFrame(session.cameras(), views);
-    CanonicalTargets t;
-    for (int k = 0; k < kNumCanonicalJoints; ++k) {
-      if (!tri[k]) continue;
-      t[k].p_world = tri[k]->p_world;
-      t[k].weight = 1;
-    }
-    frames.push_back(t);
+    frames.push_back(TriangulatedTargets(TriangulateFrame(session.cameras(), views)));
   }
   BoneLengthReport report;
   DefaultActorOptions o;
@@ -208,17 +191,8 @@ void RunTrack(const TrackArgs& a) {
       req.camera = c;
       req.frame = f;
       req.image = in.images.back();
-      if (last_dofs) {
-        std::array<Joint2d, kNumCanonicalJoints> projected{};
-        for (int k = 0; k < kNumCanonicalJoints; ++k) {
-          if (const auto uv = session.cameras()[c].Project(last_joints[k])) {
-            projected[k].uv_px = *uv;
-            projected[k].confidence = 1;
-          }
-        }
-        req.roi = blazepose::RoiFromJoints(projected);
-      }
-      in.detections.push_back(FromJointDetection(detectors[c]->Detect(req)));
+      if (last_dofs) req.roi = blazepose::RoiFromWorldJoints(session.cameras()[c], last_joints);
+      in.detections.push_back(ToViewDetections(detectors[c]->Detect(req)));
       det_ms +=
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     }
