@@ -22,7 +22,10 @@ MotionHierarchy HierarchyFromSkeleton(const Skeleton& skeleton) {
 }
 
 MotionFrame MotionFrameFromDofs(const Skeleton& skeleton, const Eigen::VectorXd& dofs) {
-  const SkeletonState s = skeleton.ForwardKinematics(dofs);
+  return MotionFrameFromState(skeleton, skeleton.ForwardKinematics(dofs));
+}
+
+MotionFrame MotionFrameFromState(const Skeleton& skeleton, const SkeletonState& s) {
   MotionFrame f;
   f.root_position_m = s.world_p[0];
   for (int j = 0; j < skeleton.num_joints(); ++j) {

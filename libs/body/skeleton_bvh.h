@@ -50,6 +50,7 @@ struct BvhExportOptions {
 
 MotionHierarchy HierarchyFromSkeleton(const Skeleton& skeleton);
 MotionFrame MotionFrameFromDofs(const Skeleton& skeleton, const Eigen::VectorXd& dofs);
+MotionFrame MotionFrameFromState(const Skeleton& skeleton, const SkeletonState& state);
 
 // Throws std::invalid_argument when the hierarchy is malformed (a parent not
 // before its child, sizes that disagree) or a frame has the wrong joint count.

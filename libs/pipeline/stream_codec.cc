@@ -78,7 +78,7 @@ pb::SkeletonFrame MakeSkeletonFrame(const Skeleton& skeleton, const PipelineOutp
   }
   if (out.dofs) {
     const SkeletonState s = skeleton.ForwardKinematics(*out.dofs);
-    const MotionFrame m = MotionFrameFromDofs(skeleton, *out.dofs);
+    const MotionFrame m = MotionFrameFromState(skeleton, s);
     // Per skeleton joint: its canonical joint's confidence, or its nearest
     // canonical ancestor's.
     std::vector<int> canonical_of(skeleton.num_joints(), -1);
