@@ -214,7 +214,9 @@ void SaveActor(const Actor& a, const std::filesystem::path& path) {
         << "label" << YAML::Value << static_cast<int>(g.label) << YAML::Key << "color"
         << YAML::Value << Vec3Node(g.color_rgb) << YAML::EndMap;
   }
-  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::EndSeq;
+  if (a.sog_refined) out << YAML::Key << "sog_refined" << YAML::Value << true;
+  out << YAML::EndMap;
   std::ofstream f(path, std::ios::trunc);
   if (!f) throw std::runtime_error(fmt::format("{}: cannot write actor file", path.string()));
   f << "# stagecap actor (see libs/body/actor.h)\n" << out.c_str() << "\n";
@@ -246,7 +248,7 @@ Actor LoadActor(const std::filesystem::path& path) {
   try {
     static const std::set<std::string> kKeys = {
         "stagecap_actor", "name",         "skeleton",        "materials", "mesh",
-        "weights",        "low_res_mesh", "low_res_weights", "gaussians"};
+        "weights",        "low_res_mesh", "low_res_weights", "gaussians", "sog_refined"};
     for (const auto& kv : root) {
       const std::string k = kv.first.as<std::string>();
       if (!kKeys.contains(k)) throw std::runtime_error(fmt::format("{}: unknown key '{}'", src, k));
@@ -294,6 +296,7 @@ Actor LoadActor(const std::filesystem::path& path) {
       if (n["color"]) g.color_rgb = ReadVec3(n["color"], where + ".color");
       a.sog.gaussians.push_back(g);
     }
+    a.sog_refined = root["sog_refined"] && root["sog_refined"].as<bool>();
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(fmt::format("{}:{}: {}", src, e.mark.line + 1, e.msg));
   }

@@ -6,7 +6,9 @@
 //
 // Actor file (YAML, `stagecap_actor: 1`): name, skeleton (the layout of
 // config/actor/skeleton.yaml, with the actor's own offsets), materials,
-// gaussians (joint, offset_m in the joint frame, sigma_m, label, color), and
+// gaussians (joint, offset_m in the joint frame, sigma_m, label, color),
+// sog_refined (optional, true once the Gaussians were refined against the
+// mesh by tracking/sog_refine.h), and
 // file references relative to the YAML: mesh (OBJ, labels as `usemtl
 // label_<n>`), weights (text: one line per vertex, "joint weight" pairs), and
 // optionally the reduced mesh and its weights. Textures are regenerated from
@@ -44,6 +46,9 @@ struct Actor {
   SkinWeights low_res_weights;
   std::vector<Material> materials;
   SogBody sog;
+  // True once `sog` was refined against the mesh (tracking/sog_refine.h);
+  // body/ only fits it geometrically (FitSogToMesh).
+  bool sog_refined = false;
   std::vector<cv::Mat> textures;              // indexed by label; built by GenerateTextures
   std::vector<Eigen::Vector3d> label_colors;  // indexed by label
 

@@ -257,6 +257,13 @@ TEST_CASE("actor files round trip") {
     CHECK(b.sog.gaussians[i].label == a.sog.gaussians[i].label);
   }
   CHECK(b.skeleton.num_dofs() == a.skeleton.num_dofs());
+  CHECK(b.sog_refined == a.sog_refined);
+  {
+    Actor refined = a;
+    refined.sog_refined = true;
+    SaveActor(refined, dir / "refined.yaml");
+    CHECK(LoadActor(dir / "refined.yaml").sog_refined);
+  }
   // Same pose, same labels.
   const auto cam = MakeCameraRing(CameraRingOptions{})[0];
   const Eigen::VectorXd q = TestPoses(a.skeleton)[2];

@@ -17,6 +17,7 @@
 #include "detection/file_detector.h"
 #include "pipeline/frameset_recorder.h"
 #include "pipeline/publisher.h"
+#include "tracking/tracker.h"
 
 namespace stagecap {
 
@@ -179,6 +180,7 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
     m.log->info("no actor file: using the generated default actor");
     m.actor = BuildDefaultActor();
   }
+  RefineActorSogForTracking(&m.actor, m.config.pipeline.tracker);  // once, not per tracker reset
   const std::string topic = m.config.topic.empty() ? m.actor.name : m.config.topic;
   StreamDescription d;
   d.actor = topic;

@@ -13,7 +13,7 @@ configure_file(builtin_scenarios.h.in ${PROJECT_BINARY_DIR}/libs/sim/builtin_sce
 
 stagecap_add_library(NAME sim
   SRCS board_render.cc room.cc scenario.cc simulator.cc
-  DEPS core body io calibration
+  DEPS core body io calibration tracking
   LINK TBB::tbb opencv_imgcodecs
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 

@@ -22,6 +22,7 @@
 #include "core/logging.h"
 #include "core/options.h"
 #include "core/yaml_map.h"
+#include "tracking/tracker.h"
 
 namespace stagecap {
 
@@ -369,7 +370,12 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
   SessionWriter writer(out, info, cameras_);
   // The actor and its per-frame DOFs: what a pose prior or a tracker
   // initialised from ground truth needs (gt/dofs.jsonl, actor/actor.yaml).
-  SaveActor(actor_, out / "actor/actor.yaml");
+  {
+    // The tracker's SoG refined against the mesh (once per actor file).
+    Actor tracked = actor_;
+    RefineActorSogForTracking(&tracked);
+    SaveActor(tracked, out / "actor/actor.yaml");
+  }
   std::ofstream dofs_out(out / "gt/dofs.jsonl", std::ios::trunc);
   if (!dofs_out) throw std::runtime_error((out / "gt/dofs.jsonl").string() + ": cannot write");
   const Skeleton& sk = actor_.skeleton;

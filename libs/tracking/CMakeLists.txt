@@ -1,5 +1,5 @@
 stagecap_add_library(NAME tracking
-  SRCS detector_offsets.cc energy.cc image_sog.cc skeleton_fit.cc tracker.cc triangulate.cc
+  SRCS detector_offsets.cc energy.cc image_sog.cc skeleton_fit.cc sog_refine.cc tracker.cc triangulate.cc
   DEPS core body io detection segmentation
   LINK TBB::tbb Ceres::ceres
   PRIVATE_LINK fmt::fmt yaml-cpp)

@@ -11,6 +11,7 @@ bool SogEnergyOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(color_radius, 0.0);
   STAGECAP_CHECK_OPTION_GE(silhouette_weight, 0.0);
   STAGECAP_CHECK_OPTION_LE(silhouette_weight, 1.0);
+  STAGECAP_CHECK_OPTION_GE(clamp_softness, 0.0);
   return true;
 }
 
@@ -38,14 +39,36 @@ struct ProjectedBlob {
   Eigen::Matrix<double, 2, 3> J_uv_cam;
 };
 
+// The clamp min(x, c) of a coverage x at the self-overlap c, or with
+// softness k > 0 its smooth version, the soft minimum
+//   f(x, c) = -t log(exp(-x / t) + exp(-c / t)),  t = k c,
+// which is below min(x, c) by at most t log 2 and keeps rising past x = c
+// (the hard clamp's plateau becomes a maximum). Returns f; df/dx and df/dc.
+double Clamp(double x, double c, double k, double* df_dx, double* df_dc) {
+  if (k <= 0 || c <= 0) {
+    *df_dx = x < c ? 1.0 : 0.0;
+    *df_dc = x < c ? 0.0 : 1.0;
+    return std::min(x, c);
+  }
+  const double t = k * c;
+  const double lo = std::min(x, c);
+  const double soft = std::log1p(std::exp(-std::abs(x - c) / t));
+  *df_dx = 1.0 / (1.0 + std::exp((x - c) / t));
+  // log Z = -lo / t + soft; df/dc = -k log Z - (df/dx) x / c.
+  *df_dc = -k * (-lo / t + soft) - *df_dx * x / c;
+  return lo - t * soft;
+}
+
 }  // namespace
 
 double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonState& state,
                         const Camera& camera, const std::vector<ImageGaussian>& image,
                         SogSimilarity similarity, const SogEnergyOptions& o,
-                        Eigen::VectorXd* gradient) {
+                        Eigen::VectorXd* gradient, std::vector<Eigen::Vector4d>* model_gradient) {
   if (gradient) gradient->setZero(sk.num_dofs());
+  if (model_gradient) model_gradient->assign(sog.size(), Eigen::Vector4d::Zero());
   if (image.empty()) return 0;
+  const bool any_gradient = gradient || model_gradient;
   const double f = 0.5 * (camera.fx + camera.fy);
   std::vector<ProjectedBlob> blobs;
   blobs.reserve(sog.size());
@@ -56,7 +79,7 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
     b.c_world = state.world_p[g.joint] + state.world_R[g.joint] * g.offset_m;
     b.p_cam = camera.cam_from_world * b.c_world;
     if (b.p_cam.z() <= Camera::kMinDepthM) continue;
-    b.m = camera.ImageFromCam(b.p_cam, gradient ? &b.J_uv_cam : nullptr);
+    b.m = camera.ImageFromCam(b.p_cam, any_gradient ? &b.J_uv_cam : nullptr);
     b.s = g.sigma_m * f / b.p_cam.z();
     blobs.push_back(b);
   }
@@ -100,7 +123,7 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       const double D = 2 * M_PI * a * b / (a + b) * std::exp(-d2 / (2 * (a + b)));
       if (model_side) {
         S_m[k] += D;
-        if (gradient) {
+        if (any_gradient) {
           const double ab = a + b;
           gm_m[k] += -D * diff / ab;
           gs_m[k] += D * (b / (a * ab) + d2 / (2 * ab * ab)) * 2 * mb.s;
@@ -108,43 +131,43 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       }
       if (sim <= 0) continue;
       sum += sim * D;
-      if (gradient) terms.push_back({static_cast<int>(k), sim * D, a, b, d2, diff});
+      if (any_gradient) terms.push_back({static_cast<int>(k), sim * D, a, b, d2, diff});
     }
-    if (sum < self) {
-      energy += sum;
+    double df_dsum, df_dself;
+    energy += Clamp(sum, self, o.clamp_softness, &df_dsum, &df_dself);
+    if (df_dsum > 0) {
       for (const Term& t : terms) {
         // dD/dm_i = -D (m_i - m_j) / (a + b); dD/da = D (b / (a (a + b)) + d2 / (2 (a + b)^2)).
         const double ab = t.a + t.b;
-        g_m[t.blob] += -t.w * t.diff / ab;
+        g_m[t.blob] += -df_dsum * t.w * t.diff / ab;
         const double dDda = t.w * (t.b / (t.a * ab) + t.d2 / (2 * ab * ab));
-        g_s[t.blob] += dDda * 2 * std::sqrt(t.a);
+        g_s[t.blob] += df_dsum * dDda * 2 * std::sqrt(t.a);
       }
-    } else {
-      energy += self;
     }
   }
   if (total_self <= 0) return 0;
   const double w = model_side ? o.silhouette_weight : 0.0;
   double e_model = 0, z_model = 0;
+  // Per model Gaussian: d clamp / d coverage and d clamp / d self-overlap.
+  std::vector<double> df_dx_m(blobs.size(), 0.0), df_dc_m(blobs.size(), 0.0);
   if (model_side) {
     for (size_t k = 0; k < blobs.size(); ++k) {
       const double self = M_PI * blobs[k].s * blobs[k].s;
-      e_model += std::min(S_m[k], self);
+      e_model += Clamp(S_m[k], self, o.clamp_softness, &df_dx_m[k], &df_dc_m[k]);
       z_model += self;
     }
     e_model = z_model > 0 ? e_model / z_model : 0;
   }
-  if (gradient) {
+  if (any_gradient) {
     // Combine per blob: (1 - w) dE_img + w dE_model (quotient rule for the
     // model side: its normaliser sum_i pi s_i^2 moves with the pose).
     for (size_t k = 0; k < blobs.size(); ++k) {
       g_m[k] *= (1 - w) / total_self;
       g_s[k] *= (1 - w) / total_self;
       if (!model_side || z_model <= 0) continue;
-      const double s = blobs[k].s, self = M_PI * s * s;
-      const bool saturated = S_m[k] >= self;
-      const Eigen::Vector2d dN_dm = saturated ? Eigen::Vector2d::Zero() : gm_m[k];
-      const double dN_ds = saturated ? 2 * M_PI * s : gs_m[k];
+      const double s = blobs[k].s;
+      const Eigen::Vector2d dN_dm = df_dx_m[k] * gm_m[k];
+      const double dN_ds = df_dx_m[k] * gs_m[k] + df_dc_m[k] * 2 * M_PI * s;
       g_m[k] += w * dN_dm / z_model;
       g_s[k] += w * (dN_ds - e_model * 2 * M_PI * s) / z_model;
     }
@@ -158,8 +181,15 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       Eigen::Vector3d g_cam = mb.J_uv_cam.transpose() * g_m[k];
       g_cam.z() += g_s[k] * (-g.sigma_m * f / (mb.p_cam.z() * mb.p_cam.z()));
       const Eigen::Vector3d g_world = R_cw.transpose() * g_cam;
-      sk.PointJacobian(state, g.joint, mb.c_world, &J);
-      gradient->noalias() += J.transpose() * g_world;
+      if (gradient) {
+        sk.PointJacobian(state, g.joint, mb.c_world, &J);
+        gradient->noalias() += J.transpose() * g_world;
+      }
+      if (model_gradient) {
+        // c = p_joint + R_joint offset; s = sigma f / z.
+        (*model_gradient)[mb.index].head<3>() = state.world_R[g.joint].transpose() * g_world;
+        (*model_gradient)[mb.index](3) = g_s[k] * f / mb.p_cam.z();
+      }
     }
   }
   return (1 - w) * energy / total_self + w * e_model;

@@ -53,15 +53,25 @@ struct SogEnergyOptions {
   // foreground counts on the model side, so self-occlusion (an arm in front
   // of the shirt) costs nothing. 0 = the image side only.
   double silhouette_weight = 0.5;
+  // Softness k of both clamps: min(x, c) becomes the soft minimum
+  // -t log(exp(-x / t) + exp(-c / t)) with t = k c. The hard clamp (k = 0)
+  // is flat wherever every Gaussian is saturated, so on clean labels its
+  // optimum is a plateau a few cm wide; a soft one keeps rewarding deeper
+  // coverage, which peaks where model and image Gaussians line up.
+  double clamp_softness = 0.3;
   bool Check() const;
 };
 
 // Returns E in [0, 1] (0 when the image has no Gaussians). `gradient`, when
 // non-null, receives dE/dtheta (size num_dofs, overwritten).
+// `model_gradient`, when non-null, receives per model Gaussian (sog order)
+// dE/d[offset_m (joint frame, 3), sigma_m] at this pose (zero for Gaussians
+// behind the camera); sog_refine.h fits the body with it.
 double SogOverlapEnergy(const SogBody& sog, const Skeleton& skeleton, const SkeletonState& state,
                         const Camera& camera, const std::vector<ImageGaussian>& image,
                         SogSimilarity similarity, const SogEnergyOptions& options,
-                        Eigen::VectorXd* gradient);
+                        Eigen::VectorXd* gradient,
+                        std::vector<Eigen::Vector4d>* model_gradient = nullptr);
 
 // 2D joint detections of one view (pixels, distorted image coordinates).
 struct ViewDetections {

@@ -72,23 +72,78 @@ TEST_CASE("SoG overlap energy: analytic gradient equals finite differences") {
     Eigen::VectorXd q = truth;
     for (int d = 0; d < q.size(); ++d) q(d) += 0.05 * std::normal_distribution<double>(0, 1)(rng);
     for (SogSimilarity sim : {SogSimilarity::kLabel, SogSimilarity::kColor}) {
-      std::vector<ImageGaussian> img = image;
-      if (sim == SogSimilarity::kColor) {
-        for (auto& g : img) g.color = actor.sog.gaussians[0].color_rgb * (g.label == 3 ? 1.0 : 0.9);
+      // The hard clamp (softness 0) and a soft one.
+      for (double softness : {0.0, 0.3}) {
+        std::vector<ImageGaussian> img = image;
+        if (sim == SogSimilarity::kColor) {
+          for (auto& g : img)
+            g.color = actor.sog.gaussians[0].color_rgb * (g.label == 3 ? 1.0 : 0.9);
+        }
+        SogEnergyOptions eo;
+        eo.clamp_softness = softness;
+        auto energy = [&](const Eigen::VectorXd& x) {
+          return SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(x), cam, img, sim, eo,
+                                  nullptr);
+        };
+        Eigen::VectorXd analytic;
+        const double e =
+            SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(q), cam, img, sim, eo, &analytic);
+        CHECK(e > 0.05);
+        CHECK(e < 1.0);
+        const Eigen::VectorXd numeric = NumericGradient(q, energy, 1e-6);
+        INFO("trial " << trial << " softness " << softness << " |numeric| " << numeric.norm()
+                      << " |analytic| " << analytic.norm());
+        CHECK((analytic - numeric).norm() <= 1e-5 * numeric.norm() + 1e-9);
       }
-      auto energy = [&](const Eigen::VectorXd& x) {
-        return SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(x), cam, img, sim, {}, nullptr);
-      };
-      Eigen::VectorXd analytic;
-      const double e =
-          SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(q), cam, img, sim, {}, &analytic);
-      CHECK(e > 0.05);
-      CHECK(e < 1.0);
-      const Eigen::VectorXd numeric = NumericGradient(q, energy, 1e-6);
-      INFO("trial " << trial << " |numeric| " << numeric.norm() << " |analytic| "
-                    << analytic.norm());
-      CHECK((analytic - numeric).norm() <= 1e-5 * numeric.norm() + 1e-9);
     }
+  }
+}
+
+TEST_CASE("SoG overlap energy: gradient w.r.t. the body's Gaussians equals finite differences") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const Camera cam = TestCamera();
+  std::mt19937_64 rng(11);
+  const Eigen::VectorXd q = RandomPose(sk, rng, 0.15);
+  const SkeletonState st = sk.ForwardKinematics(q);
+  const auto image =
+      BuildLabelSog(RenderLabels(actor, q, cam), cv::Rect(0, 0, cam.width, cam.height));
+  // Parameters off the fitted values, so overlaps are partial.
+  SogBody body = actor.sog;
+  std::normal_distribution<double> n01(0, 1);
+  for (auto& g : body.gaussians) {
+    g.offset_m += 0.02 * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+    g.sigma_m *= 1 + 0.1 * n01(rng);
+  }
+  for (double softness : {0.0, 0.3}) {
+    SogEnergyOptions eo;
+    eo.clamp_softness = softness;
+    std::vector<Eigen::Vector4d> analytic;
+    SogOverlapEnergy(body, sk, st, cam, image, SogSimilarity::kLabel, eo, nullptr, &analytic);
+    REQUIRE(analytic.size() == body.gaussians.size());
+    double err2 = 0, norm2 = 0;
+    for (int i = 0; i < body.size(); ++i) {
+      for (int p = 0; p < 4; ++p) {
+        const double h = 1e-7;
+        SogBody a = body, b = body;
+        if (p < 3) {
+          a.gaussians[i].offset_m(p) += h;
+          b.gaussians[i].offset_m(p) -= h;
+        } else {
+          a.gaussians[i].sigma_m += h;
+          b.gaussians[i].sigma_m -= h;
+        }
+        const double numeric =
+            (SogOverlapEnergy(a, sk, st, cam, image, SogSimilarity::kLabel, eo, nullptr) -
+             SogOverlapEnergy(b, sk, st, cam, image, SogSimilarity::kLabel, eo, nullptr)) /
+            (2 * h);
+        err2 += (analytic[i](p) - numeric) * (analytic[i](p) - numeric);
+        norm2 += numeric * numeric;
+      }
+    }
+    INFO("softness " << softness << " |numeric| " << std::sqrt(norm2));
+    CHECK(norm2 > 0);
+    CHECK(std::sqrt(err2) <= 1e-5 * std::sqrt(norm2) + 1e-9);
   }
 }
 

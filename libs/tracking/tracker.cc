@@ -151,6 +151,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(limit_weight, 0.0);
   STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
   if (!recovery.Check()) return false;
+  if (refine_sog && !sog_refine.Check()) return false;
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -159,6 +160,13 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION(adaptive.Check());
   STAGECAP_CHECK_OPTION(triangulation.Check());
   return true;
+}
+
+bool RefineActorSogForTracking(Actor* actor, const TrackerOptions& options) {
+  if (!options.refine_sog) return false;
+  SogRefineOptions ro = options.sog_refine;
+  ro.energy = options.sog;  // refined for the energy it will be tracked with
+  return EnsureSogRefined(actor, ro);
 }
 
 PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
@@ -172,6 +180,7 @@ PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
       usual_change_(cameras.size(), 0.0),
       previous_area_(cameras.size()) {
   ThrowIfInvalid(options_, "TrackerOptions");
+  RefineActorSogForTracking(&actor_, options_);
   for (size_t v = 0; v < cameras.size(); ++v)
     segmenters_.push_back(std::make_unique<MaterialSegmenter>(num_labels_, options_.segmenter));
 }

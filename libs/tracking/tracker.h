@@ -40,6 +40,7 @@
 #include "tracking/energy.h"
 #include "tracking/image_sog.h"
 #include "tracking/skeleton_fit.h"
+#include "tracking/sog_refine.h"
 #include "tracking/triangulate.h"
 
 namespace stagecap {
@@ -102,6 +103,11 @@ struct TrackerOptions {
   AdaptiveWeightOptions adaptive;
   RobustTriangulationOptions triangulation;
   RecoveryOptions recovery;
+  // Refine the actor's SoG against its mesh when the actor file has not
+  // been (sog_refine.h; about 2 s at start-up). The tracker keeps its own
+  // copy of the actor.
+  bool refine_sog = true;
+  SogRefineOptions sog_refine;
   bool Check() const;
 };
 
@@ -133,9 +139,15 @@ Eigen::VectorXd FitPoseToViews(const Actor& actor, const std::vector<Camera>& ca
                                const std::vector<double>& w_s, const std::vector<double>& w_d,
                                double* final_cost = nullptr);
 
+// EnsureSogRefined (sog_refine.h) with the energy these options track with,
+// when options.refine_sog. Actor files written by `stagecap simulate` and
+// `stagecap actor build` are refined already.
+bool RefineActorSogForTracking(Actor* actor, const TrackerOptions& options = {});
+
 class PoseTracker {
  public:
-  // `actor` and `cameras` must outlive the tracker.
+  // `cameras` must outlive the tracker; the actor is copied (and its SoG
+  // refined, see TrackerOptions::refine_sog).
   PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
               const TrackerOptions& options = {});
   ~PoseTracker();
@@ -150,7 +162,7 @@ class PoseTracker {
   TrackerResult Track(const TrackerInput& input);
 
  private:
-  const Actor& actor_;
+  Actor actor_;
   const std::vector<Camera>& cameras_;
   TrackerOptions options_;
   int num_labels_;

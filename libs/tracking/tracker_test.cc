@@ -10,8 +10,13 @@
 namespace stagecap {
 namespace {
 
+// The default actor as the tracker uses it: SoG refined against the mesh.
 const Actor& TestActor() {
-  static const Actor actor = BuildDefaultActor();
+  static const Actor actor = [] {
+    Actor a = BuildDefaultActor();
+    REQUIRE(RefineActorSogForTracking(&a));
+    return a;
+  }();
   return actor;
 }
 
@@ -47,11 +52,13 @@ double MeanJointError(const Skeleton& sk, const Eigen::VectorXd& a, const Eigen:
   return sum / kNumCanonicalJoints;
 }
 
-// On clean labels the SoG term pulls a perturbed pose back towards the
-// truth (SoG overlap only, no detections, no temporal term). Not to 1 cm:
-// the clamped overlaps saturate inside the silhouette, so the optimum is a
-// plateau a few cm wide (measured: 4.4-7.2 cm -> 2.4-2.8 cm mean joint error).
-TEST_CASE("SoG fit on clean labels recovers a perturbed pose") {
+// On clean labels (rendered from the actor's mesh) the SoG term alone (no
+// detections, no temporal term) brings a perturbed pose back to the truth:
+// within 1 cm mean joint error with the refined SoG and the soft clamp
+// (measured 0.59-0.61 cm from 4.4-7.2 cm). The geometric SoG of
+// FitSogToMesh with the hard clamp stops 2.4-2.8 cm off: its optimum is
+// not at the mesh's pose (E(optimum) > E(truth)) and the clamps saturate.
+TEST_CASE("SoG fit on clean labels recovers a perturbed pose within 1 cm") {
   const Actor& actor = TestActor();
   const Skeleton& sk = actor.skeleton;
   const auto cams = Ring();
@@ -71,21 +78,34 @@ TEST_CASE("SoG fit on clean labels recovers a perturbed pose") {
   std::mt19937_64 rng(4);
   std::normal_distribution<double> n01(0, 1);
   const std::vector<double> w_s(cams.size(), 1.0), w_d(cams.size(), 0.0);
+  std::vector<Eigen::VectorXd> starts;
   for (int trial = 0; trial < 3; ++trial) {
     Eigen::VectorXd start = truth;
     for (int d = 0; d < sk.num_dofs(); ++d) {
       start(d) += sk.dofs()[d].type == DofType::kRotation ? 0.04 * n01(rng) : 0.02 * n01(rng);
     }
-    start = sk.ClampToLimits(start);
-    const double before = MeanJointError(sk, start, truth);
-    const Eigen::VectorXd fit =
-        FitPoseToViews(actor, cams, o, start, start, sog, SogSimilarity::kLabel, {}, w_s, w_d);
+    starts.push_back(sk.ClampToLimits(start));
+  }
+  for (size_t trial = 0; trial < starts.size(); ++trial) {
+    const double before = MeanJointError(sk, starts[trial], truth);
+    const Eigen::VectorXd fit = FitPoseToViews(actor, cams, o, starts[trial], starts[trial], sog,
+                                               SogSimilarity::kLabel, {}, w_s, w_d);
     const double after = MeanJointError(sk, fit, truth);
     INFO("trial " << trial << ": mean joint error " << before << " m -> " << after << " m");
     CHECK(before > 0.02);
-    CHECK(after < 0.7 * before);
-    CHECK(after < 0.035);
+    CHECK(after < 0.01);
   }
+  // What the refinement and the soft clamp buy: the geometric SoG with the
+  // hard clamp, from the first start.
+  Actor geometric = actor;
+  geometric.sog = BuildDefaultActor().sog;
+  TrackerOptions hard = o;
+  hard.sog.clamp_softness = 0;
+  const Eigen::VectorXd fit = FitPoseToViews(geometric, cams, hard, starts[0], starts[0], sog,
+                                             SogSimilarity::kLabel, {}, w_s, w_d);
+  const double geometric_error = MeanJointError(sk, fit, truth);
+  INFO("geometric SoG, hard clamp: " << geometric_error << " m");
+  CHECK(geometric_error > 0.02);
 }
 
 // With exact detections only (no images) the fit converges onto them.

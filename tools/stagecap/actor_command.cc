@@ -8,6 +8,7 @@
 #include "body/makehuman.h"
 #include "core/camera_ring.h"
 #include "tools/stagecap/commands.h"
+#include "tracking/tracker.h"
 
 namespace stagecap::cli {
 namespace {
@@ -48,6 +49,7 @@ void Build(const ActorBuildArgs& args) {
     if (!args.assets.empty()) o.assets = args.assets;
     actor = ImportMakeHuman(args.makehuman, o).actor;
   }
+  RefineActorSogForTracking(&actor);
   SaveActor(actor, args.out);
   // Quality of the SoG: rest pose and arms down, three cameras.
   Eigen::VectorXd arms_down = actor.skeleton.RestPose();
