@@ -71,6 +71,8 @@ struct TrackArgs {
   std::int64_t frames = -1;
   int rounds = 2;
   int iterations = 25;
+  double sog_weight = TrackerOptions{}.sog_weight;
+  double detection_weight = TrackerOptions{}.detection_weight;
 };
 
 // The actor to track: --actor, else the session's actor/actor.yaml, else
@@ -155,6 +157,8 @@ void RunTrack(const TrackArgs& a) {
   o.method = ParseTrackingMethod(a.method);
   o.rounds = a.rounds;
   o.iterations = a.iterations;
+  o.sog_weight = a.sog_weight;
+  o.detection_weight = a.detection_weight;
   if (!a.detection_offsets.empty())
     o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
   if (!session.info().has_detections && a.detections == "session" &&
@@ -509,6 +513,13 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--rounds", t->rounds, "segment-fit rounds per frame (full)")
       ->capture_default_str();
+  track->add_option("--sog-weight", t->sog_weight, "global weight of the SoG term (bt, full)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track->add_option("--detection-weight", t->detection_weight,
+                    "global weight of the detection term (bt_det, full)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track->add_option("--iterations", t->iterations, "optimiser iterations per fit")
       ->capture_default_str();
   track->add_option("--weights", t->weights, "CSV of the per-view adaptive weights");
