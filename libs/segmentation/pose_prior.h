@@ -24,7 +24,10 @@ enum class PriorRenderer { kSogSplat, kMesh };
 struct PosePriorOptions {
   PriorRenderer renderer = PriorRenderer::kMesh;
   int samples = 50;               // > 0
-  double rotation_sigma_deg = 4;  // per rotation DOF, >= 0
+  // Per rotation DOF, >= 0. Narrow: every DOF of a chain adds spread, and a
+  // wide prior blurs hands and shoes below the background's share (segment
+  // on harsh, 1 deg pose noise: material IoU +3-6 points from 2 to 1 deg).
+  double rotation_sigma_deg = 2;
   double translation_sigma_m = 0.02;
   double motion_gain = 0.5;       // sigma += gain x |predicted per-frame change|
   double resolution_scale = 0.5;  // render at this fraction of the image size, (0, 1]

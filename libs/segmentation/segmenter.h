@@ -62,8 +62,11 @@ struct SegmenterOptions {
   // come back by nearest neighbour. Pixel options (roi_margin_px) apply at
   // the solved resolution.
   double solve_scale = 1.0;
-  // Gaussian blur of the image before the features (0 = none).
-  double feature_blur_sigma_px = 0.0;
+  // Gaussian blur of the image before the features (0 = none). Sensor noise
+  // in dark light makes hue and saturation noisy; on harsh (1 deg pose
+  // noise) 1 px raised the dark phase's material IoU 0.718 -> 0.744 and left
+  // stage_lights level (0.898-0.917); 2 px was worse than 1.
+  double feature_blur_sigma_px = 1.0;
   // Keep the per-label data costs and appearance distances in the result
   // (diagnostics; costs a copy per label).
   bool keep_costs = false;

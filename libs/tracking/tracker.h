@@ -87,7 +87,11 @@ struct TrackerOptions {
   TrackingMethod method = TrackingMethod::kFull;
   int rounds = 2;           // K (full); bt / bt_det fit once
   int iterations = 25;      // L-BFGS iterations per fit
-  double sog_weight = 1.0;  // global w_s
+  // Global w_s. The SoG energy is normalised per view, so one limb moves it
+  // far less than its detections move theirs; full on the first 100 frames
+  // of stage_lights / 150 of harsh, mean error over all joints: 1.54 / 3.06
+  // cm at 1, 1.51 / 3.02 at 3, 1.49 / 3.05 at 5 (bt_det 1.53 / 3.14).
+  double sog_weight = 3.0;
   double detection_weight = 1.0;
   double detection_tau_px = 8.0;
   // Where the detector's points sit relative to our joints (energy.h).
@@ -99,7 +103,7 @@ struct TrackerOptions {
   SogEnergyOptions sog;
   SegmenterOptions segmenter;
   PosePriorOptions prior;                // round 1 (around the prediction)
-  double refined_prior_sigma_deg = 2.0;  // rounds 2.. (around the refined pose)
+  double refined_prior_sigma_deg = 1.0;  // rounds 2.. (around the refined pose)
   AdaptiveWeightOptions adaptive;
   RobustTriangulationOptions triangulation;
   RecoveryOptions recovery;

@@ -30,7 +30,7 @@ struct SegmentArgs {
   double smoothness = -1;      // < 0: SegmenterOptions' default
   int background_components = SegmenterOptions{}.background_components;
   double solve_scale = 1.0;
-  double feature_blur_sigma_px = 0.0;
+  double feature_blur_sigma_px = SegmenterOptions{}.feature_blur_sigma_px;
   std::string prior_renderer = "mesh";
   std::uint64_t seed = 1;
   int overlays = 3;
@@ -80,6 +80,21 @@ void RunSegment(const SegmentArgs& a) {
     }
     noisy[f] = dofs[f] + error;
   }
+  // What the perturbation means in space: the mean distance of the canonical
+  // joints of the constant-velocity predictions (what the prior is centred
+  // on) from the poses the prior should find; to compare with a tracker's.
+  if (a.pose_noise_deg > 0 && frames > 2) {
+    double sum = 0;
+    std::int64_t n = 0;
+    for (std::int64_t f = 2; f < frames; ++f) {
+      const auto truth = sk.CanonicalPositions(sk.ForwardKinematics(dofs[f]));
+      const auto predicted =
+          sk.CanonicalPositions(sk.ForwardKinematics(PredictPose(noisy[f - 1], noisy[f - 2])));
+      for (int j = 0; j < kNumCanonicalJoints; ++j, ++n) sum += (predicted[j] - truth[j]).norm();
+    }
+    fmt::print("pose noise {} deg (tau {} s): mean joint error of the predicted poses {:.2f} cm\n",
+               a.pose_noise_deg, a.noise_tau_s, 100 * sum / n);
+  }
   SegmenterOptions so;
   so.rgb_features = a.method == "rgb";
   so.use_prior = a.method != "noprior";
@@ -94,9 +109,16 @@ void RunSegment(const SegmentArgs& a) {
   // constant-velocity prediction 2 p1 - p2 from poses whose errors have std e
   // and correlation rho between frames has error std sqrt(5 - 4 rho) e per DOF
   // (sqrt(5) e for white noise).
+  // The prior is drawn a little narrower than that error (kPriorShare):
+  // on harsh with 1 deg noise (prediction std 1.27 deg) mean material IoU
+  // per phase was 0.739/0.663/0.783/0.754 at 2 deg, 0.762/0.708/0.802/0.774
+  // at 1.3, 0.771/0.718/0.812/0.782 at 1.0 and 0.773/0.725/0.814/0.787 at
+  // 0.7; stage_lights 0.896-0.905 at 2, 0.899-0.912 at 1.0. A wide prior
+  // blurs the thin parts (hands, shoes) below the background's share.
+  constexpr double kPriorShare = 0.8, kMinPriorSigmaDeg = 0.5;
   const double gain = std::sqrt(5 - 4 * rho);
-  po.rotation_sigma_deg = std::max(2.0, gain * a.pose_noise_deg);
-  po.translation_sigma_m = std::max(po.translation_sigma_m, gain * 0.01 * a.pose_noise_deg);
+  po.rotation_sigma_deg = std::max(kMinPriorSigmaDeg, kPriorShare * gain * a.pose_noise_deg);
+  po.translation_sigma_m = 0.01 * po.rotation_sigma_deg;  // 1 cm per degree, as the noise
   if (a.prior_sigma_deg > 0) po.rotation_sigma_deg = a.prior_sigma_deg;
   if (a.prior_renderer == "mesh") {
     po.renderer = PriorRenderer::kMesh;
@@ -321,8 +343,8 @@ void RegisterSegmentCommands(CLI::App& app) {
                   "correlation time of the pose error, seconds (0 = independent per frame)")
       ->capture_default_str();
   seg->add_option("--prior-sigma", s->prior_sigma_deg,
-                  "per-DOF std of the prior's pose samples, degrees (default: max(2, the "
-                  "expected prediction error))");
+                  "per-DOF std of the prior's pose samples, degrees (default: max(0.5, 0.8 x "
+                  "the expected prediction error))");
   seg->add_option("--smoothness", s->smoothness, "lambda of the Potts term (default 12)");
   seg->add_option("--background-components", s->background_components,
                   "Gaussians in the background model (1 = a single model)")

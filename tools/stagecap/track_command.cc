@@ -73,6 +73,8 @@ struct TrackArgs {
   int iterations = 25;
   double sog_weight = TrackerOptions{}.sog_weight;
   double detection_weight = TrackerOptions{}.detection_weight;
+  double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
+  double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
 };
 
 // The actor to track: --actor, else the session's actor/actor.yaml, else
@@ -159,6 +161,8 @@ void RunTrack(const TrackArgs& a) {
   o.iterations = a.iterations;
   o.sog_weight = a.sog_weight;
   o.detection_weight = a.detection_weight;
+  o.prior.rotation_sigma_deg = a.prior_sigma_deg;
+  o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
   if (!a.detection_offsets.empty())
     o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
   if (!session.info().has_detections && a.detections == "session" &&
@@ -520,6 +524,17 @@ void RegisterTrackCommands(CLI::App& app) {
                     "global weight of the detection term (bt_det, full)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--prior-sigma", t->prior_sigma_deg,
+                   "segmentation prior, round 1: per-DOF std of the pose samples around the "
+                   "prediction, degrees (grown with the motion) (full)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--refined-prior-sigma", t->refined_prior_sigma_deg,
+                   "segmentation prior, rounds 2..: std around the refined pose, degrees (full)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   track->add_option("--iterations", t->iterations, "optimiser iterations per fit")
       ->capture_default_str();
   track->add_option("--weights", t->weights, "CSV of the per-view adaptive weights");
