@@ -1,5 +1,6 @@
 #include "segmentation/pose_prior.h"
 
+#include <cmath>
 #include <random>
 
 #include <opencv2/imgproc.hpp>
@@ -74,22 +75,48 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
     }
     q = sk.ClampToLimits(q);
     const SkeletonState state = sk.ForwardKinematics(q);
+    // Only the sample's footprint is counted (foreground labels; the
+    // background's share is the rest): the body covers a small part of the
+    // image.
+    Eigen::Vector2d lo(small.width, small.height), hi(-1, -1);
     if (use_mesh) {
       actor.PoseMesh(state, &posed, /*low_res=*/true);
       target.Reset(small.width, small.height, false, true);
       RenderMesh(small, actor.View(posed, /*low_res=*/true), Lighting{}, &target);
       labels = target.labels;
+      for (int i = 0; i < posed.vertices.cols(); ++i) {
+        const auto uv = small.Project(posed.vertices.col(i));
+        if (!uv) {  // behind the camera: no bound from the vertices
+          lo.setZero();
+          hi = Eigen::Vector2d(small.width, small.height);
+          break;
+        }
+        lo = lo.cwiseMin(*uv);
+        hi = hi.cwiseMax(*uv);
+      }
     } else {
       ProjectSog(actor.sog, state, small, &g2);
       SplatSogLabels(g2, &labels);
+      for (const Gaussian2d& g : g2) {
+        const Eigen::Vector2d r = Eigen::Vector2d::Constant(g.sigma_px);
+        lo = lo.cwiseMin(g.mean_px - r);
+        hi = hi.cwiseMax(g.mean_px + r);
+      }
     }
-    for (int y = 0; y < small.height; ++y) {
+    const int x0 = std::max(0, static_cast<int>(std::floor(lo.x())) - 2),
+              y0 = std::max(0, static_cast<int>(std::floor(lo.y())) - 2),
+              x1 = std::min(small.width, static_cast<int>(std::ceil(hi.x())) + 3),
+              y1 = std::min(small.height, static_cast<int>(std::ceil(hi.y())) + 3);
+    for (int y = y0; y < y1; ++y) {
       const std::uint8_t* l = labels.ptr<std::uint8_t>(y);
-      for (int x = 0; x < small.width; ++x) {
-        if (l[x] < num_labels) counts[l[x]].at<float>(y, x) += inc;
+      for (int x = x0; x < x1; ++x) {
+        if (l[x] > 0 && l[x] < num_labels) counts[l[x]].at<float>(y, x) += inc;
       }
     }
   }
+  counts[0].setTo(1.0f);
+  for (int l = 1; l < num_labels; ++l) counts[0] -= counts[l];
+  counts[0] = cv::max(counts[0], 0.0f);
   std::vector<cv::Mat> out(num_labels);
   for (int l = 0; l < num_labels; ++l)
     cv::resize(counts[l], out[l], cv::Size(camera.width, camera.height), 0, 0, cv::INTER_LINEAR);

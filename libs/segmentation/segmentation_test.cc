@@ -6,6 +6,10 @@
 #include "segmentation/appearance.h"
 #include "segmentation/features.h"
 #include "segmentation/graph_cut.h"
+#include "segmentation/pose_prior.h"
+
+#include "body/actor.h"
+#include "core/camera_ring.h"
 
 namespace stagecap {
 namespace {
@@ -167,6 +171,69 @@ TEST_CASE("features are invariant to brightness (scaling the image by 0.5)") {
   rg.at<cv::Vec3b>(0, 1) = cv::Vec3b(0, 200, 0);
   const cv::Mat f = ComputeFeatures(rg);
   CHECK(cv::norm(f.at<cv::Vec3f>(0, 0) - f.at<cv::Vec3f>(0, 1)) > 1.0);
+}
+
+// Without spread every sample is the predicted pose, so H_l is exactly the
+// indicator of the predicted pose's label map (at resolution 1, no
+// resampling); with spread the shares stay a distribution.
+TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
+  const Actor actor = BuildDefaultActor();
+  const Skeleton& sk = actor.skeleton;
+  CameraRingOptions ring;
+  ring.look_at_world = {0, 0, 0.95};
+  ring.width = 320;
+  ring.height = 240;
+  ring.distortion = {-0.08, 0.01, 0, 0, 0};
+  const Camera cam = MakeCameraRing(ring)[1];
+  Eigen::VectorXd q = sk.RestPose();
+  q(sk.joint(sk.JointIndex("l_shoulder")).dofs[0]) = -1.0;
+  q(sk.joint(sk.JointIndex("r_elbow")).dofs[0]) = 0.8;
+  q = sk.ClampToLimits(q);
+  const int L = actor.MaxLabel() + 1;
+  for (PriorRenderer renderer : {PriorRenderer::kMesh, PriorRenderer::kSogSplat}) {
+    PosePriorOptions o;
+    o.renderer = renderer;
+    o.resolution_scale = 1.0;
+    o.rotation_sigma_deg = 0;
+    o.translation_sigma_m = 0;
+    o.motion_gain = 0;
+    o.samples = 3;
+    const auto prior = ComputePosePrior(actor, q, Eigen::VectorXd(), cam, L, o);
+    cv::Mat labels;
+    if (renderer == PriorRenderer::kMesh) {
+      PosedMesh posed;
+      actor.PoseMesh(sk.ForwardKinematics(q), &posed, /*low_res=*/true);
+      RenderTarget t;
+      t.Reset(cam.width, cam.height, false, true);
+      RenderMesh(cam, actor.View(posed, /*low_res=*/true), Lighting{}, &t);
+      labels = t.labels;
+    } else {
+      std::vector<Gaussian2d> g2;
+      ProjectSog(actor.sog, sk.ForwardKinematics(q), cam, &g2);
+      labels = cv::Mat::zeros(cam.height, cam.width, CV_8U);
+      SplatSogLabels(g2, &labels);
+    }
+    REQUIRE(cv::countNonZero(labels) > 1000);
+    for (int l = 0; l < L; ++l) {
+      cv::Mat expected;
+      cv::Mat(labels == l).convertTo(expected, CV_32F, 1.0 / 255);
+      INFO("renderer " << static_cast<int>(renderer) << " label " << l);
+      CHECK(cv::norm(prior[l], expected, cv::NORM_INF) < 1e-5);
+    }
+  }
+  PosePriorOptions spread;  // defaults: 50 samples, 2 deg
+  const auto prior = ComputePosePrior(actor, q, Eigen::VectorXd(), cam, L, spread);
+  cv::Mat sum = cv::Mat::zeros(cam.height, cam.width, CV_32F);
+  for (const cv::Mat& h : prior) {
+    double lo, hi;
+    cv::minMaxLoc(h, &lo, &hi);
+    CHECK(lo >= 0);
+    CHECK(hi <= 1 + 1e-6);
+    sum += h;
+  }
+  CHECK(cv::norm(sum, cv::Mat::ones(sum.size(), CV_32F), cv::NORM_INF) < 1e-5);
+  // Spread makes the boundary uncertain: some pixels are neither 0 nor 1.
+  CHECK(cv::countNonZero((prior[3] > 0.05f) & (prior[3] < 0.95f)) > 100);
 }
 
 }  // namespace
