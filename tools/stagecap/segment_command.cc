@@ -118,7 +118,9 @@ void RunSegment(const SegmentArgs& a) {
   constexpr double kPriorShare = 0.8, kMinPriorSigmaDeg = 0.5;
   const double gain = std::sqrt(5 - 4 * rho);
   po.rotation_sigma_deg = std::max(kMinPriorSigmaDeg, kPriorShare * gain * a.pose_noise_deg);
-  po.translation_sigma_m = 0.01 * po.rotation_sigma_deg;  // 1 cm per degree, as the noise
+  // Translations (the noise adds 1 cm per degree): at least 2 cm; 1 cm
+  // measured worse on stage_lights (0.889-0.909 against 0.898-0.917).
+  po.translation_sigma_m = std::max(0.02, kPriorShare * gain * 0.01 * a.pose_noise_deg);
   if (a.prior_sigma_deg > 0) po.rotation_sigma_deg = a.prior_sigma_deg;
   if (a.prior_renderer == "mesh") {
     po.renderer = PriorRenderer::kMesh;
@@ -245,11 +247,23 @@ void RunEvalSeg(const EvalSegArgs& a) {
     return p;
   };
   const int phases = std::max<int>(1, static_cast<int>(keys.size()));
+  // One more slot: the frames right after each lighting change (within
+  // kAfterChangeS of a key time > 0), where models fitted before the change
+  // are most wrong.
+  constexpr double kAfterChangeS = 0.25;
+  const int after_change = phases;
+  auto is_after_change = [&](std::int64_t f) {
+    const double t = f / session.info().fps;
+    for (size_t k = 1; k < keys.size(); ++k) {
+      if (t >= keys[k] && t < keys[k] + kAfterChangeS) return true;
+    }
+    return false;
+  };
   const int L = 6;
-  // [phase][label]: intersection and union summed over views; foreground separately.
-  std::vector<std::vector<double>> inter(phases, std::vector<double>(L, 0)),
-      uni(phases, std::vector<double>(L, 0));
-  std::vector<double> fg_i(phases, 0), fg_u(phases, 0);
+  // [slot][label]: intersection and union summed over views; foreground separately.
+  std::vector<std::vector<double>> inter(phases + 1, std::vector<double>(L, 0)),
+      uni(phases + 1, std::vector<double>(L, 0));
+  std::vector<double> fg_i(phases + 1, 0), fg_u(phases + 1, 0);
   // confusion[gt][ours] in pixels, all phases.
   std::vector<std::vector<double>> confusion(L, std::vector<double>(L, 0));
   for (int c = 0; c < static_cast<int>(session.cameras().size()); ++c) {
@@ -263,10 +277,15 @@ void RunEvalSeg(const EvalSegArgs& a) {
         throw std::runtime_error(fmt::format("{}: frame {} missing", video.string(), f));
       cv::extractChannel(bgr, ours, 0);
       const cv::Mat gt = session.ReadLabels(c, f);
-      const int p = phase_of(f);
+      std::vector<int> slots = {phase_of(f)};
+      if (is_after_change(f)) slots.push_back(after_change);
       for (int l = 1; l < L; ++l) {
-        inter[p][l] += cv::countNonZero((ours == l) & (gt == l));
-        uni[p][l] += cv::countNonZero((ours == l) | (gt == l));
+        const double i = cv::countNonZero((ours == l) & (gt == l)),
+                     u = cv::countNonZero((ours == l) | (gt == l));
+        for (int p : slots) {
+          inter[p][l] += i;
+          uni[p][l] += u;
+        }
       }
       for (int g = 0; g < L; ++g) {
         const cv::Mat is_g = gt == g;
@@ -275,8 +294,12 @@ void RunEvalSeg(const EvalSegArgs& a) {
           confusion[g][l] += cv::countNonZero(is_g & (ours == l));
         }
       }
-      fg_i[p] += cv::countNonZero((ours > 0) & (gt > 0));
-      fg_u[p] += cv::countNonZero((ours > 0) | (gt > 0));
+      const double fi = cv::countNonZero((ours > 0) & (gt > 0)),
+                   fu = cv::countNonZero((ours > 0) | (gt > 0));
+      for (int p : slots) {
+        fg_i[p] += fi;
+        fg_u[p] += fu;
+      }
     }
   }
   static const char* kNames[] = {"background", "skin", "hair", "shirt", "trousers", "shoes"};
@@ -285,12 +308,15 @@ void RunEvalSeg(const EvalSegArgs& a) {
   report["labels"] = a.labels;
   fmt::print("{:<10} {:>12} {:>8} {:>8} {:>8} {:>8} {:>8} {:>10} {:>8}\n", "phase", "from_s",
              "skin", "hair", "shirt", "trousers", "shoes", "materials", "fg");
-  for (int p = 0; p < phases; ++p) {
-    if (fg_u[p] == 0) continue;  // a key after the end of the session
+  for (int p = 0; p <= phases; ++p) {
+    if (fg_u[p] == 0) continue;  // a key after the end of the session; no change
     double sum = 0;
     int n = 0;
     nlohmann::json j;
-    std::string row = fmt::format("{:<10} {:>12.2f}", p, keys.empty() ? 0.0 : keys[p]);
+    std::string row =
+        p == after_change
+            ? fmt::format("{:<10} {:>12}", "changes", fmt::format("+{:.2f}", kAfterChangeS))
+            : fmt::format("{:<10} {:>12.2f}", p, keys.empty() ? 0.0 : keys[p]);
     for (int l = 1; l < L; ++l) {
       const double iou = uni[p][l] > 0 ? inter[p][l] / uni[p][l] : 0;
       if (uni[p][l] > 0) {
@@ -303,7 +329,12 @@ void RunEvalSeg(const EvalSegArgs& a) {
     const double fg = fg_u[p] > 0 ? fg_i[p] / fg_u[p] : 0;
     j["materials_mean"] = n ? sum / n : 0;
     j["foreground"] = fg;
-    report["phases"].push_back(j);
+    if (p == after_change) {
+      j["within_s"] = kAfterChangeS;
+      report["after_changes"] = j;
+    } else {
+      report["phases"].push_back(j);
+    }
     fmt::print("{} {:>10.3f} {:>8.3f}\n", row, n ? sum / n : 0, fg);
   }
   fmt::print("confusion (rows: truth, columns: ours, share of the truth's pixels):\n{:<10}", "");
