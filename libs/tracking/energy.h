@@ -14,8 +14,10 @@
 // e.g. the front and back of the torso). sim = [label_i == label_j] for
 // label images, a Wendland kernel of the RGB distance for colour images (the
 // BT baseline), blended with a model-side silhouette term for label images
-// (SogEnergyOptions::silhouette_weight). The clamp makes E piecewise smooth: where an image
-// Gaussian is saturated its terms carry no gradient.
+// (SogEnergyOptions::silhouette_weight). Both clamps are soft by default
+// (SogEnergyOptions::clamp_softness: smooth, still rising past saturation);
+// with softness 0 they are hard, E is piecewise smooth and a saturated
+// Gaussian's terms carry no gradient.
 //
 // Detections of one view: for each canonical joint with a detection,
 //   E = sum_k c_k rho(|uv_k(theta) - d_k|^2) / sum_k c_k,
