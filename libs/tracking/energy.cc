@@ -12,6 +12,7 @@ bool SogEnergyOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(silhouette_weight, 0.0);
   STAGECAP_CHECK_OPTION_LE(silhouette_weight, 1.0);
   STAGECAP_CHECK_OPTION_GE(clamp_softness, 0.0);
+  STAGECAP_CHECK_OPTION_GE(color_clamp_softness, 0.0);
   return true;
 }
 
@@ -69,6 +70,8 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
   if (model_gradient) model_gradient->assign(sog.size(), Eigen::Vector4d::Zero());
   if (image.empty()) return 0;
   const bool any_gradient = gradient || model_gradient;
+  const double softness =
+      similarity == SogSimilarity::kLabel ? o.clamp_softness : o.color_clamp_softness;
   const double f = 0.5 * (camera.fx + camera.fy);
   std::vector<ProjectedBlob> blobs;
   blobs.reserve(sog.size());
@@ -134,7 +137,7 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       if (any_gradient) terms.push_back({static_cast<int>(k), sim * D, a, b, d2, diff});
     }
     double df_dsum, df_dself;
-    energy += Clamp(sum, self, o.clamp_softness, &df_dsum, &df_dself);
+    energy += Clamp(sum, self, softness, &df_dsum, &df_dself);
     if (df_dsum > 0) {
       for (const Term& t : terms) {
         // dD/dm_i = -D (m_i - m_j) / (a + b); dD/da = D (b / (a (a + b)) + d2 / (2 (a + b)^2)).
@@ -153,7 +156,7 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
   if (model_side) {
     for (size_t k = 0; k < blobs.size(); ++k) {
       const double self = M_PI * blobs[k].s * blobs[k].s;
-      e_model += Clamp(S_m[k], self, o.clamp_softness, &df_dx_m[k], &df_dc_m[k]);
+      e_model += Clamp(S_m[k], self, softness, &df_dx_m[k], &df_dc_m[k]);
       z_model += self;
     }
     e_model = z_model > 0 ? e_model / z_model : 0;

@@ -14,10 +14,11 @@
 // e.g. the front and back of the torso). sim = [label_i == label_j] for
 // label images, a Wendland kernel of the RGB distance for colour images (the
 // BT baseline), blended with a model-side silhouette term for label images
-// (SogEnergyOptions::silhouette_weight). Both clamps are soft by default
-// (SogEnergyOptions::clamp_softness: smooth, still rising past saturation);
-// with softness 0 they are hard, E is piecewise smooth and a saturated
-// Gaussian's terms carry no gradient.
+// (SogEnergyOptions::silhouette_weight). For label images both clamps are
+// soft by default (SogEnergyOptions::clamp_softness: smooth, still rising
+// past saturation); with softness 0 (colour images by default) they are
+// hard, E is piecewise smooth and a saturated Gaussian's terms carry no
+// gradient.
 //
 // Detections of one view: for each canonical joint with a detection,
 //   E = sum_k c_k rho(|uv_k(theta) - d_k|^2) / sum_k c_k,
@@ -61,6 +62,11 @@ struct SogEnergyOptions {
   // optimum is a plateau a few cm wide; a soft one keeps rewarding deeper
   // coverage, which peaks where model and image Gaussians line up.
   double clamp_softness = 0.3;
+  // The same for colour images (BT). Hard: a colour SoG has no background,
+  // so a soft clamp keeps rewarding model Gaussians that sit on background
+  // leaves of a similar colour; with 0.3, bt on harsh lost the actor at frame
+  // 160 and drifted off (pelvis 4.8 m away, then 39 m).
+  double color_clamp_softness = 0.0;
   bool Check() const;
 };
 

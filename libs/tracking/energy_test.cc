@@ -81,6 +81,7 @@ TEST_CASE("SoG overlap energy: analytic gradient equals finite differences") {
         }
         SogEnergyOptions eo;
         eo.clamp_softness = softness;
+        eo.color_clamp_softness = softness;
         auto energy = [&](const Eigen::VectorXd& x) {
           return SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(x), cam, img, sim, eo,
                                   nullptr);
