@@ -64,8 +64,9 @@ struct SogEnergyOptions {
   double clamp_softness = 0.3;
   // The same for colour images (BT). Hard: a colour SoG has no background,
   // so a soft clamp keeps rewarding model Gaussians that sit on background
-  // leaves of a similar colour; with 0.3, bt on harsh lost the actor at frame
-  // 160 and drifted off (pelvis 4.8 m away, then 39 m).
+  // leaves of a similar colour. (The softness was measured on labels only.
+  // bt on harsh loses the actor with either clamp, at frame 160 with 0.3 and
+  // at frame 90 with 0: it has no detections to restart from.)
   double color_clamp_softness = 0.0;
   bool Check() const;
 };
