@@ -12,6 +12,7 @@
 #include "core/logging.h"
 #include "core/options.h"
 #include "tracking/image_sog.h"
+#include "tracking/lbfgs.h"
 
 namespace stagecap {
 
@@ -176,20 +177,13 @@ SogBody RefineSogToMesh(const Actor& actor, const SogRefineOptions& o, SogRefine
   Eigen::VectorXd x = objective->x0();
   const double before = objective->MeanEnergy(x.data(), nullptr);
   ceres::GradientProblem problem(objective);  // owns objective
-  ceres::GradientProblemSolver::Options so;
-  so.line_search_direction_type = ceres::LBFGS;
-  so.max_num_iterations = o.iterations;
-  so.function_tolerance = 1e-10;
-  so.gradient_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-10;
-  so.logging_type = ceres::SILENT;
+  const auto so = LbfgsSolverOptions(o.iterations);
   ceres::GradientProblemSolver::Summary solver_summary;
   ceres::Solve(so, problem, x.data(), &solver_summary);
   SogBody refined = Apply(actor.sog, x.data(), o.min_sigma_m);
   if (summary) {
-    RefineObjective measure(actor, states, views, o);
     summary->energy_before = before;
-    summary->energy_after = measure.MeanEnergy(x.data(), nullptr);
+    summary->energy_after = objective->MeanEnergy(x.data(), nullptr);  // owned by problem
     summary->iterations = static_cast<int>(solver_summary.iterations.size());
     double moved = 0, ratio = 0;
     for (int i = 0; i < refined.size(); ++i) {

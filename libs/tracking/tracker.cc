@@ -10,6 +10,7 @@
 
 #include "core/logging.h"
 #include "core/options.h"
+#include "tracking/lbfgs.h"
 
 namespace stagecap {
 namespace {
@@ -203,13 +204,7 @@ Eigen::VectorXd FitPoseToViews(const Actor& actor, const std::vector<Camera>& ca
                                double* final_cost) {
   ceres::GradientProblem problem(new TrackingObjective(
       actor, cameras, options, predicted, image_sog, similarity, detections, w_s, w_d));
-  ceres::GradientProblemSolver::Options so;
-  so.line_search_direction_type = ceres::LBFGS;
-  so.max_num_iterations = options.iterations;
-  so.function_tolerance = 1e-10;
-  so.gradient_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-10;
-  so.logging_type = ceres::SILENT;
+  const auto so = LbfgsSolverOptions(options.iterations);
   ceres::GradientProblemSolver::Summary summary;
   Eigen::VectorXd x = start;
   ceres::Solve(so, problem, x.data(), &summary);
