@@ -23,7 +23,7 @@ enum class PriorRenderer { kSogSplat, kMesh };
 
 struct PosePriorOptions {
   PriorRenderer renderer = PriorRenderer::kMesh;
-  int samples = 50;               // > 0
+  int samples = 50;  // > 0
   // Per rotation DOF, >= 0. Narrow: every DOF of a chain adds spread, and a
   // wide prior blurs hands and shoes below the background's share (segment
   // on harsh, 1 deg pose noise: material IoU +3-6 points from 2 to 1 deg).

@@ -3,13 +3,12 @@
 #include <catch2/catch.hpp>
 #include <opencv2/core.hpp>
 
+#include "body/actor.h"
+#include "core/camera_ring.h"
 #include "segmentation/appearance.h"
 #include "segmentation/features.h"
 #include "segmentation/graph_cut.h"
 #include "segmentation/pose_prior.h"
-
-#include "body/actor.h"
-#include "core/camera_ring.h"
 
 namespace stagecap {
 namespace {

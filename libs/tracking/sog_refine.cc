@@ -71,9 +71,9 @@ class RefineObjective : public ceres::FirstOrderFunction {
     std::vector<std::vector<Eigen::Vector4d>> g(n);
     tbb::parallel_for(0, n, [&](int v) {
       const TrainingView& tv = views_[v];
-      e[v] = SogOverlapEnergy(body, actor_.skeleton, states_[tv.pose], tv.camera, tv.image,
-                              SogSimilarity::kLabel, o_.energy, nullptr,
-                              gradient ? &g[v] : nullptr);
+      e[v] =
+          SogOverlapEnergy(body, actor_.skeleton, states_[tv.pose], tv.camera, tv.image,
+                           SogSimilarity::kLabel, o_.energy, nullptr, gradient ? &g[v] : nullptr);
     });
     double sum = 0;
     for (double ev : e) sum += ev;
@@ -100,8 +100,8 @@ class RefineObjective : public ceres::FirstOrderFunction {
     const double s2 = o_.offset_scale_m * o_.offset_scale_m;
     const double w = o_.prior_weight / m;
     for (int i = 0; i < m; ++i) {
-      const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(x + kParams * i) -
-                                x0_.segment<3>(kParams * i);
+      const Eigen::Vector3d d =
+          Eigen::Map<const Eigen::Vector3d>(x + kParams * i) - x0_.segment<3>(kParams * i);
       const double ds = x[kParams * i + 3] - x0_(kParams * i + 3);
       prior += d.squaredNorm() / s2 + ds * ds;
       if (gradient) {
@@ -126,7 +126,8 @@ class RefineObjective : public ceres::FirstOrderFunction {
 
 SogBody RefineSogToMesh(const Actor& actor, const SogRefineOptions& o, SogRefineSummary* summary) {
   ThrowIfInvalid(o, "SogRefineOptions");
-  if (actor.mesh.num_faces() == 0) throw std::invalid_argument("RefineSogToMesh: actor has no mesh");
+  if (actor.mesh.num_faces() == 0)
+    throw std::invalid_argument("RefineSogToMesh: actor has no mesh");
   if (actor.sog.size() == 0) throw std::invalid_argument("RefineSogToMesh: actor has no SoG");
   const Skeleton& sk = actor.skeleton;
   // Training poses: the rest pose with the arms lowered, then random poses
@@ -202,10 +203,11 @@ bool EnsureSogRefined(Actor* actor, const SogRefineOptions& options) {
   actor->sog = RefineSogToMesh(*actor, options, &s);
   actor->sog_refined = true;
   GetLogger("tracking")
-      ->info("SoG body refined against the mesh: mean overlap {:.4f} -> {:.4f} ({} views, {} "
-             "iterations), Gaussians moved {:.1f} mm on average, sigma x{:.3f}",
-             s.energy_before, s.energy_after, options.poses * options.cameras, s.iterations,
-             1000 * s.mean_offset_change_m, s.mean_sigma_ratio);
+      ->info(
+          "SoG body refined against the mesh: mean overlap {:.4f} -> {:.4f} ({} views, {} "
+          "iterations), Gaussians moved {:.1f} mm on average, sigma x{:.3f}",
+          s.energy_before, s.energy_after, options.poses * options.cameras, s.iterations,
+          1000 * s.mean_offset_change_m, s.mean_sigma_ratio);
   return true;
 }
 

@@ -85,8 +85,8 @@ struct RecoveryOptions {
 
 struct TrackerOptions {
   TrackingMethod method = TrackingMethod::kFull;
-  int rounds = 2;           // K (full); bt / bt_det fit once
-  int iterations = 25;      // L-BFGS iterations per fit
+  int rounds = 2;       // K (full); bt / bt_det fit once
+  int iterations = 25;  // L-BFGS iterations per fit
   // Global w_s. The SoG energy is normalised per view, so one limb moves it
   // far less than its detections move theirs; full on the first 100 frames
   // of stage_lights / 150 of harsh, mean error over all joints: 1.54 / 3.06

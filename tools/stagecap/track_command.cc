@@ -520,8 +520,9 @@ void RegisterTrackCommands(CLI::App& app) {
   track->add_option("--sog-weight", t->sog_weight, "global weight of the SoG term (bt, full)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  track->add_option("--detection-weight", t->detection_weight,
-                    "global weight of the detection term (bt_det, full)")
+  track
+      ->add_option("--detection-weight", t->detection_weight,
+                   "global weight of the detection term (bt_det, full)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   track
