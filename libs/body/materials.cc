@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
+#include "body/render.h"
+
 namespace stagecap {
 
 std::vector<Material> DefaultMaterials() {
@@ -27,14 +29,6 @@ int MaterialIndex(const std::vector<Material>& materials, std::uint8_t label) {
   }
   return -1;
 }
-
-namespace {
-
-double SrgbToLinear(double c) {
-  return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
-}
-
-}  // namespace
 
 void ApplyColorOverrides(const std::string& spec, std::vector<Material>* materials) {
   std::stringstream ss(spec);

@@ -285,6 +285,10 @@ void ShadeGBuffer(const RenderTarget& gbuffer, const Lighting& lighting, cv::Mat
   }
 }
 
+double SrgbToLinear(double c) {
+  return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+}
+
 cv::Mat ToSrgb8(const cv::Mat& linear) {
   cv::Mat out(linear.rows, linear.cols, CV_8UC3);
   for (int y = 0; y < linear.rows; ++y) {

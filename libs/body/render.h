@@ -83,6 +83,8 @@ void ShadeGBuffer(const RenderTarget& gbuffer, const Lighting& lighting, cv::Mat
 
 // Linear RGB float -> 8-bit sRGB BGR for PNGs.
 cv::Mat ToSrgb8(const cv::Mat& linear_rgb);
+// One sRGB-encoded channel value in [0, 1] -> linear (the inverse of ToSrgb8's curve).
+double SrgbToLinear(double srgb);
 // A label map in false colours (BGR) for viewing.
 cv::Mat ColorizeLabels(const cv::Mat& labels);
 

@@ -11,6 +11,8 @@ bool SogEnergyOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(color_radius, 0.0);
   STAGECAP_CHECK_OPTION_GE(silhouette_weight, 0.0);
   STAGECAP_CHECK_OPTION_LE(silhouette_weight, 1.0);
+  STAGECAP_CHECK_OPTION_GE(color_silhouette_weight, 0.0);
+  STAGECAP_CHECK_OPTION_LE(color_silhouette_weight, 1.0);
   STAGECAP_CHECK_OPTION_GE(clamp_softness, 0.0);
   STAGECAP_CHECK_OPTION_GE(color_clamp_softness, 0.0);
   return true;
@@ -98,9 +100,12 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
   };
   std::vector<Term> terms;
   const double cutoff2 = o.cutoff * o.cutoff;
-  // Model side (label images): each model Gaussian's overlap with the
-  // silhouette (any image Gaussian), clamped at its self-overlap.
-  const bool model_side = similarity == SogSimilarity::kLabel && o.silhouette_weight > 0;
+  // Model side: each model Gaussian's overlap with the silhouette (label
+  // images: any image Gaussian) or with the image Gaussians of a similar
+  // colour (colour images, sim-weighted), clamped at its self-overlap.
+  const bool label = similarity == SogSimilarity::kLabel;
+  const double w = label ? o.silhouette_weight : o.color_silhouette_weight;
+  const bool model_side = w > 0;
   std::vector<double> S_m(blobs.size(), 0.0), gs_m(blobs.size(), 0.0);
   std::vector<Eigen::Vector2d> gm_m(blobs.size(), Eigen::Vector2d::Zero());
   for (const ImageGaussian& img : image) {
@@ -113,23 +118,25 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       const ProjectedBlob& mb = blobs[k];
       const SogGaussian& g = sog.gaussians[mb.index];
       double sim = 0;
-      if (similarity == SogSimilarity::kLabel) {
+      if (label) {
         sim = g.label == img.label ? 1.0 : 0.0;
       } else {
         sim = Wendland((g.color_rgb - img.color).norm() / o.color_radius);
       }
-      if (sim <= 0 && !model_side) continue;
+      const double model_sim = label ? 1.0 : sim;
+      if (sim <= 0 && (!model_side || model_sim <= 0)) continue;
       const double a = mb.s * mb.s;
       const Eigen::Vector2d diff = mb.m - img.mean_px;
       const double d2 = diff.squaredNorm();
       if (d2 > cutoff2 * (a + b)) continue;
       const double D = 2 * M_PI * a * b / (a + b) * std::exp(-d2 / (2 * (a + b)));
-      if (model_side) {
-        S_m[k] += D;
+      if (model_side && model_sim > 0) {
+        const double Dm = model_sim * D;
+        S_m[k] += Dm;
         if (any_gradient) {
           const double ab = a + b;
-          gm_m[k] += -D * diff / ab;
-          gs_m[k] += D * (b / (a * ab) + d2 / (2 * ab * ab)) * 2 * mb.s;
+          gm_m[k] += -Dm * diff / ab;
+          gs_m[k] += Dm * (b / (a * ab) + d2 / (2 * ab * ab)) * 2 * mb.s;
         }
       }
       if (sim <= 0) continue;
@@ -149,7 +156,6 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
     }
   }
   if (total_self <= 0) return 0;
-  const double w = model_side ? o.silhouette_weight : 0.0;
   double e_model = 0, z_model = 0;
   // Per model Gaussian: d clamp / d coverage and d clamp / d self-overlap.
   std::vector<double> df_dx_m(blobs.size(), 0.0), df_dc_m(blobs.size(), 0.0);

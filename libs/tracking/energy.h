@@ -13,8 +13,8 @@
 // (the clamp keeps one image Gaussian from paying several model Gaussians,
 // e.g. the front and back of the torso). sim = [label_i == label_j] for
 // label images, a Wendland kernel of the RGB distance for colour images (the
-// BT baseline), blended with a model-side silhouette term for label images
-// (SogEnergyOptions::silhouette_weight). For label images both clamps are
+// BT baseline), blended with a model-side term (SogEnergyOptions::
+// silhouette_weight, color_silhouette_weight). For label images both clamps are
 // soft by default (SogEnergyOptions::clamp_softness: smooth, still rising
 // past saturation); with softness 0 (colour images by default) they are
 // hard, E is piecewise smooth and a saturated Gaussian's terms carry no
@@ -56,6 +56,12 @@ struct SogEnergyOptions {
   // foreground counts on the model side, so self-occlusion (an arm in front
   // of the shirt) costs nothing. 0 = the image side only.
   double silhouette_weight = 0.5;
+  // The same for colour images (BT), with each image Gaussian counted at its
+  // colour similarity: a model Gaussian should sit on a matching colour.
+  // Without it a colour SoG (which tiles the background too) rewards a body
+  // that moves towards a camera: its blobs grow and cover more image
+  // Gaussians of a roughly similar colour.
+  double color_silhouette_weight = 0.5;
   // Softness k of both clamps: min(x, c) becomes the soft minimum
   // -t log(exp(-x / t) + exp(-c / t)) with t = k c. The hard clamp (k = 0)
   // is flat wherever every Gaussian is saturated, so on clean labels its

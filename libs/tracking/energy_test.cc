@@ -214,5 +214,60 @@ TEST_CASE("SoG overlap is highest at the true pose (clean labels)") {
   }
 }
 
+// Colour images (BT): the model side keeps a body that moves towards the
+// camera from scoring higher (its projected Gaussians grow and cover more
+// image Gaussians of a similar colour: the colour SoG tiles the background
+// too).
+TEST_CASE("colour SoG energy: the model side stops the body drifting towards the camera") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const Camera cam = TestCamera();
+  std::mt19937_64 rng(5);
+  const Eigen::VectorXd truth = RandomPose(sk, rng, 0.1);
+  // Flat ambient light: the rendered colour is the albedo. The background is
+  // the mean body colour, so background leaves are partly similar.
+  Eigen::Vector3d mean_rgb = Eigen::Vector3d::Zero();
+  for (const SogGaussian& g : actor.sog.gaussians) mean_rgb += g.color_rgb;
+  mean_rgb /= actor.sog.size();
+  PosedMesh posed;
+  actor.PoseMesh(sk.ForwardKinematics(truth), &posed);
+  RenderTarget t;
+  t.Reset(cam.width, cam.height, true, false,
+          cv::Vec3f(mean_rgb.x(), mean_rgb.y(), mean_rgb.z()));
+  Lighting light;
+  light.ambient_rgb.setOnes();
+  RenderMesh(cam, actor.View(posed), light, &t);
+  const auto image = BuildColorSog(ToSrgb8(t.color), cv::Rect(0, 0, cam.width, cam.height));
+  // The same pose moved 0.3 m / 0.6 m towards the camera.
+  const Eigen::Vector3d toward =
+      (cam.CenterWorld() - sk.ForwardKinematics(truth).world_p[0]).normalized();
+  auto moved = [&](double d) {
+    Eigen::VectorXd q = truth;
+    for (int k = 0; k < sk.num_dofs(); ++k) {
+      const DofType type = sk.dofs()[k].type;
+      if (type != DofType::kRotation) q(k) += d * toward(static_cast<int>(type));
+    }
+    return q;
+  };
+  for (double w : {0.0, 0.5}) {
+    SogEnergyOptions eo;
+    eo.color_silhouette_weight = w;
+    auto energy = [&](const Eigen::VectorXd& q) {
+      return SogOverlapEnergy(actor.sog, sk, sk.ForwardKinematics(q), cam, image,
+                              SogSimilarity::kColor, eo, nullptr);
+    };
+    const double e0 = energy(truth), e1 = energy(moved(0.3)), e2 = energy(moved(0.6));
+    INFO("w " << w << ": E(truth) " << e0 << " E(0.3 m closer) " << e1 << " E(0.6 m closer) "
+              << e2);
+    if (w > 0) {
+      CHECK(e0 > e1);
+      CHECK(e0 > e2);
+    } else {
+      // Stoll's image side alone prefers the body nearer the camera.
+      CHECK(e2 > e0);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace stagecap

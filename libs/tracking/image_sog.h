@@ -11,7 +11,8 @@
 // Colour SoG (the BT baseline): the same over a colour image, splitting
 // while the block's colour variance (summed over the channels of the HSV
 // feature [s cos h, s sin h, v], values in [0, 1]) exceeds
-// max_color_variance; leaves carry the block's mean colour (RGB in [0, 1]).
+// max_color_variance; leaves carry the block's mean colour (linear RGB in
+// [0, 1], decoded from the 8-bit sRGB image, as the model's albedo colours).
 //
 // Only the region `roi` (pixels, clipped to the image) is decomposed: the
 // tracker passes the area around the predicted projection.

@@ -45,7 +45,8 @@ TEST_CASE("colour SoG: flat regions give root blocks, edges give small leaves") 
   CHECK(sog.size() == 16);  // the edge is on a block boundary: 4 x 4 roots, no split
   for (const auto& g : sog) {
     const bool top = g.mean_px.y() < 32;
-    CHECK(g.color.x() == Approx(top ? 30 / 255.0 : 200 / 255.0));  // red channel
+    // Red channel, decoded from sRGB: 30 -> 0.0130, 200 -> 0.5776.
+    CHECK(g.color.x() == Approx(top ? 0.012983 : 0.577580).epsilon(1e-4));
   }
   cv::rectangle(image, cv::Rect(0, 0, 64, 37), cv::Scalar(200, 60, 30), cv::FILLED);
   const auto split = BuildColorSog(image, cv::Rect(0, 0, 64, 64), o);
