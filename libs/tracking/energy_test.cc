@@ -232,8 +232,7 @@ TEST_CASE("colour SoG energy: the model side stops the body drifting towards the
   PosedMesh posed;
   actor.PoseMesh(sk.ForwardKinematics(truth), &posed);
   RenderTarget t;
-  t.Reset(cam.width, cam.height, true, false,
-          cv::Vec3f(mean_rgb.x(), mean_rgb.y(), mean_rgb.z()));
+  t.Reset(cam.width, cam.height, true, false, cv::Vec3f(mean_rgb.x(), mean_rgb.y(), mean_rgb.z()));
   Lighting light;
   light.ambient_rgb.setOnes();
   RenderMesh(cam, actor.View(posed), light, &t);

@@ -153,6 +153,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
   if (!recovery.Check()) return false;
   if (refine_sog && !sog_refine.Check()) return false;
+  STAGECAP_CHECK_OPTION(colors.Check());
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -241,6 +242,13 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   Eigen::VectorXd current = actor_.skeleton.ClampToLimits(predicted);
   const bool full = o.method == TrackingMethod::kFull;
   const bool use_det = o.method != TrackingMethod::kBt;
+  if (!full && o.learn_colors && !colors_learned_ && !in.images.empty()) {
+    const int n = LearnSogColors(p1, cameras_, in.images, &actor_, o.colors);
+    colors_learned_ = true;
+    GetLogger("tracking")
+        ->info("model colours taken from frame {} for {} of {} Gaussians", frame_, n,
+               actor_.sog.size());
+  }
   std::vector<ViewDetections> detections = in.detections;
   detections.resize(V);
   std::vector<double> w_s(V, 0.0), w_d(V, 0.0);

@@ -40,6 +40,7 @@
 #include "tracking/energy.h"
 #include "tracking/image_sog.h"
 #include "tracking/skeleton_fit.h"
+#include "tracking/sog_colors.h"
 #include "tracking/sog_refine.h"
 #include "tracking/triangulate.h"
 
@@ -112,6 +113,11 @@ struct TrackerOptions {
   // copy of the actor.
   bool refine_sog = true;
   SogRefineOptions sog_refine;
+  // bt, bt_det: take the model Gaussians' colours from the first tracked
+  // frame's images at the starting pose (sog_colors.h; Stoll et al.), not
+  // from the actor file's albedo, which ignores the light and the cameras.
+  bool learn_colors = true;
+  SogColorOptions colors;
   bool Check() const;
 };
 
@@ -174,6 +180,7 @@ class PoseTracker {
   std::vector<double> w_s_;
   std::vector<double> usual_iou_, usual_change_;
   std::vector<std::vector<double>> previous_area_;
+  bool colors_learned_ = false;
   int disagreement_frames_ = 0;           // consecutive frames with a joint in disagreement
   std::vector<Eigen::VectorXd> history_;  // last poses, newest last (at most 2)
   std::uint64_t frame_ = 0;

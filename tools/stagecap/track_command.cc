@@ -75,6 +75,7 @@ struct TrackArgs {
   double detection_weight = TrackerOptions{}.detection_weight;
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
+  bool albedo_colors = false;
 };
 
 // The actor to track: --actor, else the session's actor/actor.yaml, else
@@ -163,6 +164,7 @@ void RunTrack(const TrackArgs& a) {
   o.detection_weight = a.detection_weight;
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
+  o.learn_colors = !a.albedo_colors;
   if (!a.detection_offsets.empty())
     o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
   if (!session.info().has_detections && a.detections == "session" &&
@@ -517,6 +519,9 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--rounds", t->rounds, "segment-fit rounds per frame (full)")
       ->capture_default_str();
+  track->add_flag("--albedo-colors", t->albedo_colors,
+                  "bt, bt_det: keep the actor file's albedo as the model colours instead of "
+                  "taking them from the first frame's images");
   track->add_option("--sog-weight", t->sog_weight, "global weight of the SoG term (bt, full)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
