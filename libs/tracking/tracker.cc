@@ -257,6 +257,15 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   result.reliability.assign(V, 1.0);
   result.labels.resize(V);
   const int rounds = full ? o.rounds : 1;
+  if (full && use_det && o.detection_guided_prior) {
+    // Move the prediction onto this frame's detections before the first
+    // segmentation, so its prior follows the detected limbs rather than
+    // the extrapolated ones (an undetected limb keeps its prediction).
+    const std::vector<std::vector<ImageGaussian>> no_sog(V);
+    const std::vector<double> no_w_s(V, 0.0), w_d0(V, o.detection_weight);
+    current = FitPoseToViews(actor_, cameras_, o, current, predicted, no_sog, SogSimilarity::kLabel,
+                             detections, no_w_s, w_d0);
+  }
   for (int round = 0; round < rounds; ++round) {
     auto t0 = std::chrono::steady_clock::now();
     std::vector<double> seg_ms(V, 0), sog_ms(V, 0);

@@ -1,8 +1,9 @@
 #pragma once
 // The pose tracker (SPEC.md "Pose tracking"): per frame,
-//   predict (constant velocity) -> segment every view with the pose prior of
-//   the current estimate -> image SoG per view -> fit the skeleton ->
-//   re-segment with the refined pose -> fit again (K rounds),
+//   predict (constant velocity) -> fit the prediction to the detections
+//   alone (full; TrackerOptions::detection_guided_prior) -> segment every
+//   view with the pose prior of that estimate -> image SoG per view -> fit
+//   the skeleton -> re-segment with the refined pose -> fit again (K rounds),
 // fusing per view the SoG overlap of the material labels (weight w_s) and the
 // 2D joint detections (weight w_d), with joint-limit and temporal
 // (acceleration) penalties:
@@ -16,7 +17,8 @@
 // sum of squares (min clamp), so Gauss-Newton does not apply to it; all
 // gradients are analytic (energy.h). The result is clamped to the limits.
 //
-// Methods: kBt (colour image SoG only, Stoll's tracker), kBtDet (+ detections),
+// Methods: kBt (colour image SoG only, Stoll's tracker; the model colours
+// are taken from the first frame, sog_colors.h), kBtDet (+ detections),
 // kFull (material labels + detections + adaptive weights, K rounds).
 //
 // Adaptive weights: per view a reliability r in [0, 1] from the
@@ -117,6 +119,9 @@ struct TrackerOptions {
   // frame's images at the starting pose (sog_colors.h; Stoll et al.), not
   // from the actor file's albedo, which ignores the light and the cameras.
   bool learn_colors = true;
+  // full: fit the prediction to the frame's detections alone before the
+  // first segmentation, and centre its prior on that pose.
+  bool detection_guided_prior = true;
   SogColorOptions colors;
   bool Check() const;
 };

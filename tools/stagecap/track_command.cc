@@ -76,6 +76,8 @@ struct TrackArgs {
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
   bool albedo_colors = false;
+  bool prediction_prior = false;
+  int recovery_min_views = TrackerOptions{}.recovery.min_views;
 };
 
 // The actor to track: --actor, else the session's actor/actor.yaml, else
@@ -165,6 +167,8 @@ void RunTrack(const TrackArgs& a) {
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
   o.learn_colors = !a.albedo_colors;
+  o.detection_guided_prior = !a.prediction_prior;
+  o.recovery.min_views = a.recovery_min_views;
   if (!a.detection_offsets.empty())
     o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
   if (!session.info().has_detections && a.detections == "session" &&
@@ -522,6 +526,15 @@ void RegisterTrackCommands(CLI::App& app) {
   track->add_flag("--albedo-colors", t->albedo_colors,
                   "bt, bt_det: keep the actor file's albedo as the model colours instead of "
                   "taking them from the first frame's images");
+  track
+      ->add_option("--recovery-min-views", t->recovery_min_views,
+                   "views a joint's robust triangulation needs before a disagreement with the "
+                   "fit counts towards a recovery")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 64));
+  track->add_flag("--prediction-prior", t->prediction_prior,
+                  "full: centre the first segmentation prior on the extrapolated pose, not on "
+                  "the prediction fitted to the frame's detections");
   track->add_option("--sog-weight", t->sog_weight, "global weight of the SoG term (bt, full)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
