@@ -1,6 +1,7 @@
 #include "body/render.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -287,6 +288,15 @@ void ShadeGBuffer(const RenderTarget& gbuffer, const Lighting& lighting, cv::Mat
 
 double SrgbToLinear(double c) {
   return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+}
+
+double SrgbByteToLinear(std::uint8_t v) {
+  static const std::array<double, 256> kTable = [] {
+    std::array<double, 256> t{};
+    for (int i = 0; i < 256; ++i) t[i] = SrgbToLinear(i / 255.0);
+    return t;
+  }();
+  return kTable[v];
 }
 
 cv::Mat ToSrgb8(const cv::Mat& linear) {

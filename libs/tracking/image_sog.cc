@@ -1,6 +1,5 @@
 #include "tracking/image_sog.h"
 
-#include <array>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -110,11 +109,6 @@ std::vector<ImageGaussian> BuildColorSog(const cv::Mat& image, const cv::Rect& r
   if (roi.area() == 0) return out;
   // Feature [s cos h, s sin h, v] for the variance test, linear RGB for the
   // colour (the model's colours are linear albedo; the image is sRGB).
-  static const std::array<double, 256> kLinear = [] {
-    std::array<double, 256> t{};
-    for (int i = 0; i < 256; ++i) t[i] = SrgbToLinear(i / 255.0);
-    return t;
-  }();
   const cv::Mat bgr = image(roi);
   cv::Mat feature(bgr.size(), CV_64FC3), rgb(bgr.size(), CV_64FC3);
   for (int y = 0; y < bgr.rows; ++y) {
@@ -127,7 +121,8 @@ std::vector<ImageGaussian> BuildColorSog(const cv::Mat& image, const cv::Rect& r
       const double norm = std::hypot(alpha, beta);
       const double ch = norm > 1e-12 ? alpha / norm : 1, sh = norm > 1e-12 ? beta / norm : 0;
       feature.at<cv::Vec3d>(y, x) = cv::Vec3d(s * ch, s * sh, mx);
-      rgb.at<cv::Vec3d>(y, x) = cv::Vec3d(kLinear[p[2]], kLinear[p[1]], kLinear[p[0]]);
+      rgb.at<cv::Vec3d>(y, x) =
+          cv::Vec3d(SrgbByteToLinear(p[2]), SrgbByteToLinear(p[1]), SrgbByteToLinear(p[0]));
     }
   }
   cv::Mat sum, sqsum, rgb_sum;

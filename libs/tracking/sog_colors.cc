@@ -1,7 +1,6 @@
 #include "tracking/sog_colors.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 
 #include "body/render.h"
@@ -19,11 +18,6 @@ bool SogColorOptions::Check() const {
 int LearnSogColors(const Eigen::VectorXd& dofs, const std::vector<Camera>& cameras,
                    const std::vector<cv::Mat>& images_bgr, Actor* actor, const SogColorOptions& o) {
   ThrowIfInvalid(o, "SogColorOptions");
-  static const std::array<double, 256> kLinear = [] {
-    std::array<double, 256> t{};
-    for (int i = 0; i < 256; ++i) t[i] = SrgbToLinear(i / 255.0);
-    return t;
-  }();
   const SkeletonState state = actor->skeleton.ForwardKinematics(dofs);
   PosedMesh posed;
   actor->PoseMesh(state, &posed);
@@ -63,7 +57,8 @@ int LearnSogColors(const Eigen::VectorXd& dofs, const std::vector<Camera>& camer
           const double dz = p_cam.z() - target.depth.at<float>(y, x);
           if (dz > tolerance || dz < -g.sigma_m) continue;
           const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
-          sum += Eigen::Vector3d(kLinear[p[2]], kLinear[p[1]], kLinear[p[0]]);
+          sum += Eigen::Vector3d(SrgbByteToLinear(p[2]), SrgbByteToLinear(p[1]),
+                                 SrgbByteToLinear(p[0]));
           ++n;
         }
       }
