@@ -33,6 +33,12 @@ TEST_CASE("SoG colours learned from images at a known pose are the lit colours")
   }
   images[3] = cv::Mat();  // a missing view is skipped
   const SogBody albedo = actor.sog;
+  // No view at all: nothing learned, nothing changed (the tracker tries
+  // again on the next frame).
+  const std::vector<cv::Mat> none(cams.size());
+  CHECK(LearnSogColors(q, cams, none, &actor) == 0);
+  for (int i = 0; i < actor.sog.size(); ++i)
+    CHECK(actor.sog.gaussians[i].color_rgb == albedo.gaussians[i].color_rgb);
   const int learned = LearnSogColors(q, cams, images, &actor);
   CHECK(learned >= 0.9 * actor.sog.size());
   double error_lit = 0, error_albedo = 0;

@@ -1,5 +1,6 @@
 #include "tracking/tracker.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -242,12 +243,15 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   Eigen::VectorXd current = actor_.skeleton.ClampToLimits(predicted);
   const bool full = o.method == TrackingMethod::kFull;
   const bool use_det = o.method != TrackingMethod::kBt;
-  if (!full && o.learn_colors && !colors_learned_ && !in.images.empty()) {
+  if (!full && o.learn_colors && !colors_learned_) {
+    // From the first frame that shows the actor in at least one view.
     const int n = LearnSogColors(p1, cameras_, in.images, &actor_, o.colors);
-    colors_learned_ = true;
-    GetLogger("tracking")
-        ->info("model colours taken from frame {} for {} of {} Gaussians", frame_, n,
-               actor_.sog.size());
+    colors_learned_ = n > 0;
+    if (colors_learned_) {
+      GetLogger("tracking")
+          ->info("model colours taken from frame {} for {} of {} Gaussians", frame_, n,
+                 actor_.sog.size());
+    }
   }
   std::vector<ViewDetections> detections = in.detections;
   detections.resize(V);
@@ -257,14 +261,18 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   result.reliability.assign(V, 1.0);
   result.labels.resize(V);
   const int rounds = full ? o.rounds : 1;
-  if (full && use_det && o.detection_guided_prior) {
+  const bool any_detection = std::any_of(detections.begin(), detections.end(),
+                                         [](const ViewDetections& d) { return !d.empty(); });
+  if (full && use_det && o.detection_guided_prior && any_detection) {
     // Move the prediction onto this frame's detections before the first
     // segmentation, so its prior follows the detected limbs rather than
     // the extrapolated ones (an undetected limb keeps its prediction).
+    const auto t_guide = std::chrono::steady_clock::now();
     const std::vector<std::vector<ImageGaussian>> no_sog(V);
     const std::vector<double> no_w_s(V, 0.0), w_d0(V, o.detection_weight);
     current = FitPoseToViews(actor_, cameras_, o, current, predicted, no_sog, SogSimilarity::kLabel,
                              detections, no_w_s, w_d0);
+    result.ms_optimisation += MsSince(t_guide);
   }
   for (int round = 0; round < rounds; ++round) {
     auto t0 = std::chrono::steady_clock::now();

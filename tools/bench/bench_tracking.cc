@@ -1,0 +1,122 @@
+// Tracking speed per method on 4 views (or the scenario's count) at the
+// requested resolution: frames per second and the per-frame split into
+// segmentation (summed over views and rounds), image SoG and optimisation.
+// Frames are rendered in-process from a built-in scenario once and reused
+// by every method, so rendering is not timed; the detections are the true
+// 2D joints plus 2.5 px Gaussian noise (timing does not depend on their
+// accuracy: the fits run a fixed number of iterations). Each method starts
+// from the true pose of frame 0. oneTBB uses every core, as stagecap track
+// does. Printed, never asserted.
+//
+//   build/bin/bench_tracking [--scenario stage_lights] [--size 640x480]
+//                            [--frames 30] [--methods full,bt_det,bt,triangulate]
+#include <chrono>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "sim/simulator.h"
+#include "tracking/tracker.h"
+#include "tracking/triangulate.h"
+
+using namespace stagecap;
+
+namespace {
+
+double Ms(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct Frame {
+  std::vector<cv::Mat> images;
+  std::vector<ViewDetections> detections;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_tracking: frames per second of each tracking method, split by stage"};
+  std::string scenario_name = "stage_lights", size = "640x480",
+              methods = "full,bt_det,bt,triangulate";
+  int frames = 30;
+  app.add_option("--scenario", scenario_name)->capture_default_str();
+  app.add_option("--size", size, "WxH")->capture_default_str();
+  app.add_option("--frames", frames)->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--methods", methods, "comma-separated")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  try {
+    Scenario sc = LoadScenario(scenario_name);
+    int w = 0, h = 0;
+    if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0)
+      throw std::runtime_error("--size: expected WxH, got '" + size + "'");
+    sc.cameras.width = w;
+    sc.cameras.height = h;
+    const Simulator sim(sc);
+    Actor actor = sim.actor();
+    RefineActorSogForTracking(&actor);  // once, not timed per method
+    const std::vector<Camera>& cams = sim.cameras();
+    const int V = static_cast<int>(cams.size());
+    std::mt19937_64 rng(1);
+    std::normal_distribution<double> noise(0, 2.5);
+    std::vector<Frame> data(frames);
+    for (int f = 0; f < frames; ++f) {
+      const auto joints = actor.skeleton.CanonicalPositions(
+          actor.skeleton.ForwardKinematics(sim.PoseAt(f / sim.fps())));
+      data[f].detections.resize(V);
+      for (int c = 0; c < V; ++c) {
+        data[f].images.push_back(sim.RenderSessionFrame(c, f, 1).image);
+        for (int k = 0; k < kNumCanonicalJoints; ++k) {
+          const auto uv = cams[c].Project(joints[k]);
+          if (!uv) continue;
+          data[f].detections[c].uv[k] = *uv + Eigen::Vector2d(noise(rng), noise(rng));
+          data[f].detections[c].confidence[k] = 1;
+        }
+      }
+    }
+    fmt::print("{} {}x{}, {} views, {} frames, {} hardware threads; per frame:\n", scenario_name, w,
+               h, V, frames, std::thread::hardware_concurrency());
+    fmt::print("  {:<12} {:>9} {:>14} {:>11} {:>14}\n", "method", "fps", "segmentation",
+               "image SoG", "optimisation");
+    std::stringstream list(methods);
+    for (std::string name; std::getline(list, name, ',');) {
+      if (name == "triangulate") {
+        std::vector<JointFilter> filters(kNumCanonicalJoints);
+        const auto t0 = std::chrono::steady_clock::now();
+        for (const Frame& fr : data) {
+          const auto tri = TriangulateFrame(cams, fr.detections);
+          for (int k = 0; k < kNumCanonicalJoints; ++k)
+            if (tri[k]) filters[k].Filter(tri[k]->p_world, 1 / sim.fps());
+        }
+        const double ms = Ms(t0) / frames;
+        fmt::print("  {:<12} {:>9.1f} {:>14} {:>11} {:>11.3f} ms\n", name, 1000 / ms, "-", "-", ms);
+        continue;
+      }
+      TrackerOptions o;
+      o.method = ParseTrackingMethod(name);
+      o.refine_sog = false;  // refined above
+      PoseTracker tracker(actor, cams, o);
+      tracker.Initialize(sim.PoseAt(0));
+      double seg = 0, sog = 0, opt = 0;
+      const auto t0 = std::chrono::steady_clock::now();
+      for (const Frame& fr : data) {
+        const TrackerResult r = tracker.Track({fr.images, fr.detections});
+        seg += r.ms_segmentation;
+        sog += r.ms_image_sog;
+        opt += r.ms_optimisation;
+      }
+      const double ms = Ms(t0) / frames;
+      fmt::print("  {:<12} {:>9.2f} {:>11.1f} ms {:>8.1f} ms {:>11.1f} ms\n", name, 1000 / ms,
+                 seg / frames, sog / frames, opt / frames);
+    }
+    fmt::print(
+        "  (segmentation and image SoG are summed over views and rounds; views run in parallel, "
+        "so they can exceed the frame time)\n");
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "bench_tracking: {}\n", e.what());
+    return 1;
+  }
+  return 0;
+}
