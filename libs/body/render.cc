@@ -290,13 +290,13 @@ double SrgbToLinear(double c) {
   return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
 }
 
-double SrgbByteToLinear(std::uint8_t v) {
+const std::array<double, 256>& SrgbByteToLinearTable() {
   static const std::array<double, 256> kTable = [] {
     std::array<double, 256> t{};
     for (int i = 0; i < 256; ++i) t[i] = SrgbToLinear(i / 255.0);
     return t;
   }();
-  return kTable[v];
+  return kTable;
 }
 
 cv::Mat ToSrgb8(const cv::Mat& linear) {

@@ -12,6 +12,7 @@
 // when `cull_back_faces` (closed meshes). Pixel centres are at integer
 // coordinates (OpenCV convention), sampled once per pixel.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -85,8 +86,8 @@ void ShadeGBuffer(const RenderTarget& gbuffer, const Lighting& lighting, cv::Mat
 cv::Mat ToSrgb8(const cv::Mat& linear_rgb);
 // One sRGB-encoded channel value in [0, 1] -> linear (the inverse of ToSrgb8's curve).
 double SrgbToLinear(double srgb);
-// The same for an 8-bit value (v / 255), from a table.
-double SrgbByteToLinear(std::uint8_t v);
+// The same for every 8-bit value (index v = v / 255): fetch once, index per pixel.
+const std::array<double, 256>& SrgbByteToLinearTable();
 // A label map in false colours (BGR) for viewing.
 cv::Mat ColorizeLabels(const cv::Mat& labels);
 

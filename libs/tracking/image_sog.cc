@@ -109,6 +109,7 @@ std::vector<ImageGaussian> BuildColorSog(const cv::Mat& image, const cv::Rect& r
   if (roi.area() == 0) return out;
   // Feature [s cos h, s sin h, v] for the variance test, linear RGB for the
   // colour (the model's colours are linear albedo; the image is sRGB).
+  const std::array<double, 256>& linear = SrgbByteToLinearTable();
   const cv::Mat bgr = image(roi);
   cv::Mat feature(bgr.size(), CV_64FC3), rgb(bgr.size(), CV_64FC3);
   for (int y = 0; y < bgr.rows; ++y) {
@@ -121,8 +122,7 @@ std::vector<ImageGaussian> BuildColorSog(const cv::Mat& image, const cv::Rect& r
       const double norm = std::hypot(alpha, beta);
       const double ch = norm > 1e-12 ? alpha / norm : 1, sh = norm > 1e-12 ? beta / norm : 0;
       feature.at<cv::Vec3d>(y, x) = cv::Vec3d(s * ch, s * sh, mx);
-      rgb.at<cv::Vec3d>(y, x) =
-          cv::Vec3d(SrgbByteToLinear(p[2]), SrgbByteToLinear(p[1]), SrgbByteToLinear(p[0]));
+      rgb.at<cv::Vec3d>(y, x) = cv::Vec3d(linear[p[2]], linear[p[1]], linear[p[0]]);
     }
   }
   cv::Mat sum, sqsum, rgb_sum;

@@ -18,6 +18,7 @@ bool SogColorOptions::Check() const {
 int LearnSogColors(const Eigen::VectorXd& dofs, const std::vector<Camera>& cameras,
                    const std::vector<cv::Mat>& images_bgr, Actor* actor, const SogColorOptions& o) {
   ThrowIfInvalid(o, "SogColorOptions");
+  const std::array<double, 256>& linear = SrgbByteToLinearTable();
   const SkeletonState state = actor->skeleton.ForwardKinematics(dofs);
   PosedMesh posed;
   actor->PoseMesh(state, &posed);
@@ -57,8 +58,7 @@ int LearnSogColors(const Eigen::VectorXd& dofs, const std::vector<Camera>& camer
           const double dz = p_cam.z() - target.depth.at<float>(y, x);
           if (dz > tolerance || dz < -g.sigma_m) continue;
           const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
-          sum += Eigen::Vector3d(SrgbByteToLinear(p[2]), SrgbByteToLinear(p[1]),
-                                 SrgbByteToLinear(p[0]));
+          sum += Eigen::Vector3d(linear[p[2]], linear[p[1]], linear[p[0]]);
           ++n;
         }
       }

@@ -14,17 +14,14 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bench_util.h"
 #include "segmentation/pose_prior.h"
 #include "segmentation/segmenter.h"
 #include "sim/simulator.h"
 
 using namespace stagecap;
 
-namespace {
-double Ms(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
+using bench::Ms;
 
 int main(int argc, char** argv) {
   CLI::App app{"bench_segmentation: ms per view of the material segmentation"};
@@ -38,12 +35,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     cv::setNumThreads(1);
-    Scenario sc = LoadScenario(scenario_name);
-    int w = 0, h = 0;
-    if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0)
-      throw std::runtime_error("--size: expected WxH, got '" + size + "'");
-    sc.cameras.width = w;
-    sc.cameras.height = h;
+    const Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
+    const int w = sc.cameras.width, h = sc.cameras.height;
     const Simulator sim(sc);
     const Actor& actor = sim.actor();
     const int L = actor.MaxLabel() + 1;

@@ -18,17 +18,16 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "bench_util.h"
 #include "sim/simulator.h"
 #include "tracking/tracker.h"
 #include "tracking/triangulate.h"
 
 using namespace stagecap;
 
-namespace {
+using bench::Ms;
 
-double Ms(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
+namespace {
 
 struct Frame {
   std::vector<cv::Mat> images;
@@ -48,12 +47,8 @@ int main(int argc, char** argv) {
   app.add_option("--methods", methods, "comma-separated")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
-    Scenario sc = LoadScenario(scenario_name);
-    int w = 0, h = 0;
-    if (std::sscanf(size.c_str(), "%dx%d", &w, &h) != 2 || w <= 0 || h <= 0)
-      throw std::runtime_error("--size: expected WxH, got '" + size + "'");
-    sc.cameras.width = w;
-    sc.cameras.height = h;
+    const Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
+    const int w = sc.cameras.width, h = sc.cameras.height;
     const Simulator sim(sc);
     Actor actor = sim.actor();
     RefineActorSogForTracking(&actor);  // once, not timed per method
