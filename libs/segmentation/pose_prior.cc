@@ -34,6 +34,19 @@ cv::Rect PriorRegionOfInterest(const std::vector<cv::Mat>& prior, int margin_px)
   return roi & cv::Rect(0, 0, prior[0].cols, prior[0].rows);
 }
 
+cv::Mat MostLikelyLabels(const std::vector<cv::Mat>& prior) {
+  CV_Assert(!prior.empty() && prior.size() < 256);
+  cv::Mat labels(prior[0].size(), CV_8U, cv::Scalar(0));
+  cv::Mat best = prior[0].clone();
+  for (size_t l = 1; l < prior.size(); ++l) {
+    CV_Assert(prior[l].size() == prior[0].size() && prior[l].type() == CV_32F);
+    const cv::Mat better = prior[l] > best;
+    labels.setTo(static_cast<int>(l), better);
+    prior[l].copyTo(best, better);
+  }
+  return labels;
+}
+
 Camera ScaleCamera(const Camera& c, double k) {
   Camera s = c;
   s.width = std::max(1, static_cast<int>(std::lround(c.width * k)));

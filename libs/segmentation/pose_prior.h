@@ -46,6 +46,10 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
                                       int num_labels, const PosePriorOptions& options,
                                       std::uint64_t frame_seed = 0);
 
+// Per pixel the label with the largest H_l (the lowest label on ties), CV_8U:
+// the prior's most likely labels, i.e. the segmentation by the pose alone.
+cv::Mat MostLikelyLabels(const std::vector<cv::Mat>& prior);
+
 // The region where the prior gives any foreground probability (H_0 < 0.999),
 // grown by margin_px and clipped to the image; empty when there is none.
 cv::Rect PriorRegionOfInterest(const std::vector<cv::Mat>& prior, int margin_px);

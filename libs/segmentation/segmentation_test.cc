@@ -219,6 +219,8 @@ TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
       INFO("renderer " << static_cast<int>(renderer) << " label " << l);
       CHECK(cv::norm(prior[l], expected, cv::NORM_INF) < 1e-5);
     }
+    // Without spread the most likely labels are the rendered label map.
+    CHECK(cv::countNonZero(MostLikelyLabels(prior) != labels) == 0);
   }
   PosePriorOptions spread;  // defaults: 50 samples, 2 deg
   const auto prior = ComputePosePrior(actor, q, Eigen::VectorXd(), cam, L, spread);
@@ -233,6 +235,14 @@ TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
   CHECK(cv::norm(sum, cv::Mat::ones(sum.size(), CV_32F), cv::NORM_INF) < 1e-5);
   // Spread makes the boundary uncertain: some pixels are neither 0 nor 1.
   CHECK(cv::countNonZero((prior[3] > 0.05f) & (prior[3] < 0.95f)) > 100);
+  // The most likely label has the largest share at every pixel.
+  const cv::Mat most = MostLikelyLabels(prior);
+  for (int y = 0; y < most.rows; y += 3) {
+    for (int x = 0; x < most.cols; x += 3) {
+      const int m = most.at<std::uint8_t>(y, x);
+      for (int l = 0; l < L; ++l) REQUIRE(prior[m].at<float>(y, x) >= prior[l].at<float>(y, x));
+    }
+  }
 }
 
 }  // namespace

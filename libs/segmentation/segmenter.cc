@@ -26,6 +26,7 @@ bool SegmenterOptions::Check() const {
   STAGECAP_CHECK_OPTION_LT(confident_prior, 1.0);
   STAGECAP_CHECK_OPTION_GT(max_samples, 10);
   STAGECAP_CHECK_OPTION_GT(regularization, 0.0);
+  STAGECAP_CHECK_OPTION_GT(background_regularization, 0.0);
   STAGECAP_CHECK_OPTION_GE(forget, 0.0);
   STAGECAP_CHECK_OPTION_LE(forget, 1.0);
   STAGECAP_CHECK_OPTION_GE(smoothness, 0.0);
@@ -194,11 +195,10 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   if (o.refit_models || background_.empty()) {
     const Eigen::MatrixXd s = collect(0, bg_dims, bg_feature);
     if (s.rows() >= 12) {
-      models_[0] = BlendAppearance(models_[0], FitAppearance(s, o.regularization), o.forget,
-                                   o.regularization);
+      const double r = o.background_regularization;
+      models_[0] = BlendAppearance(models_[0], FitAppearance(s, r), o.forget, r);
       background_ = BlendMixture(
-          background_, FitMixture(s, o.background_components, background_, o.regularization),
-          o.forget, o.regularization);
+          background_, FitMixture(s, o.background_components, background_, r), o.forget, r);
     }
   }
   dist[0] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));

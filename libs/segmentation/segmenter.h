@@ -32,7 +32,15 @@ struct SegmenterOptions {
   GraphCutOptions graph_cut;
   double confident_prior = 0.8;  // X_l = {x : H_l(x) > t}, t lowered to 0.7 x peak for small parts
   int max_samples = 3000;        // per model (subsampled)
-  double regularization = 1e-3;  // added to covariances
+  double regularization = 1e-3;  // added to the materials' covariances
+  // Added to the background mixture's covariances; smaller than the
+  // materials'. Mean material IoU per phase (1 deg pose noise) at 1e-3 (=
+  // the materials'), 1e-4, 3e-5, 1e-5:
+  //   harsh           0.784/0.744/0.813/0.783  0.807/0.769/0.832/0.807  -  0.810/0.778/0.831/0.812
+  //   studio_constant 0.920                    0.923                  0.908  0.887
+  //   stage_lights    0.898/0.897/0.917        0.897/0.895/0.916        -  0.883/0.875/0.894
+  // (the materials' at 1e-5 too: harsh 0.773-0.801; both at 1e-2: 0.696-0.775).
+  double background_regularization = 1e-4;
   double forget = 0.3;           // weight of the current frame's model
   double prior_floor = 0.05;
   double appearance_floor = 0.5;

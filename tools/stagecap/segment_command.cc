@@ -37,8 +37,10 @@ struct SegmentArgs {
 };
 
 void RunSegment(const SegmentArgs& a) {
-  if (a.method != "full" && a.method != "rgb" && a.method != "noprior" && a.method != "grabcut") {
-    throw std::runtime_error("--method: expected full, rgb, noprior or grabcut, got '" + a.method +
+  if (a.method != "full" && a.method != "rgb" && a.method != "noprior" && a.method != "grabcut" &&
+      a.method != "prior") {
+    throw std::runtime_error("--method: expected full, rgb, noprior, grabcut or prior, got '" +
+                             a.method +
                              "'");
   }
   SessionReader session(a.session);
@@ -154,7 +156,14 @@ void RunSegment(const SegmentArgs& a) {
       const cv::Mat image = session.ReadFrame(c, f);
       cv::Mat labels;
       double ms = prior_ms;
-      if (a.method == "grabcut") {
+      if (a.method == "prior") {
+        // The pose prior alone: what the appearance and smoothness add.
+        const auto t1 = std::chrono::steady_clock::now();
+        labels = MostLikelyLabels(prior);
+        ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1)
+                  .count();
+        quality << fmt::format("{},{},,,,{:.3f}\n", cam.name, f, ms);
+      } else if (a.method == "grabcut") {
         const auto t1 = std::chrono::steady_clock::now();
         const cv::Rect box = PriorRegionOfInterest(prior, 12);
         cv::Mat mask, bgd, fgd;
@@ -189,16 +198,7 @@ void RunSegment(const SegmentArgs& a) {
         // Left: the labels over the image; right: the prior's most likely
         // label (what the pose predicted), so prior errors and segmentation
         // errors can be told apart.
-        cv::Mat most_likely(image.size(), CV_8U, cv::Scalar(0));
-        for (int y = 0; y < image.rows; ++y) {
-          for (int x = 0; x < image.cols; ++x) {
-            int best = 0;
-            for (int l = 1; l < L; ++l) {
-              if (prior[l].at<float>(y, x) > prior[best].at<float>(y, x)) best = l;
-            }
-            most_likely.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(best);
-          }
-        }
+        const cv::Mat most_likely = MostLikelyLabels(prior);
         cv::Mat left, right, overlay;
         cv::addWeighted(image, 0.5, ColorizeLabels(labels), 0.5, 0, left);
         cv::addWeighted(image, 0.5, ColorizeLabels(most_likely), 0.5, 0, right);
@@ -391,7 +391,7 @@ void RegisterSegmentCommands(CLI::App& app) {
                   "label maps of the prior's samples: mesh (the actor's reduced mesh) or sog "
                   "(splatted SoG, faster, blobby)")
       ->capture_default_str();
-  seg->add_option("--method", s->method, "full | rgb (RGB appearance) | noprior | grabcut")
+  seg->add_option("--method", s->method, "full | rgb (RGB appearance) | noprior | grabcut | prior (the pose prior's most likely labels)")
       ->capture_default_str();
   seg->add_option("--out", s->out, "output folder (labels/<cam>.mkv, overlays/, quality.csv)")
       ->required();
