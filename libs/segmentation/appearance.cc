@@ -9,27 +9,32 @@ namespace stagecap {
 
 Eigen::VectorXd WeiszfeldMedian(const Eigen::MatrixXd& points, int max_iterations,
                                 double tolerance) {
-  const int n = static_cast<int>(points.rows());
+  const int n = static_cast<int>(points.rows()), dims = static_cast<int>(points.cols());
   Eigen::VectorXd y = points.colwise().mean().transpose();
   if (n <= 1) return y;
+  // Column-major copy with one point per column: contiguous per point, and
+  // no allocation inside the iterations.
+  const Eigen::MatrixXd pts = points.transpose();
+  Eigen::VectorXd num(dims), r(dims), t(dims);
   for (int it = 0; it < max_iterations; ++it) {
-    Eigen::VectorXd num = Eigen::VectorXd::Zero(points.cols());
+    num.setZero();
+    r.setZero();
     double den = 0;
     int coincident = 0;
-    Eigen::VectorXd r = Eigen::VectorXd::Zero(points.cols());
     for (int i = 0; i < n; ++i) {
-      const Eigen::VectorXd d = points.row(i).transpose() - y;
-      const double dist = d.norm();
+      const auto p = pts.col(i);
+      const double dist = (p - y).norm();
       if (dist < 1e-12) {
         ++coincident;
         continue;
       }
-      num += points.row(i).transpose() / dist;
-      den += 1.0 / dist;
-      r += d / dist;
+      const double w = 1.0 / dist;
+      num.noalias() += w * p;
+      den += w;
+      r.noalias() += w * (p - y);
     }
     if (den == 0) break;
-    Eigen::VectorXd t = num / den;
+    t.noalias() = num / den;
     if (coincident > 0) {  // Vardi-Zhang: y is a data point
       const double rn = r.norm();
       if (rn <= coincident) break;  // y is the median
@@ -93,19 +98,31 @@ std::vector<AppearanceModel> FitMixture(const Eigen::MatrixXd& samples, int comp
       nearest = nearest.cwiseMin((samples.rowwise() - centres.row(c)).rowwise().squaredNorm());
     }
   }
+  // Lloyd iterations on column-major copies (one point / centre per column).
+  const Eigen::MatrixXd pts = samples.transpose();
+  Eigen::MatrixXd cts = centres.transpose();
   std::vector<int> assign(n, 0);
+  Eigen::MatrixXd sum(d, k);
+  Eigen::VectorXi count(k);
   for (int it = 0; it < iterations; ++it) {
     for (int i = 0; i < n; ++i) {
-      (centres.rowwise() - samples.row(i)).rowwise().squaredNorm().minCoeff(&assign[i]);
+      double best = std::numeric_limits<double>::infinity();
+      for (int c = 0; c < k; ++c) {
+        const double d2 = (cts.col(c) - pts.col(i)).squaredNorm();
+        if (d2 < best) {
+          best = d2;
+          assign[i] = c;
+        }
+      }
     }
-    Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(k, d);
-    Eigen::VectorXi count = Eigen::VectorXi::Zero(k);
+    sum.setZero();
+    count.setZero();
     for (int i = 0; i < n; ++i) {
-      sum.row(assign[i]) += samples.row(i);
+      sum.col(assign[i]) += pts.col(i);
       ++count(assign[i]);
     }
     for (int c = 0; c < k; ++c) {
-      if (count(c) > 0) centres.row(c) = sum.row(c) / count(c);
+      if (count(c) > 0) cts.col(c) = sum.col(c) / count(c);
     }
   }
   for (int c = 0; c < k; ++c) {

@@ -87,6 +87,17 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   // Features from a lightly denoised copy (sensor noise makes hue random in
   // dark pixels); the smoothness term keeps the raw image's edges.
   cv::Mat img = image(roi);
+  if (o.white_balance && !o.rgb_features) {
+    // Grey world over the whole frame (von Kries): a global change of the
+    // light's colour scales the channels, which this undoes.
+    const cv::Scalar m = cv::mean(image);
+    const double grey = (m[0] + m[1] + m[2]) / 3;
+    cv::Scalar gain;
+    for (int c = 0; c < 3; ++c) gain[c] = grey / std::max(1.0, m[c]);
+    cv::Mat balanced;
+    cv::multiply(img, gain, balanced);
+    img = balanced;
+  }
   if (o.feature_blur_sigma_px > 0) {
     cv::Mat blurred;
     cv::GaussianBlur(img, blurred, cv::Size(0, 0), o.feature_blur_sigma_px);
@@ -203,18 +214,36 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   }
   dist[0] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
   if (!background_.empty()) {
-    // Per pixel without temporaries: d = phi_bg - mean_k, q = min_k d^T C_k^-1 d.
-    Eigen::RowVectorXd row(bg_dims);
-    Eigen::VectorXd d(bg_dims), cd(bg_dims);
+    // q = min_k d^T C_k^-1 d, d = phi_bg - mean_k, per pixel without
+    // allocation: means and inverses as flat row-major arrays.
+    const int K = static_cast<int>(background_.size()), D = bg_dims;
+    std::vector<double> means(static_cast<size_t>(K) * D), invs(static_cast<size_t>(K) * D * D);
+    for (int k = 0; k < K; ++k) {
+      for (int i = 0; i < D; ++i) {
+        means[k * D + i] = background_[k].mean(i);
+        for (int j = 0; j < D; ++j) invs[(k * D + i) * D + j] = background_[k].inv_cov(i, j);
+      }
+    }
+    std::vector<double> phi(D), d(D);
+    const double cap = o.appearance_cap;
     for (int y = 0; y < H; ++y) {
+      const cv::Vec4f* f = features.ptr<cv::Vec4f>(y);
       float* out = dist[0].ptr<float>(y);
       for (int x = 0; x < W; ++x) {
-        bg_feature(x, y, row);
+        for (int i = 0; i < 4; ++i) phi[i] = f[x][i];
+        for (int l = 1; l < L; ++l)
+          phi[3 + l] = std::min<double>(dist[l].ptr<float>(y)[x], cap) / cap;
         double best = std::numeric_limits<double>::infinity();
-        for (const AppearanceModel& m : background_) {
-          d.noalias() = row.transpose() - m.mean;
-          cd.noalias() = m.inv_cov * d;
-          best = std::min(best, d.dot(cd));
+        for (int k = 0; k < K; ++k) {
+          for (int i = 0; i < D; ++i) d[i] = phi[i] - means[k * D + i];
+          double q = 0;
+          const double* A = &invs[static_cast<size_t>(k) * D * D];
+          for (int i = 0; i < D; ++i) {
+            double r = 0;
+            for (int j = 0; j < D; ++j) r += A[i * D + j] * d[j];
+            q += d[i] * r;
+          }
+          best = std::min(best, q);
         }
         out[x] = static_cast<float>(std::sqrt(std::max(0.0, best)));
       }

@@ -2,7 +2,8 @@
 // Lighting-invariant material segmentation of one view (SPEC.md):
 //   E(L) = sum_i Ep_i(l_i) Ea_i(l_i) + sum_{i~j} Eij(l_i, l_j)
 // with the pose prior Ep = 1 - H_l (pose_prior.h), the appearance cost Ea =
-// Mahalanobis distance of Phi = [s sin h, s cos h, s] (features.h) to each
+// Mahalanobis distance of Phi = [s sin h, s cos h, s] (features.h; of the
+// grey-world white-balanced frame, plus a relative brightness) to each
 // material's model (geometric median + covariance of the features where the
 // prior is confident, H_l > t), the background's model in the augmented
 // feature [Phi, Ea(l_1), ..., Ea(l_{L-1})], and contrast-sensitive Potts
@@ -52,6 +53,14 @@ struct SegmenterOptions {
   // at 8, 0.85 at 12-16).
   double smoothness = 12.0;
   int roi_margin_px = 12;
+  // Grey-world white balance of the frame before the features (not in the
+  // RGB baseline). Hue and saturation are invariant to the light's level,
+  // not to its colour: with the models fitted on the first frame and kept
+  // (segment --fixed-models), harsh's warm-flood phase scored 0.357 mean
+  // material IoU without and 0.778 with it (1 deg pose noise). Re-estimated
+  // every frame: harsh 0.807/0.769/0.832/0.807 -> 0.809/0.782/0.834/0.812,
+  // stage_lights level, studio_constant 0.923 -> 0.920.
+  bool white_balance = true;
   bool rgb_features = false;  // baseline: Mahalanobis in RGB (no brightness invariance)
   // Weight of the relative brightness channel w log(V / median V) added to
   // Phi (0 = Phi alone, as in SPEC.md): Phi maps every achromatic material

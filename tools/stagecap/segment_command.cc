@@ -32,6 +32,7 @@ struct SegmentArgs {
   double solve_scale = 1.0;
   double feature_blur_sigma_px = SegmenterOptions{}.feature_blur_sigma_px;
   std::string prior_renderer = "mesh";
+  bool fixed_models = false;
   std::uint64_t seed = 1;
   int overlays = 3;
 };
@@ -100,7 +101,8 @@ void RunSegment(const SegmentArgs& a) {
   SegmenterOptions so;
   so.rgb_features = a.method == "rgb";
   so.use_prior = a.method != "noprior";
-  so.refit_models = a.method != "noprior";  // no prior: models from the first frame
+  // No prior (or --fixed-models): the models from the first frame, kept.
+  so.refit_models = a.method != "noprior" && !a.fixed_models;
   if (a.smoothness >= 0) so.smoothness = a.smoothness;
   so.background_components = a.background_components;
   so.solve_scale = a.solve_scale;
@@ -391,6 +393,9 @@ void RegisterSegmentCommands(CLI::App& app) {
                   "label maps of the prior's samples: mesh (the actor's reduced mesh) or sog "
                   "(splatted SoG, faster, blobby)")
       ->capture_default_str();
+  seg->add_flag("--fixed-models", s->fixed_models,
+                "fit the appearance models on the first frame and keep them (no re-estimation): "
+                "what the features' lighting invariance alone buys");
   seg->add_option("--method", s->method, "full | rgb (RGB appearance) | noprior | grabcut | prior (the pose prior's most likely labels)")
       ->capture_default_str();
   seg->add_option("--out", s->out, "output folder (labels/<cam>.mkv, overlays/, quality.csv)")
