@@ -28,7 +28,11 @@ void Actor::GenerateTextures() {
 }
 
 void Actor::PoseMesh(const SkeletonState& state, PosedMesh* out, bool low_res) const {
-  const SkeletonState rest = skeleton.ForwardKinematics(skeleton.RestPose());
+  PoseMesh(state, skeleton.ForwardKinematics(skeleton.RestPose()), out, low_res);
+}
+
+void Actor::PoseMesh(const SkeletonState& state, const SkeletonState& rest, PosedMesh* out,
+                     bool low_res) const {
   const Mesh& m = low_res && low_res_mesh.num_vertices() > 0 ? low_res_mesh : mesh;
   const SkinWeights& w = low_res && low_res_mesh.num_vertices() > 0 ? low_res_weights : weights;
   SkinMesh(m, w, rest, state, &out->vertices, &out->normals);

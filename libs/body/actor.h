@@ -56,6 +56,10 @@ struct Actor {
   void GenerateTextures();
   // Skins `mesh` (or the reduced mesh) for an FK state.
   void PoseMesh(const SkeletonState& state, PosedMesh* out, bool low_res = false) const;
+  // The same with the rest pose's FK state given (skeleton.ForwardKinematics(
+  // skeleton.RestPose())), for callers that pose many times.
+  void PoseMesh(const SkeletonState& state, const SkeletonState& rest, PosedMesh* out,
+                bool low_res = false) const;
   MeshView View(const PosedMesh& posed, bool low_res = false) const;
 };
 

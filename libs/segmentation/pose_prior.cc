@@ -77,6 +77,7 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
   const bool use_mesh = o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0;
   PosedMesh posed;
   RenderTarget target;
+  const SkeletonState rest = sk.ForwardKinematics(sk.RestPose());
   for (int s = 0; s < o.samples; ++s) {
     Eigen::VectorXd q = predicted;
     for (int d = 0; d < sk.num_dofs(); ++d) {
@@ -93,7 +94,7 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
     // image.
     Eigen::Vector2d lo(small.width, small.height), hi(-1, -1);
     if (use_mesh) {
-      actor.PoseMesh(state, &posed, /*low_res=*/true);
+      actor.PoseMesh(state, rest, &posed, /*low_res=*/true);
       target.Reset(small.width, small.height, false, true);
       RenderMesh(small, actor.View(posed, /*low_res=*/true), Lighting{}, &target);
       labels = target.labels;

@@ -43,7 +43,17 @@ struct SegmenterOptions {
   // (the materials' at 1e-5 too: harsh 0.773-0.801; both at 1e-2: 0.696-0.775).
   double background_regularization = 1e-4;
   double forget = 0.3;           // weight of the current frame's model
-  double prior_floor = 0.05;
+  // The floor decides how far the appearance can overrule a confident prior
+  // (at H = 1 the cost is floor x Ea, at H = 0 (1 + floor) x Ea). Mean
+  // material IoU per phase, 1 deg pose noise, with roi_margin_px 4:
+  //   floor  studio_constant  stage_lights       harsh
+  //   0.2    0.921            0.907/0.902/0.924  0.824/0.796/0.846/0.827
+  //   0.3    0.917            0.908/0.906/0.926  0.830/0.804/0.850/0.833
+  //   0.6    0.897            -                  0.842/0.817/0.859/0.841
+  // (0.05 with margin 12: 0.920, 0.899/0.895/0.916, 0.809/0.782/0.834/0.812).
+  // Higher floors let the white shoes spread over the equally white floor
+  // of studio_constant (shoes IoU 0.83 at 0.05, 0.79 at 0.3, 0.69 at 0.6).
+  double prior_floor = 0.3;
   double appearance_floor = 0.5;
   double appearance_cap = 50.0;
   // lambda of the contrast-sensitive Potts term. Large: the term is
@@ -52,7 +62,11 @@ struct SegmenterOptions {
   // with 1 deg pose noise: mean material IoU 0.75 at 0.8, 0.77 at 1.5, 0.83
   // at 8, 0.85 at 12-16).
   double smoothness = 12.0;
-  int roi_margin_px = 12;
+  // Margin of the solved region around the prior's footprint, and how far a
+  // material may reach beyond the farthest of the prior's samples (px). At
+  // prior_floor 0.6 on harsh, 4 instead of 12 px: 0.839/0.817/0.856/0.837 ->
+  // 0.842/0.817/0.859/0.841 and shoes on studio_constant 0.57 -> 0.69.
+  int roi_margin_px = 4;
   // Grey-world white balance of the frame before the features (not in the
   // RGB baseline). Hue and saturation are invariant to the light's level,
   // not to its colour: with the models fitted on the first frame and kept
