@@ -83,5 +83,47 @@ TEST_CASE("material segmentation of a simulated session with a light switch") {
   CHECK(m1 > 0.6);
 }
 
+TEST_CASE("white balance: models fitted under white light still hold under a colour cast") {
+  const auto dir = testing::BinaryDir() / "test_fixtures/sim_switch";
+  if (!std::filesystem::exists(dir / "session.yaml")) {
+    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
+    return;
+  }
+  SessionReader session(dir);
+  const Simulator sim(
+      LoadScenario((testing::SourceDir() / "tests/data/sim_test_switch.yaml").string()));
+  const Actor& actor = sim.actor();
+  const int L = actor.MaxLabel() + 1;
+  PosePriorOptions prior;
+  prior.rotation_sigma_deg = 1;
+  // Fit on a white-light frame, keep the models, segment a later white-light
+  // frame and the same frame with its channels scaled as by a warm light
+  // (B x 0.55, G x 0.85, R x 1.25: hue and saturation change).
+  const int c = 0, f_fit = 5, f_test = 10;
+  std::array<double, 2> material{};  // with / without the white balance
+  for (int wb = 0; wb < 2; ++wb) {
+    SegmenterOptions o;
+    o.white_balance = wb == 0;
+    o.refit_models = false;
+    MaterialSegmenter segmenter(L, o);
+    const auto prior_fit = ComputePosePrior(actor, sim.PoseAt(f_fit / 30.0), Eigen::VectorXd(),
+                                            session.cameras()[c], L, prior, f_fit);
+    segmenter.Segment(session.ReadFrame(c, f_fit), prior_fit);
+    const auto h = ComputePosePrior(actor, sim.PoseAt(f_test / 30.0), Eigen::VectorXd(),
+                                    session.cameras()[c], L, prior, f_test);
+    cv::Mat cast;
+    cv::multiply(session.ReadFrame(c, f_test), cv::Scalar(0.55, 0.85, 1.25), cast);
+    material[wb] = Compare(segmenter.Segment(cast, h).labels, session.ReadLabels(c, f_test), L)
+                       .material;
+  }
+  std::cout << "material IoU under the cast with fixed models: white balance " << material[0]
+            << ", without " << material[1] << "\n";
+  INFO("material IoU under the cast with fixed models: white balance " << material[0]
+                                                                       << ", without "
+                                                                       << material[1]);
+  CHECK(material[0] > 0.6);
+  CHECK(material[0] > material[1] + 0.05);
+}
+
 }  // namespace
 }  // namespace stagecap
