@@ -42,7 +42,7 @@ struct SegmenterOptions {
   //   stage_lights    0.898/0.897/0.917        0.897/0.895/0.916        -  0.883/0.875/0.894
   // (the materials' at 1e-5 too: harsh 0.773-0.801; both at 1e-2: 0.696-0.775).
   double background_regularization = 1e-4;
-  double forget = 0.3;           // weight of the current frame's model
+  double forget = 0.3;  // weight of the current frame's model
   // The floor decides how far the appearance can overrule a confident prior
   // (at H = 1 the cost is floor x Ea, at H = 0 (1 + floor) x Ea). Mean
   // material IoU per phase, 1 deg pose noise, with roi_margin_px 4:

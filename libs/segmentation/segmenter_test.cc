@@ -113,14 +113,13 @@ TEST_CASE("white balance: models fitted under white light still hold under a col
                                     session.cameras()[c], L, prior, f_test);
     cv::Mat cast;
     cv::multiply(session.ReadFrame(c, f_test), cv::Scalar(0.55, 0.85, 1.25), cast);
-    material[wb] = Compare(segmenter.Segment(cast, h).labels, session.ReadLabels(c, f_test), L)
-                       .material;
+    material[wb] =
+        Compare(segmenter.Segment(cast, h).labels, session.ReadLabels(c, f_test), L).material;
   }
   std::cout << "material IoU under the cast with fixed models: white balance " << material[0]
             << ", without " << material[1] << "\n";
-  INFO("material IoU under the cast with fixed models: white balance " << material[0]
-                                                                       << ", without "
-                                                                       << material[1]);
+  INFO("material IoU under the cast with fixed models: white balance "
+       << material[0] << ", without " << material[1]);
   CHECK(material[0] > 0.6);
   CHECK(material[0] > material[1] + 0.05);
 }

@@ -41,8 +41,7 @@ void RunSegment(const SegmentArgs& a) {
   if (a.method != "full" && a.method != "rgb" && a.method != "noprior" && a.method != "grabcut" &&
       a.method != "prior") {
     throw std::runtime_error("--method: expected full, rgb, noprior, grabcut or prior, got '" +
-                             a.method +
-                             "'");
+                             a.method + "'");
   }
   SessionReader session(a.session);
   const std::filesystem::path dir(a.session);
@@ -396,7 +395,9 @@ void RegisterSegmentCommands(CLI::App& app) {
   seg->add_flag("--fixed-models", s->fixed_models,
                 "fit the appearance models on the first frame and keep them (no re-estimation): "
                 "what the features' lighting invariance alone buys");
-  seg->add_option("--method", s->method, "full | rgb (RGB appearance) | noprior | grabcut | prior (the pose prior's most likely labels)")
+  seg->add_option("--method", s->method,
+                  "full | rgb (RGB appearance) | noprior | grabcut | prior (the pose prior's most "
+                  "likely labels)")
       ->capture_default_str();
   seg->add_option("--out", s->out, "output folder (labels/<cam>.mkv, overlays/, quality.csv)")
       ->required();
