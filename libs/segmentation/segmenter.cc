@@ -194,17 +194,16 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     }
   }
   const int bg_dims = 4 + (L - 1);
-  auto bg_feature = [&](int x, int y, Eigen::RowVectorXd& row) {
+  // The augmented feature Phi_BG at (x, y) into out[0 .. bg_dims).
+  auto augmented = [&](int x, int y, double* out) {
     const cv::Vec4f f = features.at<cv::Vec4f>(y, x);
-    row(3) = f[3];
-    row(0) = f[0];
-    row(1) = f[1];
-    row(2) = f[2];
+    for (int i = 0; i < 4; ++i) out[i] = f[i];
     for (int l = 1; l < L; ++l)
-      row(3 + l) = std::min<double>(dist[l].at<float>(y, x), o.appearance_cap) / o.appearance_cap;
+      out[3 + l] = std::min<double>(dist[l].at<float>(y, x), o.appearance_cap) / o.appearance_cap;
   };
   if (o.refit_models || background_.empty()) {
-    const Eigen::MatrixXd s = collect(0, bg_dims, bg_feature);
+    const Eigen::MatrixXd s = collect(
+        0, bg_dims, [&](int x, int y, Eigen::RowVectorXd& row) { augmented(x, y, row.data()); });
     if (s.rows() >= 12) {
       const double r = o.background_regularization;
       models_[0] = BlendAppearance(models_[0], FitAppearance(s, r), o.forget, r);
@@ -225,14 +224,10 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
       }
     }
     std::vector<double> phi(D), d(D);
-    const double cap = o.appearance_cap;
     for (int y = 0; y < H; ++y) {
-      const cv::Vec4f* f = features.ptr<cv::Vec4f>(y);
       float* out = dist[0].ptr<float>(y);
       for (int x = 0; x < W; ++x) {
-        for (int i = 0; i < 4; ++i) phi[i] = f[x][i];
-        for (int l = 1; l < L; ++l)
-          phi[3 + l] = std::min<double>(dist[l].ptr<float>(y)[x], cap) / cap;
+        augmented(x, y, phi.data());
         double best = std::numeric_limits<double>::infinity();
         for (int k = 0; k < K; ++k) {
           for (int i = 0; i < D; ++i) d[i] = phi[i] - means[k * D + i];

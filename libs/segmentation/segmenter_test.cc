@@ -36,15 +36,24 @@ Iou Compare(const cv::Mat& labels, const cv::Mat& gt, int num_labels) {
   return r;
 }
 
-TEST_CASE("material segmentation of a simulated session with a light switch") {
-  const auto dir = testing::BinaryDir() / "test_fixtures/sim_switch";
-  if (!std::filesystem::exists(dir / "session.yaml")) {
+// The simulator's test session (written by the fixture step of ctest) and
+// the simulator that made it (for the poses and the actor).
+struct SwitchSession {
+  static std::filesystem::path Dir() { return testing::BinaryDir() / "test_fixtures/sim_switch"; }
+  static bool Present() {
+    if (std::filesystem::exists(Dir() / "session.yaml")) return true;
     std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
-    return;
+    return false;
   }
-  SessionReader session(dir);
-  const Simulator sim(
-      LoadScenario((testing::SourceDir() / "tests/data/sim_test_switch.yaml").string()));
+  SessionReader session{Dir()};
+  Simulator sim{LoadScenario((testing::SourceDir() / "tests/data/sim_test_switch.yaml").string())};
+};
+
+TEST_CASE("material segmentation of a simulated session with a light switch") {
+  if (!SwitchSession::Present()) return;
+  SwitchSession fixture;
+  SessionReader& session = fixture.session;
+  const Simulator& sim = fixture.sim;
   const Actor& actor = sim.actor();
   const int L = actor.MaxLabel() + 1;
   PosePriorOptions prior;
@@ -84,14 +93,10 @@ TEST_CASE("material segmentation of a simulated session with a light switch") {
 }
 
 TEST_CASE("white balance: models fitted under white light still hold under a colour cast") {
-  const auto dir = testing::BinaryDir() / "test_fixtures/sim_switch";
-  if (!std::filesystem::exists(dir / "session.yaml")) {
-    std::cout << "SKIPPED: the simulator fixture session is absent (run through ctest)\n";
-    return;
-  }
-  SessionReader session(dir);
-  const Simulator sim(
-      LoadScenario((testing::SourceDir() / "tests/data/sim_test_switch.yaml").string()));
+  if (!SwitchSession::Present()) return;
+  SwitchSession fixture;
+  SessionReader& session = fixture.session;
+  const Simulator& sim = fixture.sim;
   const Actor& actor = sim.actor();
   const int L = actor.MaxLabel() + 1;
   PosePriorOptions prior;
