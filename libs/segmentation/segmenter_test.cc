@@ -47,15 +47,16 @@ struct SwitchSession {
   }
   SessionReader session{Dir()};
   Simulator sim{LoadScenario((testing::SourceDir() / "tests/data/sim_test_switch.yaml").string())};
+  const Actor& actor = sim.actor();
+  const int num_labels = actor.MaxLabel() + 1;
 };
 
 TEST_CASE("material segmentation of a simulated session with a light switch") {
   if (!SwitchSession::Present()) return;
   SwitchSession fixture;
   SessionReader& session = fixture.session;
-  const Simulator& sim = fixture.sim;
-  const Actor& actor = sim.actor();
-  const int L = actor.MaxLabel() + 1;
+  const Actor& actor = fixture.actor;
+  const int L = fixture.num_labels;
   PosePriorOptions prior;
   prior.rotation_sigma_deg = 3;
   std::array<Iou, 2> sum{};  // before / after the switch
@@ -65,7 +66,8 @@ TEST_CASE("material segmentation of a simulated session with a light switch") {
   for (int c = 0; c < static_cast<int>(session.cameras().size()); ++c) {
     MaterialSegmenter segmenter(L);
     for (int f = 1; f < 30; ++f) {
-      const Eigen::VectorXd q = sim.PoseAt(f / 30.0), velocity = q - sim.PoseAt((f - 1) / 30.0);
+      const Eigen::VectorXd q = fixture.sim.PoseAt(f / 30.0),
+                            velocity = q - fixture.sim.PoseAt((f - 1) / 30.0);
       const auto h = ComputePosePrior(actor, q, velocity, session.cameras()[c], L, prior, f);
       const SegmentationResult r = segmenter.Segment(session.ReadFrame(c, f), h);
       ms += r.ms_features + r.ms_appearance + r.ms_graph_cut;
@@ -96,9 +98,8 @@ TEST_CASE("white balance: models fitted under white light still hold under a col
   if (!SwitchSession::Present()) return;
   SwitchSession fixture;
   SessionReader& session = fixture.session;
-  const Simulator& sim = fixture.sim;
-  const Actor& actor = sim.actor();
-  const int L = actor.MaxLabel() + 1;
+  const Actor& actor = fixture.actor;
+  const int L = fixture.num_labels;
   PosePriorOptions prior;
   prior.rotation_sigma_deg = 1;
   // Fit on a white-light frame, keep the models, segment a later white-light
@@ -111,10 +112,11 @@ TEST_CASE("white balance: models fitted under white light still hold under a col
     o.white_balance = wb == 0;
     o.refit_models = false;
     MaterialSegmenter segmenter(L, o);
-    const auto prior_fit = ComputePosePrior(actor, sim.PoseAt(f_fit / 30.0), Eigen::VectorXd(),
-                                            session.cameras()[c], L, prior, f_fit);
+    const auto prior_fit =
+        ComputePosePrior(actor, fixture.sim.PoseAt(f_fit / 30.0), Eigen::VectorXd(),
+                         session.cameras()[c], L, prior, f_fit);
     segmenter.Segment(session.ReadFrame(c, f_fit), prior_fit);
-    const auto h = ComputePosePrior(actor, sim.PoseAt(f_test / 30.0), Eigen::VectorXd(),
+    const auto h = ComputePosePrior(actor, fixture.sim.PoseAt(f_test / 30.0), Eigen::VectorXd(),
                                     session.cameras()[c], L, prior, f_test);
     cv::Mat cast;
     cv::multiply(session.ReadFrame(c, f_test), cv::Scalar(0.55, 0.85, 1.25), cast);

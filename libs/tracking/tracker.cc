@@ -243,7 +243,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   Eigen::VectorXd current = actor_.skeleton.ClampToLimits(predicted);
   const bool full = o.method == TrackingMethod::kFull;
   const bool use_det = o.method != TrackingMethod::kBt;
-  if (!full && o.learn_colors && !colors_learned_) {
+  if (!full && o.learn_colors && !colors_learned_ && !in.images.empty()) {
     // From the first frame that shows the actor in at least one view.
     const int n = LearnSogColors(p1, cameras_, in.images, &actor_, o.colors);
     colors_learned_ = n > 0;
