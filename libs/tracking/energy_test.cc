@@ -58,6 +58,96 @@ Eigen::VectorXd NumericGradient(const Eigen::VectorXd& q, F&& f, double h) {
   return g;
 }
 
+// The view energy of energy.h term by term over every (model, image) pair,
+// without the pair search: the reference the fast evaluation must equal.
+double ReferenceOverlapEnergy(const SogBody& sog, const SkeletonState& state, const Camera& cam,
+                              const std::vector<ImageGaussian>& image, SogSimilarity similarity,
+                              const SogEnergyOptions& o) {
+  const bool label = similarity == SogSimilarity::kLabel;
+  const double k = label ? o.clamp_softness : o.color_clamp_softness;
+  const double w = label ? o.silhouette_weight : o.color_silhouette_weight;
+  auto clamp = [&](double x, double c) {
+    if (k <= 0 || c <= 0) return std::min(x, c);
+    const double t = k * c;
+    return -t * std::log(std::exp(-x / t) + std::exp(-c / t));
+  };
+  const double f = 0.5 * (cam.fx + cam.fy);
+  std::vector<Eigen::Vector2d> m;
+  std::vector<double> a;
+  std::vector<int> index;
+  for (int i = 0; i < sog.size(); ++i) {
+    const SogGaussian& g = sog.gaussians[i];
+    const Eigen::Vector3d p_cam =
+        cam.cam_from_world * (state.world_p[g.joint] + state.world_R[g.joint] * g.offset_m);
+    if (p_cam.z() <= Camera::kMinDepthM) continue;
+    m.push_back(cam.ImageFromCam(p_cam));
+    a.push_back(std::pow(g.sigma_m * f / p_cam.z(), 2));
+    index.push_back(i);
+  }
+  auto sim_of = [&](int i, const ImageGaussian& img) {
+    const SogGaussian& g = sog.gaussians[index[i]];
+    if (label) return g.label == img.label ? 1.0 : 0.0;
+    const double r = (g.color_rgb - img.color).norm() / o.color_radius;
+    return r >= 1 ? 0.0 : std::pow(1 - r, 4) * (4 * r + 1);
+  };
+  auto overlap = [&](int i, const ImageGaussian& img) {
+    const double b = img.sigma_px * img.sigma_px, d2 = (m[i] - img.mean_px).squaredNorm();
+    if (d2 > o.cutoff * o.cutoff * (a[i] + b)) return 0.0;
+    return 2 * M_PI * a[i] * b / (a[i] + b) * std::exp(-d2 / (2 * (a[i] + b)));
+  };
+  double e_image = 0, z_image = 0;
+  for (const ImageGaussian& img : image) {
+    double sum = 0;
+    for (size_t i = 0; i < m.size(); ++i) sum += sim_of(i, img) * overlap(i, img);
+    const double self = M_PI * img.sigma_px * img.sigma_px;
+    e_image += clamp(sum, self);
+    z_image += self;
+  }
+  double e_model = 0, z_model = 0;
+  for (size_t i = 0; i < m.size(); ++i) {
+    double sum = 0;
+    for (const ImageGaussian& img : image)
+      sum += (label ? 1.0 : sim_of(i, img)) * overlap(i, img);
+    e_model += clamp(sum, M_PI * a[i]);
+    z_model += M_PI * a[i];
+  }
+  return (1 - w) * e_image / z_image + w * (z_model > 0 ? e_model / z_model : 0);
+}
+
+TEST_CASE("SoG overlap energy: the pair search finds every pair (equals the all-pairs sum)") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const Camera cam = TestCamera();
+  std::mt19937_64 rng(23);
+  for (int trial = 0; trial < 4; ++trial) {
+    const Eigen::VectorXd truth = RandomPose(sk, rng, 0.15);
+    std::vector<ImageGaussian> image =
+        BuildLabelSog(RenderLabels(actor, truth, cam), cv::Rect(0, 0, cam.width, cam.height));
+    // Leaves of every size class, from 1 px to well beyond the quad-tree's.
+    for (int extra = 0; extra < 40; ++extra) {
+      ImageGaussian g = image[extra * 7 % image.size()];
+      g.sigma_px = std::pow(2.0, extra % 7 - 1);
+      g.mean_px += Eigen::Vector2d(extra - 20.0, 3.0 * (extra % 5));
+      image.push_back(g);
+    }
+    for (auto& g : image) g.color = actor.sog.gaussians[g.label].color_rgb;
+    Eigen::VectorXd q = truth;
+    for (int d = 0; d < q.size(); ++d) q(d) += 0.05 * std::normal_distribution<double>(0, 1)(rng);
+    const SkeletonState st = sk.ForwardKinematics(q);
+    for (SogSimilarity sim : {SogSimilarity::kLabel, SogSimilarity::kColor}) {
+      for (double cutoff : {2.0, 3.5, 6.0}) {
+        SogEnergyOptions eo;
+        eo.cutoff = cutoff;
+        const double fast = SogOverlapEnergy(actor.sog, sk, st, cam, image, sim, eo, nullptr);
+        const double reference = ReferenceOverlapEnergy(actor.sog, st, cam, image, sim, eo);
+        INFO("trial " << trial << " cutoff " << cutoff);
+        CHECK(fast > 0.01);
+        CHECK(fast == Approx(reference).epsilon(1e-12));
+      }
+    }
+  }
+}
+
 TEST_CASE("SoG overlap energy: analytic gradient equals finite differences") {
   const Actor& actor = TestActor();
   const Skeleton& sk = actor.skeleton;
