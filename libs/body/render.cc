@@ -219,6 +219,82 @@ void RenderMesh(const Camera& cam, const MeshView& mesh, const Lighting& lightin
   }
 }
 
+bool ProjectMeshVertices(const Camera& cam, const Eigen::Matrix3Xd& V, ProjectedVertices* out) {
+  const int nv = static_cast<int>(V.cols());
+  const Eigen::Matrix3d R = cam.cam_from_world.RotationMatrix();
+  const Eigen::Vector3d T = cam.cam_from_world.translation;
+  const double near = 0.01;  // as RenderMesh
+  const Eigen::Matrix3Xd p_cam = (R * V).colwise() + T;  // as RenderMesh
+  out->uv.resize(nv);
+  out->inv_z.resize(nv);
+  for (int i = 0; i < nv; ++i) {
+    if (p_cam(2, i) < near) return false;
+    out->uv[i] = cam.ImageFromCam(p_cam.col(i));
+    out->inv_z[i] = 1.0 / p_cam(2, i);
+  }
+  return true;
+}
+
+void RasterizeMeshLabels(const Camera& cam, const MeshView& mesh, const ProjectedVertices& pv,
+                         cv::Point origin, RenderTarget* t) {
+  STAGECAP_CHECK(mesh.vertices_world != nullptr && mesh.faces != nullptr &&
+                 mesh.face_label != nullptr);
+  STAGECAP_CHECK(!t->depth.empty() && !t->labels.empty() && t->color.empty());
+  const Eigen::Matrix3Xd& V = *mesh.vertices_world;
+  STAGECAP_CHECK(static_cast<int>(pv.uv.size()) == V.cols());
+  const std::vector<Eigen::Vector2d>& uv = pv.uv;
+  const std::vector<double>& inv_z = pv.inv_z;
+  const Eigen::Vector3d center = cam.CenterWorld();
+  const Eigen::Matrix3Xi& F = *mesh.faces;
+  // The window's pixels, in image coordinates: [ox, ox1] x [oy, oy1].
+  const int ox = origin.x, oy = origin.y;
+  const int ox1 = ox + t->depth.cols - 1, oy1 = oy + t->depth.rows - 1;
+  for (int f = 0; f < F.cols(); ++f) {
+    const int idx[3] = {F(0, f), F(1, f), F(2, f)};
+    if (mesh.cull_back_faces) {
+      const Eigen::Vector3d a = V.col(idx[0]);
+      const Eigen::Vector3d n = (V.col(idx[1]) - a).cross(V.col(idx[2]) - a);
+      if (n.dot(center - a) <= 0) continue;
+    }
+    const std::uint8_t label = mesh.label_override >= 0
+                                   ? static_cast<std::uint8_t>(mesh.label_override)
+                                   : (*mesh.face_label)[f];
+    // RasterTriangle's coverage rule and depth, term for term.
+    const Eigen::Vector2d s[3] = {uv[idx[0]], uv[idx[1]], uv[idx[2]]};
+    const double area =
+        (s[1] - s[0]).x() * (s[2] - s[0]).y() - (s[1] - s[0]).y() * (s[2] - s[0]).x();
+    if (std::abs(area) < 1e-12) continue;
+    const int x0 =
+        std::max(ox, static_cast<int>(std::ceil(std::min({s[0].x(), s[1].x(), s[2].x()}))));
+    const int x1 =
+        std::min(ox1, static_cast<int>(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()}))));
+    const int y0 =
+        std::max(oy, static_cast<int>(std::ceil(std::min({s[0].y(), s[1].y(), s[2].y()}))));
+    const int y1 =
+        std::min(oy1, static_cast<int>(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()}))));
+    if (x0 > x1 || y0 > y1) continue;
+    const double iz[3] = {inv_z[idx[0]], inv_z[idx[1]], inv_z[idx[2]]};
+    const double inv_area = 1.0 / area;
+    for (int y = y0; y <= y1; ++y) {
+      float* depth_row = t->depth.ptr<float>(y - oy) - ox;
+      std::uint8_t* label_row = t->labels.ptr<std::uint8_t>(y - oy) - ox;
+      for (int x = x0; x <= x1; ++x) {
+        const Eigen::Vector2d p(x, y);
+        const double w0 =
+            ((s[1] - p).x() * (s[2] - p).y() - (s[1] - p).y() * (s[2] - p).x()) * inv_area;
+        const double w1 =
+            ((s[2] - p).x() * (s[0] - p).y() - (s[2] - p).y() * (s[0] - p).x()) * inv_area;
+        const double w2 = 1.0 - w0 - w1;
+        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+        const float z = static_cast<float>(1.0 / (w0 * iz[0] + w1 * iz[1] + w2 * iz[2]));
+        if (z >= depth_row[x]) continue;
+        depth_row[x] = z;
+        label_row[x] = label;
+      }
+    }
+  }
+}
+
 void RenderTarget::EnableGBuffer() {
   STAGECAP_CHECK(!color.empty());
   albedo.create(color.size(), CV_32FC3);

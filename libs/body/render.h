@@ -79,6 +79,25 @@ struct MeshView {
 void RenderMesh(const Camera& camera, const MeshView& mesh, const Lighting& lighting,
                 RenderTarget* target);
 
+// Labels and depth only, for many renders of a small mesh (the pose prior),
+// in two steps so a caller can use the projections (e.g. for bounds):
+// ProjectMeshVertices projects every vertex once (RenderMesh projects per
+// triangle) and returns false when one is nearer than 0.01 m (RenderMesh
+// clips those triangles: call it instead); RasterizeMeshLabels then draws
+// the same pixels, labels and depths as RenderMesh. `target` (Reset with
+// labels, without colour) holds the window of the camera's image whose
+// top-left pixel is `origin_px`, so a small box of a large image costs only
+// its pixels.
+struct ProjectedVertices {
+  std::vector<Eigen::Vector2d> uv;  // pixels
+  std::vector<double> inv_z;        // 1 / camera depth
+};
+bool ProjectMeshVertices(const Camera& camera, const Eigen::Matrix3Xd& vertices_world,
+                         ProjectedVertices* out);
+void RasterizeMeshLabels(const Camera& camera, const MeshView& mesh,
+                         const ProjectedVertices& projected, cv::Point origin_px,
+                         RenderTarget* target);
+
 // Shades a G-buffer (Lambert, the same light model as RenderMesh) into `color`.
 void ShadeGBuffer(const RenderTarget& gbuffer, const Lighting& lighting, cv::Mat* color);
 

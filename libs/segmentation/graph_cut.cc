@@ -1,5 +1,6 @@
 #include "segmentation/graph_cut.h"
 
+#include <algorithm>
 #include <limits>
 
 #include <opencv2/imgproc/detail/gcgraph.hpp>
@@ -34,57 +35,95 @@ double GridEnergy::Evaluate(const std::vector<std::uint8_t>& l) const {
 
 namespace {
 
-// One expansion move of `alpha` (or, with two labels, the exact binary cut:
-// then every pixel is free). Returns the new labels.
-void Expand(const GridEnergy& E, int alpha, bool binary, std::vector<std::uint8_t>* labels) {
-  const int W = E.width, H = E.height, N = W * H;
-  std::vector<int> node(N, -1);
-  int active = 0;
-  for (int p = 0; p < N; ++p) {
-    // Free: may switch to alpha. Fixed: already alpha, or alpha is forbidden here.
-    if (binary || ((*labels)[p] != alpha && E.Data(p, alpha) < kForbiddenCost)) node[p] = active++;
+// The 4-neighbourhood of pixel p with the weights of its edges.
+struct Neighbours {
+  int count = 0;
+  int q[4];
+  float w[4];
+};
+
+Neighbours NeighboursOf(const GridEnergy& E, int p) {
+  const int W = E.width, H = E.height, x = p % W, y = p / W;
+  Neighbours n;
+  if (x > 0) n.q[n.count] = p - 1, n.w[n.count++] = E.horizontal[y * (W - 1) + x - 1];
+  if (x + 1 < W) n.q[n.count] = p + 1, n.w[n.count++] = E.horizontal[y * (W - 1) + x];
+  if (y > 0) n.q[n.count] = p - W, n.w[n.count++] = E.vertical[p - W];
+  if (y + 1 < H) n.q[n.count] = p + W, n.w[n.count++] = E.vertical[p];
+  return n;
+}
+
+// Energy of the terms that touch at least one free pixel (the rest is
+// constant while the fixed pixels keep their labels).
+double BandEnergy(const GridEnergy& E, const std::vector<int>& band,
+                  const std::vector<std::uint8_t>& fixed, const std::vector<std::uint8_t>& l) {
+  double e = 0;
+  for (int p : band) {
+    e += E.Data(p, l[p]);
+    const Neighbours n = NeighboursOf(E, p);
+    for (int k = 0; k < n.count; ++k) {
+      const int q = n.q[k];
+      if (l[p] == l[q]) continue;
+      // An edge between two free pixels is counted from its lower end.
+      if (fixed[q] || p < q) e += n.w[k];
+    }
   }
+  return e;
+}
+
+// One expansion move of `alpha` over the free pixels `band` (or, with two
+// labels, the exact binary cut over them). Updates `labels`.
+void Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>& band,
+            const std::vector<std::uint8_t>& fixed, std::vector<int>* node_of,
+            std::vector<std::uint8_t>* labels) {
+  std::vector<int>& node = *node_of;  // -1 outside the move
+  std::vector<int> members;
+  members.reserve(band.size());
+  for (int p : band) {
+    // In the move: may switch to alpha. Out: already alpha, or alpha is forbidden here.
+    if (binary || ((*labels)[p] != alpha && E.Data(p, alpha) < kForbiddenCost)) {
+      node[p] = static_cast<int>(members.size());
+      members.push_back(p);
+    }
+  }
+  const int active = static_cast<int>(members.size());
   if (active == 0) return;
   cv::detail::GCGraph<float> g(active, 2 * 2 * active);
   for (int i = 0; i < active; ++i) g.addVtx();
   // Unary: x = 0 (source) keeps l_p (binary: label 1 - alpha), x = 1 (sink) takes alpha.
   std::vector<float> cost_source(active), cost_sink(active);
   int edges = 0;
-  for (int p = 0; p < N; ++p) {
-    const int i = node[p];
-    if (i < 0) continue;
+  for (int i = 0; i < active; ++i) {
+    const int p = members[i];
     const int keep = binary ? 1 - alpha : (*labels)[p];
     cost_source[i] = E.Data(p, keep);
     cost_sink[i] = E.Data(p, alpha);
   }
-  auto pair = [&](int p, int q, float w) {
-    const int i = node[p], j = node[q];
-    if (i < 0 && j < 0) return;
-    if (i < 0 || j < 0) {  // one end is fixed (at alpha or at its own label): unary on the other
-      const int k = i < 0 ? j : i;
-      const int fixed = (*labels)[i < 0 ? p : q];
-      const int keep = (*labels)[i < 0 ? q : p];
-      if (fixed != keep) cost_source[k] += w;  // keeping its label next to the fixed one
-      if (fixed != alpha) cost_sink[k] += w;   // switching to alpha next to the fixed one
-      return;
-    }
-    const int lp = binary ? 1 - alpha : (*labels)[p], lq = binary ? 1 - alpha : (*labels)[q];
-    const float A = lp != lq ? w : 0.f, B = w, C = w, D = 0.f;  // V(0,0), V(0,1), V(1,0), V(1,1)
-    // E = A + (C - A) x_p + (D - C) x_q + (B + C - A - D)(1 - x_p) x_q
-    cost_sink[i] += C - A;  // >= 0
-    // (D - C) x_q = -w x_q: move to the source side of q: -w x_q = -w + w (1 - x_q)
-    cost_source[j] += C - D;
-    const float cap = B + C - A - D;  // >= 0 for Potts
-    if (cap > 0) {
-      g.addEdges(i, j, cap, 0.f);  // cut when p in S (x_p = 0) and q in T (x_q = 1)
-      ++edges;
-    }
-  };
-  for (int y = 0; y < H; ++y) {
-    for (int x = 0; x < W; ++x) {
-      const int p = y * W + x;
-      if (x + 1 < W) pair(p, p + 1, E.horizontal[y * (W - 1) + x]);
-      if (y + 1 < H) pair(p, p + W, E.vertical[p]);
+  for (int i = 0; i < active; ++i) {
+    const int p = members[i];
+    const int lp = binary ? 1 - alpha : (*labels)[p];
+    const Neighbours n = NeighboursOf(E, p);
+    for (int k = 0; k < n.count; ++k) {
+      const int q = n.q[k];
+      const float w = n.w[k];
+      const int j = node[q];
+      if (j < 0) {  // q keeps its label (fixed, alpha, or alpha forbidden): unary on p
+        const int lq = (*labels)[q];
+        if (lq != lp) cost_source[i] += w;    // keeping its label next to q
+        if (lq != alpha) cost_sink[i] += w;   // switching to alpha next to q
+        continue;
+      }
+      if (q < p) continue;  // each pair of members once
+      const int lq = binary ? 1 - alpha : (*labels)[q];
+      const float A = lp != lq ? w : 0.f, B = w, C = w, D = 0.f;  // V(0,0), V(0,1), V(1,0), V(1,1)
+      // E = A + (C - A) x_p + (D - C) x_q + (B + C - A - D)(1 - x_p) x_q
+      cost_sink[i] += C - A;  // >= 0
+      // (D - C) x_q = -w x_q: move to the source side of q: -w x_q = -w + w (1 - x_q)
+      cost_source[j] += C - D;
+      const float cap = B + C - A - D;  // >= 0 for Potts
+      if (cap > 0) {
+        g.addEdges(i, j, cap, 0.f);  // cut when p in S (x_p = 0) and q in T (x_q = 1)
+        ++edges;
+      }
     }
   }
   for (int i = 0; i < active; ++i) {
@@ -94,19 +133,67 @@ void Expand(const GridEnergy& E, int alpha, bool binary, std::vector<std::uint8_
     g.addTermWeights(i, cost_sink[i] - m, cost_source[i] - m);
   }
   if (edges > 0) g.maxFlow();  // GCGraph asserts on a graph without edges
-  for (int p = 0; p < N; ++p) {
-    const int i = node[p];
-    if (i < 0) continue;
+  for (int i = 0; i < active; ++i) {
+    const int p = members[i];
     const bool to_alpha = edges > 0 ? !g.inSourceSegment(i) : cost_sink[i] < cost_source[i];
     if (to_alpha) {
       (*labels)[p] = static_cast<std::uint8_t>(alpha);
     } else if (binary) {
       (*labels)[p] = static_cast<std::uint8_t>(1 - alpha);
     }
+    node[p] = -1;
   }
+  (void)fixed;
 }
 
 }  // namespace
+
+std::vector<std::uint8_t> DominatedPixels(const GridEnergy& E) {
+  // Pixel p can be fixed at its cheapest label a when, for every other l,
+  //   D_p(l) - D_p(a) >= sum_{q free or fixed elsewhere} w_pq - sum_{q fixed at a} w_pq:
+  // switching p from any l to a then never raises the energy whatever the
+  // free pixels do, so some optimal labelling has l_p = a, and fixing pixels
+  // one after another keeps that true (each step is justified given the
+  // earlier ones). A pixel fixed at a makes its neighbours that prefer a
+  // easier to fix, so they are examined again.
+  const int N = E.width * E.height, L = E.num_labels;
+  std::vector<std::uint8_t> best(N, 0), out(N, kFreePixel);
+  std::vector<float> gap(N);
+  for (int p = 0; p < N; ++p) {
+    int b = 0;
+    for (int l = 1; l < L; ++l) {
+      if (E.Data(p, l) < E.Data(p, b)) b = l;
+    }
+    float second = std::numeric_limits<float>::infinity();
+    for (int l = 0; l < L; ++l) {
+      if (l != b) second = std::min(second, E.Data(p, l));
+    }
+    best[p] = static_cast<std::uint8_t>(b);
+    gap[p] = second - E.Data(p, b);
+  }
+  std::vector<int> work(N);
+  for (int p = 0; p < N; ++p) work[p] = N - 1 - p;
+  std::vector<std::uint8_t> queued(N, 1);
+  while (!work.empty()) {
+    const int p = work.back();
+    work.pop_back();
+    queued[p] = 0;
+    if (out[p] != kFreePixel) continue;
+    const Neighbours n = NeighboursOf(E, p);
+    float need = 0;
+    for (int k = 0; k < n.count; ++k) need += out[n.q[k]] == best[p] ? -n.w[k] : n.w[k];
+    if (gap[p] < need) continue;
+    out[p] = best[p];
+    for (int k = 0; k < n.count; ++k) {
+      const int q = n.q[k];
+      if (out[q] == kFreePixel && !queued[q] && best[q] == best[p]) {
+        queued[q] = 1;
+        work.push_back(q);
+      }
+    }
+  }
+  return out;
+}
 
 GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o) {
   ThrowIfInvalid(o, "GraphCutOptions");
@@ -122,30 +209,46 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
     }
     r.labels[p] = static_cast<std::uint8_t>(best);
   }
-  if (E.num_labels == 1) return r;
+  if (E.num_labels == 1) {
+    r.energy = E.Evaluate(r.labels);
+    return r;
+  }
+  std::vector<std::uint8_t> fixed(N, 0);
+  if (o.fix_dominated) {
+    const std::vector<std::uint8_t> dominated = DominatedPixels(E);
+    for (int p = 0; p < N; ++p) fixed[p] = dominated[p] != kFreePixel;
+  }
+  std::vector<int> band;
+  for (int p = 0; p < N; ++p) {
+    if (!fixed[p]) band.push_back(p);
+  }
+  r.free_pixels = static_cast<int>(band.size());
+  std::vector<int> node(N, -1);
   if (E.num_labels == 2) {
-    Expand(E, 1, /*binary=*/true, &r.labels);
+    Expand(E, 1, /*binary=*/true, band, fixed, &node, &r.labels);
     r.energy = E.Evaluate(r.labels);
     r.cycles = 1;
     return r;
   }
-  r.energy = E.Evaluate(r.labels);
-  for (r.cycles = 0; r.cycles < o.max_cycles;) {
+  double band_energy = BandEnergy(E, band, fixed, r.labels);
+  std::vector<std::uint8_t> trial;
+  for (r.cycles = 0; r.cycles < o.max_cycles && !band.empty();) {
     ++r.cycles;
     bool improved = false;
     for (int alpha = 0; alpha < E.num_labels; ++alpha) {
       if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
-      std::vector<std::uint8_t> trial = r.labels;
-      Expand(E, alpha, false, &trial);
-      const double e = E.Evaluate(trial);
-      if (e < r.energy - 1e-6 * std::max(1.0, std::abs(r.energy))) {
-        r.energy = e;
-        r.labels = std::move(trial);
+      trial = r.labels;
+      Expand(E, alpha, false, band, fixed, &node, &trial);
+      const double e = BandEnergy(E, band, fixed, trial);
+      if (e < band_energy - 1e-6 * std::max(1.0, std::abs(band_energy))) {
+        band_energy = e;
+        r.labels.swap(trial);
         improved = true;
       }
     }
     if (!improved) break;
   }
+  r.energy = E.Evaluate(r.labels);
   return r;
 }
 

@@ -6,6 +6,12 @@
 // Veksler, Zabih 2001), within 2x the optimum for Potts. The max-flow solver
 // is OpenCV's cv::detail::GCGraph (BSD/Apache licensed Boykov-Kolmogorov);
 // GPL libmaxflow is not used.
+//
+// Only the uncertain band is solved: a pixel whose cheapest label beats every
+// other by more than the weights of its edges that could disagree is fixed
+// at that label first (an exact reduction: some optimal labelling agrees
+// with every fixed pixel; graph_cut.cc), and the expansions run over the
+// remaining free pixels with the fixed ones as constants.
 
 #include <cstdint>
 #include <vector>
@@ -28,9 +34,13 @@ struct GridEnergy {
 };
 
 struct GraphCutOptions {
-  int max_cycles = 2;  // alpha-expansion sweeps over all labels, >= 1
+  // Alpha-expansion sweeps over all labels, >= 1. segment (1 deg pose noise)
+  // scored the same per phase with 1 as with 2 (harsh 0.830/0.804/0.851/0.833,
+  // stage_lights 0.909/0.906/0.926) in half the cut's time.
+  int max_cycles = 1;
   // Labels never expanded (e.g. materials without an appearance model); empty = none.
   std::vector<bool> skip_label;
+  bool fix_dominated = true;  // the exact dominance reduction above (false: solve every pixel)
   bool Check() const;
 };
 
@@ -38,7 +48,13 @@ struct GraphCutResult {
   std::vector<std::uint8_t> labels;  // y * width + x
   double energy = 0;
   int cycles = 0;
+  int free_pixels = 0;  // pixels left to the cuts after the dominance reduction
 };
+
+// The dominance reduction alone: per pixel the label it is fixed at, or
+// kFreePixel. Some optimal labelling of E agrees with every fixed pixel.
+inline constexpr std::uint8_t kFreePixel = 255;
+std::vector<std::uint8_t> DominatedPixels(const GridEnergy& energy);
 
 GraphCutResult MinimizeGridEnergy(const GridEnergy& energy, const GraphCutOptions& options = {});
 

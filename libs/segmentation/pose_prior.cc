@@ -60,24 +60,15 @@ Camera ScaleCamera(const Camera& c, double k) {
   return s;
 }
 
-std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd& predicted,
-                                      const Eigen::VectorXd& velocity, const Camera& camera,
-                                      int num_labels, const PosePriorOptions& o,
-                                      std::uint64_t frame_seed) {
+PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predicted,
+                              const Eigen::VectorXd& velocity, const PosePriorOptions& o,
+                              std::uint64_t frame_seed) {
   ThrowIfInvalid(o, "PosePriorOptions");
-  const Camera small = ScaleCamera(camera, o.resolution_scale);
-  std::vector<cv::Mat> counts(num_labels);
-  for (auto& c : counts) c = cv::Mat::zeros(small.height, small.width, CV_32F);
+  const Skeleton& sk = actor.skeleton;
   std::mt19937_64 rng(o.seed * 1000003 + frame_seed);
   std::normal_distribution<double> n01(0, 1);
-  const Skeleton& sk = actor.skeleton;
-  cv::Mat labels(small.height, small.width, CV_8U);
-  std::vector<Gaussian2d> g2;
-  const float inc = 1.0f / o.samples;
-  const bool use_mesh = o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0;
-  PosedMesh posed;
-  RenderTarget target;
-  const SkeletonState rest = sk.ForwardKinematics(sk.RestPose());
+  PriorSamples out;
+  out.states.reserve(o.samples);
   for (int s = 0; s < o.samples; ++s) {
     Eigen::VectorXd q = predicted;
     for (int d = 0; d < sk.num_dofs(); ++d) {
@@ -87,54 +78,170 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
           base + o.motion_gain * std::abs(velocity.size() == q.size() ? velocity(d) : 0.0);
       q(d) += sigma * n01(rng);
     }
-    q = sk.ClampToLimits(q);
-    const SkeletonState state = sk.ForwardKinematics(q);
-    // Only the sample's footprint is counted (foreground labels; the
-    // background's share is the rest): the body covers a small part of the
-    // image.
+    out.states.push_back(sk.ForwardKinematics(sk.ClampToLimits(q)));
+  }
+  if (o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0) {
+    const SkeletonState rest = sk.ForwardKinematics(sk.RestPose());
+    out.meshes.resize(o.samples);
+    for (int s = 0; s < o.samples; ++s)
+      actor.PoseMesh(out.states[s], rest, &out.meshes[s], /*low_res=*/true);
+  }
+  return out;
+}
+
+PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const Camera& camera,
+                          int num_labels, const PosePriorOptions& o) {
+  ThrowIfInvalid(o, "PosePriorOptions");
+  CV_Assert(num_labels >= 1 && num_labels < 256);
+  const Camera small = ScaleCamera(camera, o.resolution_scale);
+  const int S = static_cast<int>(samples.states.size());
+  const bool use_mesh = !samples.meshes.empty();
+  PosePrior prior;
+  prior.image_size = cv::Size(camera.width, camera.height);
+  prior.h.resize(num_labels);
+  // Per sample its footprint box in the small image (vertex or 1-sigma disc
+  // bounds plus 2 px), then one buffer over their union.
+  const cv::Rect small_image(0, 0, small.width, small.height);
+  std::vector<cv::Rect> boxes(S);
+  std::vector<std::vector<Gaussian2d>> splats(use_mesh ? 0 : S);
+  std::vector<ProjectedVertices> projected(use_mesh ? S : 0);
+  std::vector<std::uint8_t> near_plane(S, 0);  // a vertex too near: RenderMesh clips
+  cv::Rect box_union;
+  for (int s = 0; s < S; ++s) {
     Eigen::Vector2d lo(small.width, small.height), hi(-1, -1);
     if (use_mesh) {
-      actor.PoseMesh(state, rest, &posed, /*low_res=*/true);
-      target.Reset(small.width, small.height, false, true);
-      RenderMesh(small, actor.View(posed, /*low_res=*/true), Lighting{}, &target);
-      labels = target.labels;
-      for (int i = 0; i < posed.vertices.cols(); ++i) {
-        const auto uv = small.Project(posed.vertices.col(i));
-        if (!uv) {  // behind the camera: no bound from the vertices
-          lo.setZero();
-          hi = Eigen::Vector2d(small.width, small.height);
-          break;
+      if (ProjectMeshVertices(small, samples.meshes[s].vertices, &projected[s])) {
+        for (const Eigen::Vector2d& uv : projected[s].uv) {
+          lo = lo.cwiseMin(uv);
+          hi = hi.cwiseMax(uv);
         }
-        lo = lo.cwiseMin(*uv);
-        hi = hi.cwiseMax(*uv);
+      } else {  // partly behind the camera: no bound from the vertices
+        near_plane[s] = 1;
+        lo.setZero();
+        hi = Eigen::Vector2d(small.width, small.height);
       }
     } else {
-      ProjectSog(actor.sog, state, small, &g2);
-      SplatSogLabels(g2, &labels);
-      for (const Gaussian2d& g : g2) {
+      ProjectSog(actor.sog, samples.states[s], small, &splats[s]);
+      for (const Gaussian2d& g : splats[s]) {
         const Eigen::Vector2d r = Eigen::Vector2d::Constant(g.sigma_px);
         lo = lo.cwiseMin(g.mean_px - r);
         hi = hi.cwiseMax(g.mean_px + r);
       }
     }
-    const int x0 = std::max(0, static_cast<int>(std::floor(lo.x())) - 2),
-              y0 = std::max(0, static_cast<int>(std::floor(lo.y())) - 2),
-              x1 = std::min(small.width, static_cast<int>(std::ceil(hi.x())) + 3),
-              y1 = std::min(small.height, static_cast<int>(std::ceil(hi.y())) + 3);
-    for (int y = y0; y < y1; ++y) {
+    if (hi.x() < lo.x()) continue;  // nothing in front of the camera
+    const int x0 = static_cast<int>(std::floor(lo.x())) - 2,
+              y0 = static_cast<int>(std::floor(lo.y())) - 2,
+              x1 = static_cast<int>(std::ceil(hi.x())) + 3,
+              y1 = static_cast<int>(std::ceil(hi.y())) + 3;
+    boxes[s] = cv::Rect(x0, y0, x1 - x0, y1 - y0) & small_image;
+    box_union = box_union.area() == 0 ? boxes[s] : (box_union | boxes[s]);
+  }
+  if (box_union.area() == 0) {  // the actor is in none of the samples' view
+    for (auto& m : prior.h) m = cv::Mat(0, 0, CV_32F);
+    return prior;
+  }
+  // Counts per foreground label over the union (integers: exact shares).
+  std::vector<cv::Mat> counts(num_labels);
+  for (int l = 1; l < num_labels; ++l) counts[l] = cv::Mat::zeros(box_union.size(), CV_16U);
+  RenderTarget target;
+  cv::Mat splat_labels;
+  for (int s = 0; s < S; ++s) {
+    const cv::Rect& b = boxes[s];
+    if (b.area() == 0) continue;
+    cv::Mat labels;  // the sample's box
+    if (use_mesh) {
+      target.Reset(b.width, b.height, false, true);
+      const MeshView view = actor.View(samples.meshes[s], /*low_res=*/true);
+      if (!near_plane[s]) {
+        RasterizeMeshLabels(small, view, projected[s], b.tl(), &target);
+      } else {  // RenderMesh clips at the near plane; the box is the whole image
+        target.Reset(small.width, small.height, false, true);
+        RenderMesh(small, view, Lighting{}, &target);
+        target.labels = target.labels(b).clone();
+      }
+      labels = target.labels;
+    } else {
+      splat_labels.create(small.height, small.width, CV_8U);
+      SplatSogLabels(splats[s], &splat_labels);
+      labels = splat_labels(b);
+    }
+    const int ox = b.x - box_union.x, oy = b.y - box_union.y;
+    for (int y = 0; y < b.height; ++y) {
       const std::uint8_t* l = labels.ptr<std::uint8_t>(y);
-      for (int x = x0; x < x1; ++x) {
-        if (l[x] > 0 && l[x] < num_labels) counts[l[x]].at<float>(y, x) += inc;
+      for (int x = 0; x < b.width; ++x) {
+        if (l[x] > 0 && l[x] < num_labels) ++counts[l[x]].at<std::uint16_t>(oy + y, ox + x);
       }
     }
   }
-  counts[0].setTo(1.0f);
-  for (int l = 1; l < num_labels; ++l) counts[0] -= counts[l];
-  counts[0] = cv::max(counts[0], 0.0f);
-  std::vector<cv::Mat> out(num_labels);
-  for (int l = 0; l < num_labels; ++l)
-    cv::resize(counts[l], out[l], cv::Size(camera.width, camera.height), 0, 0, cv::INTER_LINEAR);
+  // Shares at the small resolution, then to the full resolution with the
+  // whole-image bilinear mapping (x_small = (x + 0.5) Ws / W - 0.5).
+  const double sx = static_cast<double>(camera.width) / small.width,
+               sy = static_cast<double>(camera.height) / small.height;
+  const cv::Rect full_image(0, 0, camera.width, camera.height);
+  const int fx0 = static_cast<int>(std::lround(box_union.x * sx)),
+            fy0 = static_cast<int>(std::lround(box_union.y * sy));
+  const int fx1 = static_cast<int>(std::lround((box_union.x + box_union.width) * sx)),
+            fy1 = static_cast<int>(std::lround((box_union.y + box_union.height) * sy));
+  prior.roi = cv::Rect(fx0, fy0, fx1 - fx0, fy1 - fy0) & full_image;
+  cv::Mat background(box_union.size(), CV_32F, cv::Scalar(1.0f));
+  std::vector<cv::Mat> shares(num_labels);
+  for (int l = 1; l < num_labels; ++l) {
+    counts[l].convertTo(shares[l], CV_32F, 1.0 / S);
+    background -= shares[l];
+  }
+  shares[0] = cv::max(background, 0.0f);
+  for (int l = 0; l < num_labels; ++l) {
+    cv::Mat up;
+    if (sx == 1.0 && sy == 1.0) {
+      up = shares[l];
+    } else {
+      cv::resize(shares[l], up, cv::Size(fx1 - fx0, fy1 - fy0), sx, sy, cv::INTER_LINEAR);
+    }
+    const cv::Rect inside = prior.roi - cv::Point(fx0, fy0);
+    prior.h[l] = up(inside).clone();
+  }
+  return prior;
+}
+
+std::vector<cv::Mat> PosePrior::FullMaps() const {
+  std::vector<cv::Mat> out(h.size());
+  for (size_t l = 0; l < h.size(); ++l) {
+    out[l] = cv::Mat(image_size, CV_32F, cv::Scalar(l == 0 ? 1.0f : 0.0f));
+    if (roi.area() > 0) h[l].copyTo(out[l](roi));
+  }
   return out;
+}
+
+PosePrior PosePrior::FromFullMaps(const std::vector<cv::Mat>& maps) {
+  CV_Assert(!maps.empty());
+  PosePrior p;
+  p.image_size = maps[0].size();
+  p.roi = cv::boundingRect(maps[0] < 1.0f);
+  p.h.resize(maps.size());
+  for (size_t l = 0; l < maps.size(); ++l)
+    p.h[l] = p.roi.area() > 0 ? maps[l](p.roi).clone() : cv::Mat(0, 0, CV_32F);
+  return p;
+}
+
+cv::Rect PriorRegionOfInterest(const PosePrior& prior, int margin_px) {
+  if (prior.roi.area() == 0 || prior.h.empty()) return {};
+  cv::Rect roi = cv::boundingRect(prior.h[0] < 0.999f);
+  if (roi.area() == 0) return {};
+  roi += prior.roi.tl();
+  roi.x -= margin_px;
+  roi.y -= margin_px;
+  roi.width += 2 * margin_px;
+  roi.height += 2 * margin_px;
+  return roi & cv::Rect(cv::Point(0, 0), prior.image_size);
+}
+
+std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd& predicted,
+                                      const Eigen::VectorXd& velocity, const Camera& camera,
+                                      int num_labels, const PosePriorOptions& o,
+                                      std::uint64_t frame_seed) {
+  return RenderPosePrior(actor, SamplePriorPoses(actor, predicted, velocity, o, frame_seed),
+                         camera, num_labels, o)
+      .FullMaps();
 }
 
 }  // namespace stagecap

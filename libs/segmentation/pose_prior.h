@@ -1,9 +1,13 @@
 #pragma once
 // Pose prior of the segmentation (SPEC.md): N poses drawn from a Gaussian
 // around the predicted pose (per-DOF sigma, grown with the recent motion),
-// their material label maps rendered by splatting the SoG body at reduced
-// resolution (the fast path of body/sog.h), and per label l (background
+// their material label maps rendered at reduced resolution (the actor's
+// reduced mesh, or the splatted SoG body), and per label l (background
 // included) H_l(x) = the share of the N maps with label l at x.
+//
+// Cost follows the actor's pixels: the poses are drawn and skinned once per
+// frame and round for every view (SamplePriorPoses), and each view renders
+// only the box its samples cover (RenderPosePrior); outside that box H_0 = 1.
 
 #include <cstdint>
 #include <vector>
@@ -30,17 +34,52 @@ struct PosePriorOptions {
   double rotation_sigma_deg = 2;
   double translation_sigma_m = 0.02;
   double motion_gain = 0.5;       // sigma += gain x |predicted per-frame change|
-  double resolution_scale = 0.5;  // render at this fraction of the image size, (0, 1]
+  // Render at this fraction of the image size, (0, 1]. The prior is a blur
+  // of the samples: a quarter scored level with a half (docs/segmentation.md)
+  // and costs half the rasterisation.
+  double resolution_scale = 0.25;
   std::uint64_t seed = 1;
   bool Check() const;
 };
+
+// The N sampled poses of one frame and round, posed once for every view.
+struct PriorSamples {
+  std::vector<SkeletonState> states;
+  std::vector<PosedMesh> meshes;  // the reduced mesh per sample (mesh renderer), else empty
+};
+
+// H_l inside a box of the image. roi: full-resolution pixels (empty: no
+// foreground probability anywhere); h[l]: CV_32F of roi.size(), in [0, 1],
+// summing to 1 per pixel; outside roi H_0 = 1 and every other H_l = 0.
+struct PosePrior {
+  cv::Size image_size;
+  cv::Rect roi;
+  std::vector<cv::Mat> h;
+  int num_labels() const { return static_cast<int>(h.size()); }
+  // The maps at the image's full size.
+  std::vector<cv::Mat> FullMaps() const;
+  // The same prior from full-size maps (its box: the pixels with H_0 < 1).
+  static PosePrior FromFullMaps(const std::vector<cv::Mat>& maps);
+};
+
+// Draws options.samples poses around `predicted` (seeded by options.seed and
+// frame_seed: the same poses for every view) and skins the reduced mesh.
+PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predicted,
+                              const Eigen::VectorXd& velocity, const PosePriorOptions& options,
+                              std::uint64_t frame_seed = 0);
+
+// The prior of one view from the samples (thread-safe: one call per view in
+// parallel is fine).
+PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const Camera& camera,
+                          int num_labels, const PosePriorOptions& options);
 
 // The prediction of the seed: constant velocity from the two previous poses.
 Eigen::VectorXd PredictPose(const Eigen::VectorXd& previous,
                             const Eigen::VectorXd& before_previous);
 
 // Returns one CV_32F map per label 0..num_labels-1 at the camera's full
-// resolution, values in [0, 1], summing to 1 at every pixel.
+// resolution, values in [0, 1], summing to 1 at every pixel: SamplePriorPoses
+// and RenderPosePrior for one view, as full maps.
 std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd& predicted,
                                       const Eigen::VectorXd& velocity, const Camera& camera,
                                       int num_labels, const PosePriorOptions& options,
@@ -53,6 +92,7 @@ cv::Mat MostLikelyLabels(const std::vector<cv::Mat>& prior);
 // The region where the prior gives any foreground probability (H_0 < 0.999),
 // grown by margin_px and clipped to the image; empty when there is none.
 cv::Rect PriorRegionOfInterest(const std::vector<cv::Mat>& prior, int margin_px);
+cv::Rect PriorRegionOfInterest(const PosePrior& prior, int margin_px);
 
 // A camera for `scale` times the resolution (same field of view).
 Camera ScaleCamera(const Camera& camera, double scale);

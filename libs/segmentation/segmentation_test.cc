@@ -152,6 +152,46 @@ TEST_CASE("graph cuts: exact for 2 labels, within 2x for more (vs exhaustive sea
   CHECK(worst_ratio < 1.2);  // in practice close to the optimum
 }
 
+// The dominance reduction is exact: the best labelling that agrees with the
+// fixed pixels is a global optimum, and the 2-label cut over the remaining
+// band equals the cut over every pixel.
+TEST_CASE("graph cuts: the dominance reduction keeps an optimum") {
+  std::mt19937_64 rng(19);
+  int fixed_total = 0, pixels_total = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const int L = 2 + trial % 2;
+    GridEnergy e = RandomEnergy(rng, 4, 3, L);
+    for (float& d : e.data) d *= 3;  // confident data: many pixels settle
+    const std::vector<std::uint8_t> fixed = DominatedPixels(e);
+    const int n = e.width * e.height;
+    double best_consistent = 1e30;
+    std::vector<std::uint8_t> l(n, 0);
+    while (true) {
+      bool consistent = true;
+      for (int p = 0; p < n; ++p) consistent &= fixed[p] == kFreePixel || fixed[p] == l[p];
+      if (consistent) best_consistent = std::min(best_consistent, e.Evaluate(l));
+      int i = 0;
+      while (i < n && ++l[i] == e.num_labels) l[i++] = 0;
+      if (i == n) break;
+    }
+    CHECK(best_consistent == Approx(Exhaustive(e)).epsilon(1e-6));
+    for (int p = 0; p < n; ++p) fixed_total += fixed[p] != kFreePixel;
+    pixels_total += n;
+  }
+  INFO("fixed " << fixed_total << " of " << pixels_total);
+  CHECK(fixed_total > pixels_total / 4);  // the test exercises the reduction
+  for (int trial = 0; trial < 5; ++trial) {
+    GridEnergy e = RandomEnergy(rng, 60, 40, 2);
+    for (float& d : e.data) d *= 3;
+    GraphCutOptions all;
+    all.fix_dominated = false;
+    const GraphCutResult reduced = MinimizeGridEnergy(e), full = MinimizeGridEnergy(e, all);
+    CHECK(reduced.free_pixels < 60 * 40 / 2);
+    CHECK(full.free_pixels == 60 * 40);
+    CHECK(reduced.energy == Approx(full.energy).epsilon(1e-6));
+  }
+}
+
 TEST_CASE("features are invariant to brightness (scaling the image by 0.5)") {
   cv::Mat img(64, 64, CV_8UC3);
   cv::RNG rng(2);

@@ -1,5 +1,7 @@
 #include "segmentation/segmenter.h"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -48,8 +50,15 @@ MaterialSegmenter::MaterialSegmenter(int num_labels, const SegmenterOptions& opt
 
 SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
                                               const std::vector<cv::Mat>& prior) {
-  CV_Assert(image.type() == CV_8UC3 && static_cast<int>(prior.size()) == num_labels_);
-  if (options_.solve_scale >= 1.0) return SegmentAtFullResolution(image, prior);
+  CV_Assert(static_cast<int>(prior.size()) == num_labels_);
+  return Segment(image, PosePrior::FromFullMaps(prior));
+}
+
+SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePrior& pose_prior) {
+  CV_Assert(image.type() == CV_8UC3 && pose_prior.num_labels() == num_labels_ &&
+            pose_prior.image_size == image.size());
+  if (options_.solve_scale >= 1.0) return SegmentAtFullResolution(image, pose_prior);
+  const std::vector<cv::Mat> prior = pose_prior.FullMaps();
   // Coarse: solve at solve_scale, labels back by nearest neighbour.
   const auto t0 = std::chrono::steady_clock::now();
   const double f = options_.solve_scale;
@@ -61,7 +70,8 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
   for (size_t l = 0; l < prior.size(); ++l)
     cv::resize(prior[l], small_prior[l], small, 0, 0, cv::INTER_AREA);
   const double ms_resize = MsSince(t0);
-  SegmentationResult r = SegmentAtFullResolution(small_image, small_prior);
+  SegmentationResult r =
+      SegmentAtFullResolution(small_image, PosePrior::FromFullMaps(small_prior));
   cv::Mat labels;
   cv::resize(r.labels, labels, image.size(), 0, 0, cv::INTER_NEAREST);
   r.labels = labels;
@@ -74,8 +84,45 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
   return r;
 }
 
+namespace {
+
+// Median of the relative-brightness values V = max(b, g, r) + 1 (integers in
+// 1..256) by their histogram: the element nth_element would put at n / 2.
+float MedianOfBrightness(const std::vector<float>& v) {
+  std::array<int, 258> hist{};
+  for (float x : v) ++hist[static_cast<int>(x)];
+  const size_t target = v.size() / 2;
+  size_t seen = 0;
+  for (int i = 0; i < 258; ++i) {
+    seen += hist[i];
+    if (seen > target) return static_cast<float>(i);
+  }
+  return 1.0f;
+}
+
+// q[i] = d_i^T A d_i over a chunk of n pixels, d in D planes (plane c at
+// d + c * stride), A symmetric D x D (row-major): the 4-wide (SSE) or wider
+// loops the compiler vectorises.
+void QuadraticForm(const float* d, int stride, int D, const float* A, int n, float* q) {
+  std::fill(q, q + n, 0.0f);
+  for (int i = 0; i < D; ++i) {
+    const float* di = d + i * stride;
+    const float aii = A[i * D + i];
+    for (int t = 0; t < n; ++t) q[t] += aii * di[t] * di[t];
+    for (int j = i + 1; j < D; ++j) {
+      const float* dj = d + j * stride;
+      const float aij = 2 * A[i * D + j];
+      for (int t = 0; t < n; ++t) q[t] += aij * di[t] * dj[t];
+    }
+  }
+}
+
+constexpr int kChunk = 512;  // pixels per block of the distance loops (stays in L1)
+
+}  // namespace
+
 SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& image,
-                                                              const std::vector<cv::Mat>& prior) {
+                                                              const PosePrior& prior) {
   const SegmenterOptions& o = options_;
   SegmentationResult result;
   const int L = num_labels_;
@@ -110,50 +157,61 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   } else {
     colour_features = ComputeFeatures(img, o.features);
   }
-  // Fourth channel: brightness relative to the ROI's median, w log(V / median V).
-  // Invariant to a global change of light level; it separates achromatic
-  // materials (white shoes, dark hair) that Phi maps to the same point.
-  cv::Mat features(img.size(), CV_32FC4, cv::Scalar::all(0));
+  const int W = roi.width, H = roi.height, N = W * H;
+  // Feature planes (4 x N, plane c at c * N): Phi and, fourth, the brightness
+  // relative to the ROI's median, w log(V / median V). Invariant to a global
+  // change of light level; it separates achromatic materials (white shoes,
+  // dark hair) that Phi maps to the same point.
+  std::vector<float>& fp = feature_planes_;
+  fp.resize(static_cast<size_t>(4) * N);
   {
-    cv::Mat v(img.size(), CV_32F);
-    for (int y = 0; y < img.rows; ++y) {
+    std::vector<float>& v = brightness_;
+    v.resize(N);
+    for (int y = 0; y < H; ++y) {
       const cv::Vec3b* p = img.ptr<cv::Vec3b>(y);
-      float* vp = v.ptr<float>(y);
-      for (int x = 0; x < img.cols; ++x)
-        vp[x] = static_cast<float>(std::max({p[x][0], p[x][1], p[x][2]}) + 1);
+      for (int x = 0; x < W; ++x)
+        v[y * W + x] = static_cast<float>(std::max({p[x][0], p[x][1], p[x][2]}) + 1);
     }
-    std::vector<float> values(v.begin<float>(), v.end<float>());
-    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-    const float median = values[values.size() / 2];
+    const float median = MedianOfBrightness(v);
     const float w = static_cast<float>(o.relative_brightness_weight);
-    for (int y = 0; y < img.rows; ++y) {
+    for (int y = 0; y < H; ++y) {
       const cv::Vec3f* c = colour_features.ptr<cv::Vec3f>(y);
-      const float* vp = v.ptr<float>(y);
-      cv::Vec4f* f = features.ptr<cv::Vec4f>(y);
-      for (int x = 0; x < img.cols; ++x)
-        f[x] = cv::Vec4f(c[x][0], c[x][1], c[x][2], w * std::log(vp[x] / median));
+      for (int x = 0; x < W; ++x) {
+        const int p = y * W + x;
+        fp[p] = c[x][0];
+        fp[N + p] = c[x][1];
+        fp[2 * N + p] = c[x][2];
+        fp[3 * N + p] = w * std::log(v[p] / median);
+      }
     }
   }
   result.ms_features = MsSince(t0);
 
   // Appearance models of the materials from the confident prior.
   t0 = std::chrono::steady_clock::now();
-  const int W = roi.width, H = roi.height, N = W * H;
+  // The prior over the ROI (H_0 = 1 where the prior's box ends).
   std::vector<cv::Mat> h(L);
-  for (int l = 0; l < L; ++l) h[l] = prior[l](roi);
+  const cv::Rect inside = roi & prior.roi;
+  for (int l = 0; l < L; ++l) {
+    h[l].create(H, W, CV_32F);
+    h[l].setTo(l == 0 ? 1.0f : 0.0f);
+    if (inside.area() > 0)
+      prior.h[l](inside - prior.roi.tl()).copyTo(h[l](inside - roi.tl()));
+  }
   auto collect = [&](int l, int dims,
-                     const std::function<void(int, int, Eigen::RowVectorXd&)>& fill) {
+                     const std::function<void(int, Eigen::RowVectorXd&)>& fill) {
     // X_l = {x : H_l(x) > t}; small parts (hands, head) rarely reach t with a
     // noisy prior, so t drops to 70% of the label's peak probability there.
     double peak = 0;
     cv::minMaxLoc(h[l], nullptr, &peak);
     const float t = static_cast<float>(std::min(o.confident_prior, 0.7 * peak));
-    std::vector<std::pair<int, int>> pix;
+    std::vector<int>& pix = sample_pixels_;
+    pix.clear();
     if (peak <= 0.05) return Eigen::MatrixXd(0, dims);
     for (int y = 0; y < H; ++y) {
       const float* hp = h[l].ptr<float>(y);
       for (int x = 0; x < W; ++x) {
-        if (hp[x] > t) pix.emplace_back(x, y);
+        if (hp[x] > t) pix.push_back(y * W + x);
       }
     }
     const size_t step = std::max<size_t>(1, pix.size() / o.max_samples);
@@ -161,49 +219,54 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     int r = 0;
     Eigen::RowVectorXd row(dims);
     for (size_t i = 0; i < pix.size(); i += step) {
-      fill(pix[i].first, pix[i].second, row);
+      fill(pix[i], row);
       samples.row(r++) = row;
     }
     return Eigen::MatrixXd(samples.topRows(r));
   };
   for (int l = 1; l < L; ++l) {
     if (!o.refit_models && models_[l].valid()) continue;
-    const Eigen::MatrixXd s = collect(l, 4, [&](int x, int y, Eigen::RowVectorXd& row) {
-      const cv::Vec4f f = features.at<cv::Vec4f>(y, x);
-      row << f[0], f[1], f[2], f[3];
+    const Eigen::MatrixXd s = collect(l, 4, [&](int p, Eigen::RowVectorXd& row) {
+      row << fp[p], fp[N + p], fp[2 * N + p], fp[3 * N + p];
     });
     if (s.rows() >= 12) {
       models_[l] = BlendAppearance(models_[l], FitAppearance(s, o.regularization), o.forget,
                                    o.regularization);
     }
   }
-  // Per-pixel material distances, then the background model in the augmented space.
-  std::vector<cv::Mat> dist(L);
+  // Per-pixel material distances (planes, dist[l * N + p]), in chunks of
+  // pixels: d = Phi - mu, q = d^T C^-1 d, Ea = sqrt(q).
+  std::vector<float>& dist = distances_;
+  dist.assign(static_cast<size_t>(L) * N, static_cast<float>(o.appearance_cap));
+  std::vector<float> centred(static_cast<size_t>(kChunk) * 9), q(kChunk), A;
   for (int l = 1; l < L; ++l) {
-    dist[l] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
     if (!models_[l].valid()) continue;
-    const Eigen::Vector4d mu = models_[l].mean;
-    const Eigen::Matrix4d ic = models_[l].inv_cov;
-    for (int y = 0; y < H; ++y) {
-      const cv::Vec4f* f = features.ptr<cv::Vec4f>(y);
-      float* d = dist[l].ptr<float>(y);
-      for (int x = 0; x < W; ++x) {
-        const Eigen::Vector4d v = Eigen::Vector4d(f[x][0], f[x][1], f[x][2], f[x][3]) - mu;
-        d[x] = static_cast<float>(std::sqrt(std::max(0.0, v.dot(ic * v))));
+    A.resize(16);
+    for (int i = 0; i < 16; ++i) A[i] = static_cast<float>(models_[l].inv_cov(i / 4, i % 4));
+    float mu[4];
+    for (int i = 0; i < 4; ++i) mu[i] = static_cast<float>(models_[l].mean(i));
+    for (int p0 = 0; p0 < N; p0 += kChunk) {
+      const int n = std::min(kChunk, N - p0);
+      for (int c = 0; c < 4; ++c) {
+        const float* f = &fp[static_cast<size_t>(c) * N + p0];
+        float* d = &centred[static_cast<size_t>(c) * kChunk];
+        for (int t = 0; t < n; ++t) d[t] = f[t] - mu[c];
       }
+      QuadraticForm(centred.data(), kChunk, 4, A.data(), n, q.data());
+      float* out = &dist[static_cast<size_t>(l) * N + p0];
+      for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, q[t]));
     }
   }
   const int bg_dims = 4 + (L - 1);
-  // The augmented feature Phi_BG at (x, y) into out[0 .. bg_dims).
-  auto augmented = [&](int x, int y, double* out) {
-    const cv::Vec4f f = features.at<cv::Vec4f>(y, x);
-    for (int i = 0; i < 4; ++i) out[i] = f[i];
-    for (int l = 1; l < L; ++l)
-      out[3 + l] = std::min<double>(dist[l].at<float>(y, x), o.appearance_cap) / o.appearance_cap;
+  const float cap = static_cast<float>(o.appearance_cap);
+  // The augmented feature Phi_BG at pixel p into out[0 .. bg_dims).
+  auto augmented = [&](int p, double* out) {
+    for (int i = 0; i < 4; ++i) out[i] = fp[static_cast<size_t>(i) * N + p];
+    for (int l = 1; l < L; ++l) out[3 + l] = std::min(dist[static_cast<size_t>(l) * N + p], cap) / cap;
   };
   if (o.refit_models || background_.empty()) {
-    const Eigen::MatrixXd s = collect(
-        0, bg_dims, [&](int x, int y, Eigen::RowVectorXd& row) { augmented(x, y, row.data()); });
+    const Eigen::MatrixXd s =
+        collect(0, bg_dims, [&](int p, Eigen::RowVectorXd& row) { augmented(p, row.data()); });
     if (s.rows() >= 12) {
       const double r = o.background_regularization;
       models_[0] = BlendAppearance(models_[0], FitAppearance(s, r), o.forget, r);
@@ -211,37 +274,43 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
           background_, FitMixture(s, o.background_components, background_, r), o.forget, r);
     }
   }
-  dist[0] = cv::Mat(H, W, CV_32F, cv::Scalar(o.appearance_cap));
   if (!background_.empty()) {
-    // q = min_k d^T C_k^-1 d, d = phi_bg - mean_k, per pixel without
-    // allocation: means and inverses as flat row-major arrays.
+    // Ea_0 = min_k sqrt((phi_bg - mean_k)^T C_k^-1 (phi_bg - mean_k)).
     const int K = static_cast<int>(background_.size()), D = bg_dims;
-    std::vector<double> means(static_cast<size_t>(K) * D), invs(static_cast<size_t>(K) * D * D);
+    centred.resize(static_cast<size_t>(kChunk) * D);
+    std::vector<float> best(kChunk), phi(static_cast<size_t>(kChunk) * D);
+    A.resize(static_cast<size_t>(K) * D * D);
+    std::vector<float> means(static_cast<size_t>(K) * D);
     for (int k = 0; k < K; ++k) {
       for (int i = 0; i < D; ++i) {
-        means[k * D + i] = background_[k].mean(i);
-        for (int j = 0; j < D; ++j) invs[(k * D + i) * D + j] = background_[k].inv_cov(i, j);
+        means[k * D + i] = static_cast<float>(background_[k].mean(i));
+        for (int j = 0; j < D; ++j)
+          A[(static_cast<size_t>(k) * D + i) * D + j] =
+              static_cast<float>(background_[k].inv_cov(i, j));
       }
     }
-    std::vector<double> phi(D), d(D);
-    for (int y = 0; y < H; ++y) {
-      float* out = dist[0].ptr<float>(y);
-      for (int x = 0; x < W; ++x) {
-        augmented(x, y, phi.data());
-        double best = std::numeric_limits<double>::infinity();
-        for (int k = 0; k < K; ++k) {
-          for (int i = 0; i < D; ++i) d[i] = phi[i] - means[k * D + i];
-          double q = 0;
-          const double* A = &invs[static_cast<size_t>(k) * D * D];
-          for (int i = 0; i < D; ++i) {
-            double r = 0;
-            for (int j = 0; j < D; ++j) r += A[i * D + j] * d[j];
-            q += d[i] * r;
-          }
-          best = std::min(best, q);
-        }
-        out[x] = static_cast<float>(std::sqrt(std::max(0.0, best)));
+    for (int p0 = 0; p0 < N; p0 += kChunk) {
+      const int n = std::min(kChunk, N - p0);
+      for (int i = 0; i < 4; ++i)
+        std::copy_n(&fp[static_cast<size_t>(i) * N + p0], n, &phi[static_cast<size_t>(i) * kChunk]);
+      for (int l = 1; l < L; ++l) {
+        const float* dl = &dist[static_cast<size_t>(l) * N + p0];
+        float* out = &phi[static_cast<size_t>(3 + l) * kChunk];
+        for (int t = 0; t < n; ++t) out[t] = std::min(dl[t], cap) / cap;
       }
+      std::fill(best.begin(), best.begin() + n, std::numeric_limits<float>::infinity());
+      for (int k = 0; k < K; ++k) {
+        for (int i = 0; i < D; ++i) {
+          const float m = means[k * D + i];
+          const float* f = &phi[static_cast<size_t>(i) * kChunk];
+          float* d = &centred[static_cast<size_t>(i) * kChunk];
+          for (int t = 0; t < n; ++t) d[t] = f[t] - m;
+        }
+        QuadraticForm(centred.data(), kChunk, D, &A[static_cast<size_t>(k) * D * D], n, q.data());
+        for (int t = 0; t < n; ++t) best[t] = std::min(best[t], q[t]);
+      }
+      float* out = &dist[p0];
+      for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, best[t]));
     }
   }
   result.ms_appearance = MsSince(t0);
@@ -253,51 +322,50 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   E.height = H;
   E.num_labels = L;
   E.data.resize(static_cast<size_t>(N) * L);
-  for (int y = 0; y < H; ++y) {
-    for (int x = 0; x < W; ++x) {
-      const int p = y * W + x;
-      for (int l = 0; l < L; ++l) {
-        const float ep =
-            o.use_prior ? static_cast<float>(1.0 - h[l].at<float>(y, x) + o.prior_floor) : 1.0f;
-        const float ea = static_cast<float>(
-            std::min<double>(dist[l].at<float>(y, x) + o.appearance_floor, o.appearance_cap));
+  const float prior_floor = static_cast<float>(o.prior_floor),
+              appearance_floor = static_cast<float>(o.appearance_floor);
+  for (int l = 0; l < L; ++l) {
+    const float* dl = &dist[static_cast<size_t>(l) * N];
+    for (int y = 0; y < H; ++y) {
+      const float* hp = h[l].ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        const int p = y * W + x;
+        const float ep = o.use_prior ? 1.0f - hp[x] + prior_floor : 1.0f;
+        const float ea = std::min(dl[p] + appearance_floor, cap);
         E.data[static_cast<size_t>(p) * L + l] = ep * ea;
       }
     }
   }
-  cv::Mat imgf;
-  raw.convertTo(imgf, CV_32FC3);
-  double sum2 = 0;
-  int count = 0;
-  auto diff2 = [&](int x0, int y0, int x1, int y1) {
-    const cv::Vec3f d = imgf.at<cv::Vec3f>(y0, x0) - imgf.at<cv::Vec3f>(y1, x1);
-    return static_cast<double>(d.dot(d));
-  };
-  for (int y = 0; y < H; ++y) {
-    for (int x = 0; x < W; ++x) {
-      if (x + 1 < W) {
-        sum2 += diff2(x, y, x + 1, y);
-        ++count;
-      }
-      if (y + 1 < H) {
-        sum2 += diff2(x, y, x, y + 1);
-        ++count;
-      }
-    }
-  }
-  const double inv2s2 = 1.0 / (2.0 * std::max(1e-6, sum2 / std::max(1, count)));
+  // Contrast: squared colour differences of the 8-bit neighbours (exact
+  // integers), sigma^2 their mean.
   E.horizontal.resize(static_cast<size_t>(H) * std::max(0, W - 1));
   E.vertical.resize(static_cast<size_t>(std::max(0, H - 1)) * W);
+  double sum2 = 0;
+  auto diff2 = [](const cv::Vec3b& a, const cv::Vec3b& b) {
+    const int d0 = a[0] - b[0], d1 = a[1] - b[1], d2 = a[2] - b[2];
+    return static_cast<float>(d0 * d0 + d1 * d1 + d2 * d2);
+  };
   for (int y = 0; y < H; ++y) {
-    for (int x = 0; x + 1 < W; ++x)
-      E.horizontal[y * (W - 1) + x] =
-          static_cast<float>(o.smoothness * std::exp(-diff2(x, y, x + 1, y) * inv2s2));
+    const cv::Vec3b* r0 = raw.ptr<cv::Vec3b>(y);
+    const cv::Vec3b* r1 = y + 1 < H ? raw.ptr<cv::Vec3b>(y + 1) : nullptr;
+    for (int x = 0; x + 1 < W; ++x) {
+      const float d = diff2(r0[x], r0[x + 1]);
+      E.horizontal[y * (W - 1) + x] = d;
+      sum2 += d;
+    }
+    if (r1 == nullptr) continue;
+    for (int x = 0; x < W; ++x) {
+      const float d = diff2(r0[x], r1[x]);
+      E.vertical[y * W + x] = d;
+      sum2 += d;
+    }
   }
-  for (int y = 0; y + 1 < H; ++y) {
-    for (int x = 0; x < W; ++x)
-      E.vertical[y * W + x] =
-          static_cast<float>(o.smoothness * std::exp(-diff2(x, y, x, y + 1) * inv2s2));
-  }
+  const size_t count = E.horizontal.size() + E.vertical.size();
+  const float inv2s2 =
+      static_cast<float>(1.0 / (2.0 * std::max(1e-6, sum2 / std::max<size_t>(1, count))));
+  const float lambda = static_cast<float>(o.smoothness);
+  for (float& w : E.horizontal) w = lambda * std::exp(-w * inv2s2);
+  for (float& w : E.vertical) w = lambda * std::exp(-w * inv2s2);
   // Materials are impossible far from where the prior puts them (support
   // dilated by the ROI margin): their expansions only touch that support.
   if (o.use_prior) {
@@ -321,7 +389,8 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
       for (int p = 0; p < N; ++p)
         c.at<float>(p / W, p % W) = E.data[static_cast<size_t>(p) * L + l];
       result.data_cost.push_back(c);
-      result.appearance_distance.push_back(dist[l].clone());
+      result.appearance_distance.push_back(
+          cv::Mat(H, W, CV_32F, &dist[static_cast<size_t>(l) * N]).clone());
     }
   }
   GraphCutOptions gco = o.graph_cut;
@@ -330,30 +399,33 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   const GraphCutResult gc = MinimizeGridEnergy(E, gco);
   cv::Mat roi_labels(H, W, CV_8U, const_cast<std::uint8_t*>(gc.labels.data()));
   roi_labels.copyTo(result.labels(roi));
+  result.free_pixels = gc.free_pixels;
   result.ms_graph_cut = MsSince(t0);
 
   // Quality signals.
-  SegmentationQuality& q = result.quality;
-  q.area.assign(L, 0);
-  for (int p = 0; p < N; ++p) q.area[gc.labels[p]] += 1;
-  q.area[0] += image.total() - N;
-  q.area_change.assign(L, 0);
+  SegmentationQuality& qs = result.quality;
+  qs.area.assign(L, 0);
+  for (int p = 0; p < N; ++p) qs.area[gc.labels[p]] += 1;
+  qs.area[0] += image.total() - N;
+  qs.area_change.assign(L, 0);
   for (int l = 0; l < L; ++l) {
     if (previous_area_[l] >= 0)
-      q.area_change[l] = std::abs(q.area[l] - previous_area_[l]) / std::max(1.0, previous_area_[l]);
-    previous_area_[l] = q.area[l];
+      qs.area_change[l] =
+          std::abs(qs.area[l] - previous_area_[l]) / std::max(1.0, previous_area_[l]);
+    previous_area_[l] = qs.area[l];
   }
   int inter = 0, uni = 0;
   for (int y = 0; y < H; ++y) {
+    const float* h0 = h[0].ptr<float>(y);
     for (int x = 0; x < W; ++x) {
       const bool seg = gc.labels[y * W + x] != 0;
-      const bool pri = h[0].at<float>(y, x) < 0.5f;
+      const bool pri = h0[x] < 0.5f;
       inter += seg && pri;
       uni += seg || pri;
     }
   }
-  q.prior_iou = uni > 0 ? static_cast<double>(inter) / uni : 1.0;
-  q.energy_per_pixel = gc.energy / N;
+  qs.prior_iou = uni > 0 ? static_cast<double>(inter) / uni : 1.0;
+  qs.energy_per_pixel = gc.energy / N;
   return result;
 }
 

@@ -25,6 +25,7 @@
 #include "segmentation/appearance.h"
 #include "segmentation/features.h"
 #include "segmentation/graph_cut.h"
+#include "segmentation/pose_prior.h"
 
 namespace stagecap {
 
@@ -32,7 +33,7 @@ struct SegmenterOptions {
   FeatureOptions features;
   GraphCutOptions graph_cut;
   double confident_prior = 0.8;  // X_l = {x : H_l(x) > t}, t lowered to 0.7 x peak for small parts
-  int max_samples = 3000;        // per model (subsampled)
+  int max_samples = 1000;        // per model (subsampled)
   double regularization = 1e-3;  // added to the materials' covariances
   // Added to the background mixture's covariances; smaller than the
   // materials'. Mean material IoU per phase (1 deg pose noise) at 1e-3 (=
@@ -116,6 +117,7 @@ struct SegmentationResult {
   SegmentationQuality quality;
   double ms_features = 0, ms_appearance = 0, ms_graph_cut = 0;
   cv::Rect roi;  // the solved region; outside it every pixel is background
+  int free_pixels = 0;  // ROI pixels left to the cut after its exact reduction (graph_cut.h)
   // With options.keep_costs: per label, the data cost Ep x Ea and the
   // appearance distance Ea over the ROI (CV_32F, roi.size()).
   std::vector<cv::Mat> data_cost, appearance_distance;
@@ -126,7 +128,10 @@ class MaterialSegmenter {
  public:
   MaterialSegmenter(int num_labels, const SegmenterOptions& options = {});
 
-  // image: CV_8UC3 BGR; prior: num_labels CV_32F maps (pose_prior.h).
+  // image: CV_8UC3 BGR; prior: of the image's size with num_labels labels
+  // (pose_prior.h). Only the prior's box (plus the margin) is solved.
+  SegmentationResult Segment(const cv::Mat& image, const PosePrior& prior);
+  // The same with num_labels full-size CV_32F maps.
   SegmentationResult Segment(const cv::Mat& image, const std::vector<cv::Mat>& prior);
 
   // models()[0] is the background's single model (all its samples);
@@ -135,13 +140,15 @@ class MaterialSegmenter {
   const std::vector<AppearanceModel>& background_mixture() const { return background_; }
 
  private:
-  SegmentationResult SegmentAtFullResolution(const cv::Mat& image,
-                                             const std::vector<cv::Mat>& prior);
+  SegmentationResult SegmentAtFullResolution(const cv::Mat& image, const PosePrior& prior);
   int num_labels_;
   SegmenterOptions options_;
   std::vector<AppearanceModel> models_;      // 0: background (augmented), 1..: materials
   std::vector<AppearanceModel> background_;  // the background's mixture components
   std::vector<double> previous_area_;
+  // Per-frame buffers kept between frames (no allocation in the steady state).
+  std::vector<float> feature_planes_, brightness_, distances_;
+  std::vector<int> sample_pixels_;
 };
 
 }  // namespace stagecap

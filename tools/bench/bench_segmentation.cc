@@ -50,11 +50,16 @@ int main(int argc, char** argv) {
     for (int f = 0; f < frames + warmup; ++f) {
       const double t = f / sc.cameras.fps;
       const Eigen::VectorXd q = sim.PoseAt(t), q1 = sim.PoseAt(t - 1 / sc.cameras.fps);
+      // The prior's poses are drawn and skinned once per frame for every
+      // view (as the tracker does); each view's share of that is counted.
+      auto t_samples = std::chrono::steady_clock::now();
+      const PriorSamples samples = SamplePriorPoses(actor, q, q - q1, po, f);
+      const double ms_samples = Ms(t_samples) / nc;
       for (int c = 0; c < nc; ++c) {
         const Simulator::CameraFrame frame = sim.RenderSessionFrame(c, f, 1);
         auto t0 = std::chrono::steady_clock::now();
-        const auto h_prior = ComputePosePrior(actor, q, q - q1, sim.cameras()[c], L, po, f);
-        const double ms_prior = Ms(t0);
+        const PosePrior h_prior = RenderPosePrior(actor, samples, sim.cameras()[c], L, po);
+        const double ms_prior = Ms(t0) + ms_samples;
         const SegmentationResult r = segmenters[c].Segment(frame.image, h_prior);
         if (f < warmup) continue;
         prior += ms_prior;
