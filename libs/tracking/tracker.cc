@@ -45,22 +45,34 @@ class TrackingObjective : public ceres::FirstOrderFunction {
     const int D = sk.num_dofs();
     const Eigen::Map<const Eigen::VectorXd> q(parameters, D);
     const SkeletonState state = sk.ForwardKinematics(q);
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(D), gv(D);
-    double f = 0;
-    for (size_t v = 0; v < cameras_.size(); ++v) {
-      if (v < image_sog_.size() && w_s_[v] > 0 && !image_sog_[v].empty()) {
+    // The views in parallel (their terms are independent), summed in view
+    // order so the result does not depend on the scheduling.
+    const int V = static_cast<int>(cameras_.size());
+    view_f_.assign(V, 0.0);
+    view_g_.resize(V);
+    tbb::parallel_for(0, V, [&](int v) {
+      Eigen::VectorXd& gv = view_g_[v];
+      gv.setZero(D);
+      Eigen::VectorXd gt(D);
+      if (v < static_cast<int>(image_sog_.size()) && w_s_[v] > 0 && !image_sog_[v].empty()) {
         const double e = SogOverlapEnergy(actor_.sog, sk, state, cameras_[v], image_sog_[v],
-                                          similarity_, o_.sog, gradient ? &gv : nullptr);
-        f -= w_s_[v] * e;
-        if (gradient) g -= w_s_[v] * gv;
+                                          similarity_, o_.sog, gradient ? &gt : nullptr);
+        view_f_[v] -= w_s_[v] * e;
+        if (gradient) gv -= w_s_[v] * gt;
       }
-      if (v < detections_.size() && w_d_[v] > 0 && !detections_[v].empty()) {
+      if (v < static_cast<int>(detections_.size()) && w_d_[v] > 0 && !detections_[v].empty()) {
         const double e =
             DetectionEnergy(sk, state, cameras_[v], detections_[v], o_.detection_tau_px,
-                            gradient ? &gv : nullptr, &o_.detection_offsets_m);
-        f += w_d_[v] * e;
-        if (gradient) g += w_d_[v] * gv;
+                            gradient ? &gt : nullptr, &o_.detection_offsets_m);
+        view_f_[v] += w_d_[v] * e;
+        if (gradient) gv += w_d_[v] * gt;
       }
+    });
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(D);
+    double f = 0;
+    for (int v = 0; v < V; ++v) {
+      f += view_f_[v];
+      if (gradient) g += view_g_[v];
     }
     for (int d = 0; d < D; ++d) {
       const Dof& dof = sk.dofs()[d];
@@ -86,6 +98,9 @@ class TrackingObjective : public ceres::FirstOrderFunction {
   const std::vector<ViewDetections>& detections_;
   const std::vector<double>& w_s_;
   const std::vector<double>& w_d_;
+  // Per-view terms of one evaluation (Ceres evaluates one point at a time).
+  mutable std::vector<double> view_f_;
+  mutable std::vector<Eigen::VectorXd> view_g_;
 };
 
 // Bounding box of the projected model Gaussians (their 2-sigma discs) plus a margin.
@@ -145,6 +160,7 @@ bool RecoveryOptions::Check() const {
 
 bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(rounds, 1);
+  STAGECAP_CHECK_OPTION_GE(next_round_min_shift_m, 0.0);
   STAGECAP_CHECK_OPTION_GE(iterations, 1);
   STAGECAP_CHECK_OPTION_GE(sog_weight, 0.0);
   STAGECAP_CHECK_OPTION_GE(detection_weight, 0.0);
@@ -275,22 +291,28 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     result.ms_optimisation += MsSince(t_guide);
   }
   for (int round = 0; round < rounds; ++round) {
-    auto t0 = std::chrono::steady_clock::now();
     std::vector<double> seg_ms(V, 0), sog_ms(V, 0);
+    // The prior's poses, drawn and skinned once for every view.
+    PosePriorOptions po = o.prior;
+    if (round > 0) {
+      po.rotation_sigma_deg = o.refined_prior_sigma_deg;
+      po.motion_gain = 0;
+    }
+    PriorSamples samples;
+    double ms_samples = 0;
+    if (full) {
+      const auto t0 = std::chrono::steady_clock::now();
+      samples = SamplePriorPoses(actor_, current, round == 0 ? velocity : Eigen::VectorXd(), po,
+                                 frame_ * 7 + round);
+      ms_samples = MsSince(t0);
+    }
     tbb::parallel_for(0, V, [&](int v) {
       image_sog[v].clear();
       if (v >= static_cast<int>(in.images.size()) || in.images[v].empty()) return;
       const Camera& cam = cameras_[v];
       auto t1 = std::chrono::steady_clock::now();
       if (full) {
-        PosePriorOptions po = o.prior;
-        if (round > 0) {
-          po.rotation_sigma_deg = o.refined_prior_sigma_deg;
-          po.motion_gain = 0;
-        }
-        const auto prior =
-            ComputePosePrior(actor_, current, round == 0 ? velocity : Eigen::VectorXd(), cam,
-                             num_labels_, po, frame_ * 7 + round);
+        const PosePrior prior = RenderPosePrior(actor_, samples, cam, num_labels_, po);
         const SegmentationResult seg = segmenters_[v]->Segment(in.images[v], prior);
         if (round == 0) result.quality[v] = seg.quality;
         result.labels[v] = seg.labels;
@@ -304,11 +326,11 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       }
       sog_ms[v] = MsSince(t1);
     });
+    result.ms_segmentation += ms_samples;
     for (int v = 0; v < V; ++v) {
       result.ms_segmentation += seg_ms[v];
       result.ms_image_sog += sog_ms[v];
     }
-    (void)t0;
     // Weights: the adaptive scheme on round 1's quality signals.
     if (round == 0) {
       for (int v = 0; v < V; ++v) {
@@ -356,10 +378,24 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       }
     }
     const auto t2 = std::chrono::steady_clock::now();
+    const Eigen::VectorXd prior_centre = current;
     current = FitPoseToViews(actor_, cameras_, o, current, predicted, image_sog,
                              full ? SogSimilarity::kLabel : SogSimilarity::kColor, detections, w_s,
                              w_d, &result.final_cost);
     result.ms_optimisation += MsSince(t2);
+    ++result.rounds;
+    if (round + 1 < rounds && o.next_round_min_shift_m > 0) {
+      // Another round re-segments around the refined pose: worth it only
+      // when the fit moved the body away from where this round's prior was.
+      const auto before = actor_.skeleton.CanonicalPositions(
+          actor_.skeleton.ForwardKinematics(prior_centre));
+      const auto after =
+          actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(current));
+      double shift = 0;
+      for (int k = 0; k < kNumCanonicalJoints; ++k)
+        shift = std::max(shift, (after[k] - before[k]).norm());
+      if (shift < o.next_round_min_shift_m) break;
+    }
   }
   if (use_det && o.recovery.enabled) {
     // Disagreement with the robust triangulation of this frame's detections.

@@ -89,6 +89,11 @@ struct RecoveryOptions {
 struct TrackerOptions {
   TrackingMethod method = TrackingMethod::kFull;
   int rounds = 2;       // K (full); bt / bt_det fit once
+  // Rounds 2..K run only when the previous round's fit moved some canonical
+  // joint by at least this much from the pose its prior was centred on
+  // (otherwise the new prior, and so the labels, would hardly change);
+  // 0 = always run K rounds.
+  double next_round_min_shift_m = 0.0;
   int iterations = 25;  // L-BFGS iterations per fit
   // Global w_s. The SoG energy is normalised per view, so one limb moves it
   // far less than its detections move theirs; full on the first 100 frames
@@ -139,6 +144,7 @@ struct TrackerResult {
   std::vector<SegmentationQuality> quality;  // per view, round 1 (full)
   std::vector<double> reliability;           // per view, r of the adaptive weights
   std::vector<cv::Mat> labels;               // per view, last round (full)
+  int rounds = 0;                            // segment-fit rounds run
   double ms_segmentation = 0, ms_image_sog = 0, ms_optimisation = 0;
   double final_cost = 0;
 };

@@ -70,7 +70,8 @@ struct TrackArgs {
   std::string model = "full", model_dir;
   std::int64_t frames = -1;
   int rounds = 2;
-  int iterations = 25;
+  int iterations = TrackerOptions{}.iterations;
+  double next_round_min_shift_cm = 100 * TrackerOptions{}.next_round_min_shift_m;
   double sog_weight = TrackerOptions{}.sog_weight;
   double detection_weight = TrackerOptions{}.detection_weight;
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
@@ -162,6 +163,7 @@ void RunTrack(const TrackArgs& a) {
   o.method = ParseTrackingMethod(a.method);
   o.rounds = a.rounds;
   o.iterations = a.iterations;
+  o.next_round_min_shift_m = a.next_round_min_shift_cm / 100;
   o.sog_weight = a.sog_weight;
   o.detection_weight = a.detection_weight;
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
@@ -187,6 +189,7 @@ void RunTrack(const TrackArgs& a) {
   }
   double seg = 0, sog = 0, opt = 0, det_ms = 0;
   int recoveries = 0;
+  std::int64_t rounds_run = 0;
   std::optional<Eigen::VectorXd> last_dofs;
   for (std::int64_t f = 0; f < frames; ++f) {
     TrackerInput in;
@@ -212,6 +215,7 @@ void RunTrack(const TrackArgs& a) {
     }
     const TrackerResult r = tracker.Track(in);
     recoveries += r.recovered_joints > 0;
+    rounds_run += r.rounds;
     last_dofs = r.dofs;
     seg += r.ms_segmentation;
     sog += r.ms_image_sog;
@@ -239,10 +243,10 @@ void RunTrack(const TrackArgs& a) {
   fmt::print(stderr, "\n");
   fmt::print(
       "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: detection {:.1f} ms, segmentation {:.1f} "
-      "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms; {} recoveries from "
-      "the triangulation -> {}\n",
+      "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms; {:.2f} rounds; {} "
+      "recoveries from the triangulation -> {}\n",
       a.method, frames, s, frames / s, det_ms / frames, seg / frames, sog / frames, opt / frames,
-      recoveries, a.out);
+      static_cast<double>(rounds_run) / std::max<std::int64_t>(1, frames), recoveries, a.out);
 }
 
 // ---- detect-offsets ----
@@ -523,6 +527,12 @@ void RegisterTrackCommands(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--rounds", t->rounds, "segment-fit rounds per frame (full)")
       ->capture_default_str();
+  track
+      ->add_option("--next-round-shift", t->next_round_min_shift_cm,
+                   "run rounds 2.. only when the previous fit moved a joint by at least this "
+                   "many cm from its prior's pose (0 = always; full)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track->add_flag("--albedo-colors", t->albedo_colors,
                   "bt, bt_det: keep the actor file's albedo as the model colours instead of "
                   "taking them from the first frame's images");
