@@ -52,29 +52,12 @@ Neighbours NeighboursOf(const GridEnergy& E, int p) {
   return n;
 }
 
-// Energy of the terms that touch at least one free pixel (the rest is
-// constant while the fixed pixels keep their labels).
-double BandEnergy(const GridEnergy& E, const std::vector<int>& band,
-                  const std::vector<std::uint8_t>& fixed, const std::vector<std::uint8_t>& l) {
-  double e = 0;
-  for (int p : band) {
-    e += E.Data(p, l[p]);
-    const Neighbours n = NeighboursOf(E, p);
-    for (int k = 0; k < n.count; ++k) {
-      const int q = n.q[k];
-      if (l[p] == l[q]) continue;
-      // An edge between two free pixels is counted from its lower end.
-      if (fixed[q] || p < q) e += n.w[k];
-    }
-  }
-  return e;
-}
-
 // One expansion move of `alpha` over the free pixels `band` (or, with two
-// labels, the exact binary cut over them). Updates `labels`.
-void Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>& band,
-            const std::vector<std::uint8_t>& fixed, std::vector<int>* node_of,
-            std::vector<std::uint8_t>* labels) {
+// labels, the exact binary cut over them). Updates `labels` in place (the
+// move is the cheapest of all expansions of alpha, keeping every label
+// among them, so the energy never rises) and returns how many pixels changed.
+int Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>& band,
+           std::vector<int>* node_of, std::vector<std::uint8_t>* labels) {
   std::vector<int>& node = *node_of;  // -1 outside the move
   std::vector<int> members;
   members.reserve(band.size());
@@ -86,7 +69,7 @@ void Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>&
     }
   }
   const int active = static_cast<int>(members.size());
-  if (active == 0) return;
+  if (active == 0) return 0;
   cv::detail::GCGraph<float> g(active, 2 * 2 * active);
   for (int i = 0; i < active; ++i) g.addVtx();
   // Unary: x = 0 (source) keeps l_p (binary: label 1 - alpha), x = 1 (sink) takes alpha.
@@ -133,60 +116,74 @@ void Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>&
     g.addTermWeights(i, cost_sink[i] - m, cost_source[i] - m);
   }
   if (edges > 0) g.maxFlow();  // GCGraph asserts on a graph without edges
+  int changed = 0;
   for (int i = 0; i < active; ++i) {
     const int p = members[i];
     const bool to_alpha = edges > 0 ? !g.inSourceSegment(i) : cost_sink[i] < cost_source[i];
+    const std::uint8_t before = (*labels)[p];
     if (to_alpha) {
       (*labels)[p] = static_cast<std::uint8_t>(alpha);
     } else if (binary) {
       (*labels)[p] = static_cast<std::uint8_t>(1 - alpha);
     }
+    changed += (*labels)[p] != before;
     node[p] = -1;
   }
-  (void)fixed;
+  return changed;
 }
 
 }  // namespace
 
 std::vector<std::uint8_t> DominatedPixels(const GridEnergy& E) {
   // Pixel p can be fixed at its cheapest label a when, for every other l,
-  //   D_p(l) - D_p(a) >= sum_{q free or fixed elsewhere} w_pq - sum_{q fixed at a} w_pq:
-  // switching p from any l to a then never raises the energy whatever the
+  //   D_p(l) - D_p(a) >= sum_{q free or fixed at l} w_pq - sum_{q fixed at a} w_pq
+  // (switching p from l to a changes the edge to q by +w at most when q is
+  // free, exactly +w when q is fixed at l, -w when fixed at a, 0 when fixed
+  // at a third label): the switch then never raises the energy whatever the
   // free pixels do, so some optimal labelling has l_p = a, and fixing pixels
   // one after another keeps that true (each step is justified given the
-  // earlier ones). A pixel fixed at a makes its neighbours that prefer a
-  // easier to fix, so they are examined again.
+  // earlier ones). Fixing a pixel only lowers its neighbours' requirements,
+  // so they are examined again; the result does not depend on the order.
   const int N = E.width * E.height, L = E.num_labels;
   std::vector<std::uint8_t> best(N, 0), out(N, kFreePixel);
-  std::vector<float> gap(N);
   for (int p = 0; p < N; ++p) {
     int b = 0;
     for (int l = 1; l < L; ++l) {
       if (E.Data(p, l) < E.Data(p, b)) b = l;
     }
-    float second = std::numeric_limits<float>::infinity();
-    for (int l = 0; l < L; ++l) {
-      if (l != b) second = std::min(second, E.Data(p, l));
-    }
     best[p] = static_cast<std::uint8_t>(b);
-    gap[p] = second - E.Data(p, b);
   }
   std::vector<int> work(N);
   for (int p = 0; p < N; ++p) work[p] = N - 1 - p;
   std::vector<std::uint8_t> queued(N, 1);
+  std::vector<float> at_label(L);
   while (!work.empty()) {
     const int p = work.back();
     work.pop_back();
     queued[p] = 0;
     if (out[p] != kFreePixel) continue;
+    const int a = best[p];
     const Neighbours n = NeighboursOf(E, p);
-    float need = 0;
-    for (int k = 0; k < n.count; ++k) need += out[n.q[k]] == best[p] ? -n.w[k] : n.w[k];
-    if (gap[p] < need) continue;
-    out[p] = best[p];
+    float free_w = 0;
+    std::fill(at_label.begin(), at_label.end(), 0.0f);
+    for (int k = 0; k < n.count; ++k) {
+      const int fq = out[n.q[k]];
+      if (fq == kFreePixel) {
+        free_w += n.w[k];
+      } else {
+        at_label[fq] += n.w[k];
+      }
+    }
+    const float da = E.Data(p, a);
+    bool dominated = true;
+    for (int l = 0; l < L && dominated; ++l) {
+      if (l != a) dominated = E.Data(p, l) - da >= free_w + at_label[l] - at_label[a];
+    }
+    if (!dominated) continue;
+    out[p] = static_cast<std::uint8_t>(a);
     for (int k = 0; k < n.count; ++k) {
       const int q = n.q[k];
-      if (out[q] == kFreePixel && !queued[q] && best[q] == best[p]) {
+      if (out[q] == kFreePixel && !queued[q]) {
         queued[q] = 1;
         work.push_back(q);
       }
@@ -225,26 +222,17 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
   r.free_pixels = static_cast<int>(band.size());
   std::vector<int> node(N, -1);
   if (E.num_labels == 2) {
-    Expand(E, 1, /*binary=*/true, band, fixed, &node, &r.labels);
+    Expand(E, 1, /*binary=*/true, band, &node, &r.labels);
     r.energy = E.Evaluate(r.labels);
     r.cycles = 1;
     return r;
   }
-  double band_energy = BandEnergy(E, band, fixed, r.labels);
-  std::vector<std::uint8_t> trial;
   for (r.cycles = 0; r.cycles < o.max_cycles && !band.empty();) {
     ++r.cycles;
     bool improved = false;
     for (int alpha = 0; alpha < E.num_labels; ++alpha) {
       if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
-      trial = r.labels;
-      Expand(E, alpha, false, band, fixed, &node, &trial);
-      const double e = BandEnergy(E, band, fixed, trial);
-      if (e < band_energy - 1e-6 * std::max(1.0, std::abs(band_energy))) {
-        band_energy = e;
-        r.labels.swap(trial);
-        improved = true;
-      }
+      improved |= Expand(E, alpha, false, band, &node, &r.labels) > 0;
     }
     if (!improved) break;
   }
