@@ -13,8 +13,9 @@ pipeline:
   detections: session     # the session's detections/ (blazepose: in-process BlazePose)
   max_in_flight: 2        # framesets inside the flow graph at once
   when_behind: wait       # replay: never drop (live configs use drop)
-  rounds: 2
-  iterations: 25
+  rounds: 2               # at most; rounds 2.. only when the fit moved a joint >= next_round_shift_m
+  next_round_shift_m: 0.03
+  iterations: 15
 publish: {endpoint: 'tcp://127.0.0.1:5555', send_hwm: 100, header_interval_s: 1}
 control: {endpoint: 'tcp://127.0.0.1:5556'}
 status_interval_s: 5

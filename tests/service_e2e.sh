@@ -23,6 +23,9 @@ pipeline: {method: $method, detections: session, when_behind: wait}
 publish: {endpoint: 'tcp://127.0.0.1:$port'}
 control: {endpoint: 'tcp://127.0.0.1:$ctl'}
 status_interval_s: 2
+# Stays up after the replay (the control checks below must not race a fast
+# tracker to the end of the session); the test shuts it down.
+exit_at_end: false
 YAML
 "$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --bvh streamed.bvh \
   --idle-timeout 8 --quiet > sub.log 2>&1 &
@@ -40,9 +43,10 @@ sleep 1.5
 grep -q "unknown command 'fly'" ctl_bad.json || { echo "FAIL: no error reply"; cat ctl_bad.json; exit 1; }
 "$bin/stagecap" ctl --endpoint "tcp://127.0.0.1:$ctl" status > ctl_status.json
 grep -q '"ok": true' ctl_status.json || { echo "FAIL: status"; cat ctl_status.json; exit 1; }
-wait $d_pid || { echo "FAIL: stagecapd exited with $?"; cat daemon.log; exit 1; }
 wait $sub_pid || { echo "FAIL: stagecap sub"; cat sub.log; exit 1; }
 wait $py_pid || { echo "FAIL: python subscriber"; cat py.log; exit 1; }
+"$bin/stagecap" ctl --endpoint "tcp://127.0.0.1:$ctl" shutdown > ctl_shutdown.json
+wait $d_pid || { echo "FAIL: stagecapd exited with $?"; cat daemon.log; exit 1; }
 cat sub.log
 tail -2 daemon.log
 

@@ -84,6 +84,8 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
   }
   t.rounds = p.Get("rounds", t.rounds);
   if (t.rounds < 1) p.Fail("rounds", "must be >= 1");
+  t.next_round_min_shift_m = p.Get("next_round_shift_m", t.next_round_min_shift_m);
+  if (t.next_round_min_shift_m < 0) p.Fail("next_round_shift_m", "must be >= 0");
   t.iterations = p.Get("iterations", t.iterations);
   if (t.iterations < 1) p.Fail("iterations", "must be >= 1");
   const std::string det = p.Get<std::string>("detections", "session");

@@ -43,8 +43,10 @@ enum class SogSimilarity { kLabel, kColor };
 
 struct SogEnergyOptions {
   // Pairs farther apart than cutoff x sqrt(s_i^2 + s_j^2) are skipped
-  // (their overlap is below exp(-cutoff^2 / 2)).
-  double cutoff = 3.5;
+  // (their overlap is below exp(-cutoff^2 / 2) = 1.1 % of its peak at 3).
+  // full on harsh: 2.83 cm over all joints at 3.5, 2.84 at 3, with 27 %
+  // fewer pairs.
+  double cutoff = 3.0;
   // Colour similarity (BT): Wendland phi(r) = (1 - r)^4 (4 r + 1), r = |rgb_i -
   // rgb_j| / color_radius, 0 beyond.
   double color_radius = 0.35;

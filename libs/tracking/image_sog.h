@@ -34,7 +34,10 @@ struct ImageGaussian {
 
 struct ImageSogOptions {
   int max_size_px = 32;  // root blocks (power of two), >= min_size_px
-  int min_size_px = 2;   // smallest leaf, >= 1
+  // Smallest leaf, >= 1. 2 px leaves along the label boundaries are most of
+  // a label SoG's Gaussians; full on harsh scored 2.83 cm over all joints
+  // with 2 and 2.84 with 4, in 3/4 of the time.
+  int min_size_px = 4;
   double sigma_scale = 0.5;
   double max_color_variance = 0.004;  // colour SoG split threshold
   bool Check() const;

@@ -92,9 +92,13 @@ struct TrackerOptions {
   // Rounds 2..K run only when the previous round's fit moved some canonical
   // joint by at least this much from the pose its prior was centred on
   // (otherwise the new prior, and so the labels, would hardly change);
-  // 0 = always run K rounds.
-  double next_round_min_shift_m = 0.0;
-  int iterations = 25;  // L-BFGS iterations per fit
+  // 0 = always run K rounds. At 3 cm full ran 1.78 rounds per frame on
+  // harsh (2.84 -> 2.83 cm over all joints) and 1.19 on stage_lights (1.46
+  // -> 1.49 cm) (docs/tracking.md).
+  double next_round_min_shift_m = 0.03;
+  // L-BFGS iterations per fit. full on harsh: 2.83 cm over all joints at 25,
+  // 2.87 at 15, in 0.7 x the time.
+  int iterations = 15;
   // Global w_s. The SoG energy is normalised per view, so one limb moves it
   // far less than its detections move theirs; full on the first 100 frames
   // of stage_lights / 150 of harsh, mean error over all joints: 1.54 / 3.06
