@@ -1,6 +1,7 @@
 #include "tracking/tracker.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -8,6 +9,7 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "core/logging.h"
 #include "core/options.h"
@@ -195,6 +197,7 @@ PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
       options_(options),
       num_labels_(actor.MaxLabel() + 1),
       w_s_(cameras.size(), 1.0),
+      view_ms_(cameras.size(), 0.0),
       usual_iou_(cameras.size(), -1.0),
       usual_change_(cameras.size(), 0.0),
       previous_area_(cameras.size()) {
@@ -306,7 +309,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
                                  frame_ * 7 + round);
       ms_samples = MsSince(t0);
     }
-    tbb::parallel_for(0, V, [&](int v) {
+    auto segment_view = [&](int v) {
       image_sog[v].clear();
       if (v >= static_cast<int>(in.images.size()) || in.images[v].empty()) return;
       const Camera& cam = cameras_[v];
@@ -325,7 +328,20 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
             in.images[v], ProjectedBox(actor_, current, cam, o.roi_margin_px), o.image_sog);
       }
       sog_ms[v] = MsSince(t1);
+    };
+    // The views largest first (by their last time), each core pulling the
+    // next one: views of unequal size balance over the cores (a fixed split
+    // of 4 views into 2 + 2 idles one core when the actor is near a camera).
+    std::vector<int> order(V);
+    for (int v = 0; v < V; ++v) order[v] = v;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return view_ms_[a] > view_ms_[b]; });
+    std::atomic<int> next_view{0};
+    const int workers = std::max(1, std::min(V, tbb::this_task_arena::max_concurrency()));
+    tbb::parallel_for(0, workers, [&](int) {
+      for (int i = next_view++; i < V; i = next_view++) segment_view(order[i]);
     });
+    for (int v = 0; v < V; ++v) view_ms_[v] = seg_ms[v] + sog_ms[v];
     result.ms_segmentation += ms_samples;
     for (int v = 0; v < V; ++v) {
       result.ms_segmentation += seg_ms[v];

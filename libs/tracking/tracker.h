@@ -193,6 +193,7 @@ class PoseTracker {
   int num_labels_;
   std::vector<std::unique_ptr<MaterialSegmenter>> segmenters_;
   std::vector<double> w_s_;
+  std::vector<double> view_ms_;  // last segmentation + image SoG time per view (scheduling)
   std::vector<double> usual_iou_, usual_change_;
   std::vector<std::vector<double>> previous_area_;
   bool colors_learned_ = false;

@@ -10,6 +10,7 @@
 //
 //   build/bin/bench_tracking [--scenario stage_lights] [--size 640x480]
 //                            [--frames 30] [--methods full,bt_det,bt,triangulate]
+//                            [--views N]   (a ring of N cameras instead of the scenario's)
 #include <chrono>
 #include <random>
 #include <sstream>
@@ -40,14 +41,22 @@ int main(int argc, char** argv) {
   CLI::App app{"bench_tracking: frames per second of each tracking method, split by stage"};
   std::string scenario_name = "stage_lights", size = "640x480",
               methods = "full,bt_det,bt,triangulate";
-  int frames = 30;
+  int frames = 30, views = 0;
   app.add_option("--scenario", scenario_name)->capture_default_str();
+  app.add_option("--views", views, "cameras on the ring (0 = the scenario's)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--size", size, "WxH")->capture_default_str();
   app.add_option("--frames", frames)->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--methods", methods, "comma-separated")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
-    const Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
+    Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
+    if (views > 0) {
+      if (!sc.cameras.calibration.empty())
+        throw std::runtime_error("--views: scenario '" + scenario_name +
+                                 "' has an explicit calibration, not a ring");
+      sc.cameras.count = views;
+    }
     const int w = sc.cameras.width, h = sc.cameras.height;
     const Simulator sim(sc);
     Actor actor = sim.actor();
