@@ -16,6 +16,7 @@ bool PosePriorOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(translation_sigma_m, 0.0);
   STAGECAP_CHECK_OPTION_GT(resolution_scale, 0.0);
   STAGECAP_CHECK_OPTION_LE(resolution_scale, 1.0);
+  STAGECAP_CHECK_OPTION_GE(max_render_pixels, 0);
   return true;
 }
 
@@ -93,7 +94,12 @@ PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const
                           int num_labels, const PosePriorOptions& o) {
   ThrowIfInvalid(o, "PosePriorOptions");
   CV_Assert(num_labels >= 1 && num_labels < 256);
-  const Camera small = ScaleCamera(camera, o.resolution_scale);
+  double scale = o.resolution_scale;
+  if (o.max_render_pixels > 0) {
+    const double pixels = static_cast<double>(camera.width) * camera.height;
+    scale = std::min(scale, std::sqrt(o.max_render_pixels / pixels));
+  }
+  const Camera small = ScaleCamera(camera, scale);
   const int S = static_cast<int>(samples.states.size());
   const bool use_mesh = !samples.meshes.empty();
   PosePrior prior;

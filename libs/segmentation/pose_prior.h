@@ -38,6 +38,10 @@ struct PosePriorOptions {
   // of the samples: a quarter scored level with a half (docs/segmentation.md)
   // and costs half the rasterisation.
   double resolution_scale = 0.25;
+  // At most this many pixels in the rendered image (the scale drops below
+  // resolution_scale for large sensors: 1080p renders at 0.11, as many
+  // pixels as VGA at 0.25; 0 = no limit).
+  int max_render_pixels = 160 * 120;
   std::uint64_t seed = 1;
   bool Check() const;
 };

@@ -233,6 +233,7 @@ TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
     PosePriorOptions o;
     o.renderer = renderer;
     o.resolution_scale = 1.0;
+    o.max_render_pixels = 0;  // render at full size
     o.rotation_sigma_deg = 0;
     o.translation_sigma_m = 0;
     o.motion_gain = 0;

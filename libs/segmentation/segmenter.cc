@@ -33,6 +33,7 @@ bool SegmenterOptions::Check() const {
   STAGECAP_CHECK_OPTION_LE(forget, 1.0);
   STAGECAP_CHECK_OPTION_GE(smoothness, 0.0);
   STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
+  STAGECAP_CHECK_OPTION_GE(max_roi_pixels, 0);
   STAGECAP_CHECK_OPTION_GE(background_components, 1);
   STAGECAP_CHECK_OPTION_GT(solve_scale, 0.0);
   STAGECAP_CHECK_OPTION_GE(feature_blur_sigma_px, 0.0);
@@ -54,14 +55,74 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
   return Segment(image, PosePrior::FromFullMaps(prior));
 }
 
+namespace {
+
+// Mean colour of the frame for the grey-world white balance: exact up to
+// 640 x 640 pixels, above that over every k-th row and column (cost bounded
+// whatever the sensor).
+cv::Scalar FrameMean(const cv::Mat& image) {
+  constexpr double kMaxPixels = 640.0 * 640.0;
+  if (image.total() <= kMaxPixels) return cv::mean(image);
+  const int k = static_cast<int>(std::ceil(std::sqrt(image.total() / kMaxPixels)));
+  cv::Vec3d sum(0, 0, 0);
+  int n = 0;
+  for (int y = 0; y < image.rows; y += k) {
+    const cv::Vec3b* row = image.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < image.cols; x += k, ++n) {
+      for (int c = 0; c < 3; ++c) sum[c] += row[x][c];
+    }
+  }
+  return cv::Scalar(sum[0] / n, sum[1] / n, sum[2] / n);
+}
+
+}  // namespace
+
 SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePrior& pose_prior) {
   CV_Assert(image.type() == CV_8UC3 && pose_prior.num_labels() == num_labels_ &&
             pose_prior.image_size == image.size());
-  if (options_.solve_scale >= 1.0) return SegmentAtFullResolution(image, pose_prior);
+  const SegmenterOptions& o = options_;
+  if (o.solve_scale >= 1.0) {
+    const cv::Rect roi = PriorRegionOfInterest(pose_prior, o.roi_margin_px);
+    if (o.max_roi_pixels <= 0 || roi.area() <= o.max_roi_pixels)
+      return SegmentAtFullResolution(image, pose_prior, FrameMean(image));
+    // A large ROI (a high-resolution sensor, or the actor near a camera):
+    // solve the ROI at the scale that brings it to max_roi_pixels, labels
+    // back by nearest neighbour; the cost follows the budget, not the sensor.
+    const auto t0 = std::chrono::steady_clock::now();
+    const double f = std::sqrt(static_cast<double>(o.max_roi_pixels) / roi.area());
+    const cv::Size small(std::max(1, static_cast<int>(std::lround(roi.width * f))),
+                         std::max(1, static_cast<int>(std::lround(roi.height * f))));
+    cv::Mat small_image;
+    cv::resize(image(roi), small_image, small, 0, 0, cv::INTER_AREA);
+    PosePrior small_prior;
+    small_prior.image_size = small;
+    small_prior.roi = cv::Rect(cv::Point(0, 0), small);
+    small_prior.h.resize(num_labels_);
+    const cv::Rect inside = roi & pose_prior.roi;
+    for (int l = 0; l < num_labels_; ++l) {
+      cv::Mat h(roi.size(), CV_32F, cv::Scalar(l == 0 ? 1.0f : 0.0f));
+      if (inside.area() > 0)
+        pose_prior.h[l](inside - pose_prior.roi.tl()).copyTo(h(inside - roi.tl()));
+      cv::resize(h, small_prior.h[l], small, 0, 0, cv::INTER_AREA);
+    }
+    const double ms_resize = MsSince(t0);
+    SegmentationResult r = SegmentAtFullResolution(small_image, small_prior, FrameMean(image));
+    result_labels_.create(roi.size(), CV_8U);
+    cv::resize(r.labels, result_labels_, roi.size(), 0, 0, cv::INTER_NEAREST);
+    cv::Mat labels = cv::Mat::zeros(image.size(), CV_8U);
+    result_labels_.copyTo(labels(roi));
+    r.labels = labels;
+    const double area_scale = static_cast<double>(roi.area()) / small_image.total();
+    for (double& a : r.quality.area) a *= area_scale;
+    r.quality.area[0] += static_cast<double>(image.total()) - roi.area();  // outside the ROI
+    r.roi = roi;
+    r.ms_features += ms_resize;
+    return r;
+  }
   const std::vector<cv::Mat> prior = pose_prior.FullMaps();
   // Coarse: solve at solve_scale, labels back by nearest neighbour.
   const auto t0 = std::chrono::steady_clock::now();
-  const double f = options_.solve_scale;
+  const double f = o.solve_scale;
   const cv::Size small(std::max(1, static_cast<int>(std::lround(image.cols * f))),
                        std::max(1, static_cast<int>(std::lround(image.rows * f))));
   cv::Mat small_image;
@@ -70,8 +131,8 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
   for (size_t l = 0; l < prior.size(); ++l)
     cv::resize(prior[l], small_prior[l], small, 0, 0, cv::INTER_AREA);
   const double ms_resize = MsSince(t0);
-  SegmentationResult r =
-      SegmentAtFullResolution(small_image, PosePrior::FromFullMaps(small_prior));
+  SegmentationResult r = SegmentAtFullResolution(
+      small_image, PosePrior::FromFullMaps(small_prior), FrameMean(small_image));
   cv::Mat labels;
   cv::resize(r.labels, labels, image.size(), 0, 0, cv::INTER_NEAREST);
   r.labels = labels;
@@ -122,7 +183,8 @@ constexpr int kChunk = 512;  // pixels per block of the distance loops (stays in
 }  // namespace
 
 SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& image,
-                                                              const PosePrior& prior) {
+                                                              const PosePrior& prior,
+                                                              const cv::Scalar& frame_mean) {
   const SegmenterOptions& o = options_;
   SegmentationResult result;
   const int L = num_labels_;
@@ -137,7 +199,7 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   if (o.white_balance && !o.rgb_features) {
     // Grey world over the whole frame (von Kries): a global change of the
     // light's colour scales the channels, which this undoes.
-    const cv::Scalar m = cv::mean(image);
+    const cv::Scalar& m = frame_mean;
     const double grey = (m[0] + m[1] + m[2]) / 3;
     cv::Scalar gain;
     for (int c = 0; c < 3; ++c) gain[c] = grey / std::max(1.0, m[c]);

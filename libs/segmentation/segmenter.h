@@ -94,6 +94,12 @@ struct SegmenterOptions {
   // come back by nearest neighbour. Pixel options (roi_margin_px) apply at
   // the solved resolution.
   double solve_scale = 1.0;
+  // With solve_scale 1: a ROI of more pixels than this is solved at the
+  // scale that brings it to this size (labels back by nearest neighbour), so
+  // a view costs at most about this many pixels whatever the sensor (0 = no
+  // limit). The default is above the largest ROI of the built-in VGA scenes
+  // (about 107 000 px), which stay at full resolution.
+  int max_roi_pixels = 120000;
   // Gaussian blur of the image before the features (0 = none). Sensor noise
   // in dark light makes hue and saturation noisy; on harsh (1 deg pose
   // noise) 1 px raised the dark phase's material IoU 0.718 -> 0.744 and left
@@ -140,7 +146,9 @@ class MaterialSegmenter {
   const std::vector<AppearanceModel>& background_mixture() const { return background_; }
 
  private:
-  SegmentationResult SegmentAtFullResolution(const cv::Mat& image, const PosePrior& prior);
+  // frame_mean: the whole frame's mean colour (white balance).
+  SegmentationResult SegmentAtFullResolution(const cv::Mat& image, const PosePrior& prior,
+                                             const cv::Scalar& frame_mean);
   int num_labels_;
   SegmenterOptions options_;
   std::vector<AppearanceModel> models_;      // 0: background (augmented), 1..: materials
@@ -149,6 +157,7 @@ class MaterialSegmenter {
   // Per-frame buffers kept between frames (no allocation in the steady state).
   std::vector<float> feature_planes_, brightness_, distances_;
   std::vector<int> sample_pixels_;
+  cv::Mat result_labels_;
 };
 
 }  // namespace stagecap

@@ -94,6 +94,50 @@ TEST_CASE("material segmentation of a simulated session with a light switch") {
   CHECK(m1 > 0.6);
 }
 
+// A ROI above the pixel budget is solved at the scale that brings it to the
+// budget: the labels still follow the actor, the areas still cover the
+// image, and the solved ROI holds about the budget's pixels.
+TEST_CASE("material segmentation: a ROI above max_roi_pixels is solved at a reduced scale") {
+  if (!SwitchSession::Present()) return;
+  SwitchSession fixture;
+  SessionReader& session = fixture.session;
+  const Actor& actor = fixture.actor;
+  const int L = fixture.num_labels;
+  PosePriorOptions prior;
+  prior.rotation_sigma_deg = 1;
+  const int c = 0;
+  SegmenterOptions budget;
+  budget.max_roi_pixels = 6000;  // the ROI is about 9200 px: solved at 0.8
+  MaterialSegmenter full(L), reduced(L, budget);
+  double fg_full = 0, fg_reduced = 0;
+  int n = 0;
+  for (int f = 1; f < 12; ++f) {
+    const Eigen::VectorXd q = fixture.sim.PoseAt(f / 30.0);
+    const PosePrior h = RenderPosePrior(actor, SamplePriorPoses(actor, q, Eigen::VectorXd(), prior, f),
+                                        session.cameras()[c], L, prior);
+    const cv::Mat image = session.ReadFrame(c, f);
+    const SegmentationResult a = full.Segment(image, h), b = reduced.Segment(image, h);
+    REQUIRE(a.roi.area() > budget.max_roi_pixels);  // the budget applies
+    CHECK(b.roi == a.roi);
+    double area = 0;
+    for (double x : b.quality.area) area += x;
+    CHECK(area == Approx(static_cast<double>(image.total())).epsilon(0.02));
+    CHECK(cv::countNonZero(b.labels(cv::Rect(0, 0, image.cols, image.rows)) > 0) > 0);
+    if (f < 4) continue;  // models settle
+    const cv::Mat gt = session.ReadLabels(c, f);
+    fg_full += Compare(a.labels, gt, L).foreground;
+    fg_reduced += Compare(b.labels, gt, L).foreground;
+    ++n;
+  }
+  fg_full /= n;
+  fg_reduced /= n;
+  INFO("foreground IoU: full resolution " << fg_full << ", reduced " << fg_reduced);
+  // This actor is small (limbs 4-6 px wide at 320x240), so even 0.8 costs
+  // some foreground (0.96 -> 0.86 measured); the budget is for large ROIs.
+  CHECK(fg_reduced > 0.8);
+  CHECK(fg_reduced > fg_full - 0.15);
+}
+
 TEST_CASE("white balance: models fitted under white light still hold under a colour cast") {
   if (!SwitchSession::Present()) return;
   SwitchSession fixture;
