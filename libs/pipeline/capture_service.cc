@@ -362,13 +362,25 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
   if (ps.detector_runs + ps.detections_reused > 0)
     cams += fmt::format("; detector runs {}, reused {} (budget {:.1f} ms/view)", ps.detector_runs,
                         ps.detections_reused, config.pipeline.detection_budget_ms);
+  // Per-stage budgets of SPEC.md's real-time budget at this frame rate:
+  // segmentation 5 ms and image SoG 1 ms per view and round (summed over the
+  // views, one round), the optimisation 8 ms, the tracker node one frame
+  // period.
+  const double views = static_cast<double>(s.cameras.size());
+  const double fps = config.studio.group.sync.fps > 0 ? config.studio.group.sync.fps : 30.0;
+  const double frame_ms = 1000.0 / fps;
   log->info(
       "status: {:.1f} msg/s, published {}, dropped {} (pipeline) {} (sync), searching {}; "
-      "latency p50 {:.1f} ms p99 {:.1f} ms; stage ms: detection {:.1f} segmentation {:.1f} "
-      "image-SoG {:.1f} optimisation {:.1f} tracker {:.1f};{}",
+      "latency p50 {:.1f} ms p99 {:.1f} ms; stage ms (mean / budget): detection {:.1f} "
+      "segmentation {:.1f} / {:.0f} image-SoG {:.1f} / {:.0f} optimisation {:.1f} / 8 tracker "
+      "{:.1f} / {:.1f};{}",
       l.count / interval_s, s.published, s.dropped, s.sync_dropped, s.searching, l.p50_ms, l.p99_ms,
-      s.mean_detection_ms, s.mean_segmentation_ms, s.mean_image_sog_ms, s.mean_optimisation_ms,
-      s.mean_tracker_ms, cams);
+      s.mean_detection_ms, s.mean_segmentation_ms, 5 * views, s.mean_image_sog_ms, views,
+      s.mean_optimisation_ms, s.mean_tracker_ms, frame_ms, cams);
+  if (s.mean_tracker_ms > frame_ms && s.published > 0)
+    log->warn("the tracker takes {:.1f} ms per frameset, over the {:.1f} ms of one frame at {:.0f} "
+              "fps: framesets are dropped",
+              s.mean_tracker_ms, frame_ms, fps);
 }
 
 ServiceStatus CaptureService::status() const { return impl_->service_status(); }

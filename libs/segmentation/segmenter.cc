@@ -27,6 +27,7 @@ bool SegmenterOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(confident_prior, 0.0);
   STAGECAP_CHECK_OPTION_LT(confident_prior, 1.0);
   STAGECAP_CHECK_OPTION_GT(max_samples, 10);
+  STAGECAP_CHECK_OPTION_GT(max_background_samples, 10);
   STAGECAP_CHECK_OPTION_GT(regularization, 0.0);
   STAGECAP_CHECK_OPTION_GT(background_regularization, 0.0);
   STAGECAP_CHECK_OPTION_GE(forget, 0.0);
@@ -276,7 +277,8 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
         if (hp[x] > t) pix.push_back(y * W + x);
       }
     }
-    const size_t step = std::max<size_t>(1, pix.size() / o.max_samples);
+    const int max_samples = l == 0 ? o.max_background_samples : o.max_samples;
+    const size_t step = std::max<size_t>(1, pix.size() / max_samples);
     Eigen::MatrixXd samples((pix.size() + step - 1) / step, dims);
     int r = 0;
     Eigen::RowVectorXd row(dims);

@@ -33,7 +33,13 @@ struct SegmenterOptions {
   FeatureOptions features;
   GraphCutOptions graph_cut;
   double confident_prior = 0.8;  // X_l = {x : H_l(x) > t}, t lowered to 0.7 x peak for small parts
-  int max_samples = 1000;        // per model (subsampled)
+  // Samples per material model (subsampled). 1000 scored as 3000 on
+  // stage_lights and harsh (within 0.002 per phase).
+  int max_samples = 1000;
+  // Samples of the background's mixture (4 components in 9 dimensions):
+  // with 1000 studio_constant lost its white shoes on the white floor
+  // (materials 0.913 -> 0.899, shoes 0.79 -> 0.70).
+  int max_background_samples = 3000;
   double regularization = 1e-3;  // added to the materials' covariances
   // Added to the background mixture's covariances; smaller than the
   // materials'. Mean material IoU per phase (1 deg pose noise) at 1e-3 (=

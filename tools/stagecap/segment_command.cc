@@ -32,6 +32,9 @@ struct SegmentArgs {
   double solve_scale = 1.0;
   double feature_blur_sigma_px = SegmenterOptions{}.feature_blur_sigma_px;
   std::string prior_renderer = "mesh";
+  double prior_scale = PosePriorOptions{}.resolution_scale;
+  bool prior_scale_given = false;
+  int cut_sweeps = GraphCutOptions{}.max_cycles;
   bool fixed_models = false;
   std::uint64_t seed = 1;
   int overlays = 3;
@@ -103,6 +106,7 @@ void RunSegment(const SegmentArgs& a) {
   // No prior (or --fixed-models): the models from the first frame, kept.
   so.refit_models = a.method != "noprior" && !a.fixed_models;
   if (a.smoothness >= 0) so.smoothness = a.smoothness;
+  so.graph_cut.max_cycles = a.cut_sweeps;
   so.background_components = a.background_components;
   so.solve_scale = a.solve_scale;
   so.feature_blur_sigma_px = a.feature_blur_sigma_px;
@@ -125,6 +129,8 @@ void RunSegment(const SegmentArgs& a) {
   // measured worse on stage_lights (0.889-0.909 against 0.898-0.917).
   po.translation_sigma_m = std::max(0.02, kPriorShare * gain * 0.01 * a.pose_noise_deg);
   if (a.prior_sigma_deg > 0) po.rotation_sigma_deg = a.prior_sigma_deg;
+  po.resolution_scale = a.prior_scale;
+  if (a.prior_scale_given) po.max_render_pixels = 0;  // the scale asked for, whatever the size
   if (a.prior_renderer == "mesh") {
     po.renderer = PriorRenderer::kMesh;
   } else if (a.prior_renderer == "sog") {
@@ -388,6 +394,14 @@ void RegisterSegmentCommands(CLI::App& app) {
   seg->add_option("--feature-blur", s->feature_blur_sigma_px,
                   "Gaussian blur (sigma, px) of the image before the colour features")
       ->capture_default_str();
+  seg->add_option("--prior-scale", s->prior_scale,
+                  "resolution of the prior's label maps, fraction of the image's (default: a "
+                  "quarter, at most 160 x 120 pixels)")
+      ->check(CLI::Range(0.05, 1.0))
+      ->each([s](const std::string&) { s->prior_scale_given = true; });
+  seg->add_option("--cut-sweeps", s->cut_sweeps, "alpha-expansion sweeps of the graph cut")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   seg->add_option("--prior-renderer", s->prior_renderer,
                   "label maps of the prior's samples: mesh (the actor's reduced mesh) or sog "
                   "(splatted SoG, faster, blobby)")
