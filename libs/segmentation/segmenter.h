@@ -36,10 +36,12 @@ struct SegmenterOptions {
   // Samples per material model (subsampled). 1000 scored as 3000 on
   // stage_lights and harsh (within 0.002 per phase).
   int max_samples = 1000;
-  // Samples of the background's mixture (4 components in 9 dimensions):
-  // with 1000 studio_constant lost its white shoes on the white floor
-  // (materials 0.913 -> 0.899, shoes 0.79 -> 0.70).
-  int max_background_samples = 3000;
+  // Samples of the background's mixture (4 components in 9 dimensions).
+  // 3000 instead of 1000 kept studio_constant's white shoes off its white
+  // floor (materials 0.899 -> 0.913; shoes 0.70 -> 0.79) but the tracker
+  // did worse with it on harsh (full, all joints: simulated 2.80 -> 2.87,
+  // BlazePose 3.70 -> 3.93) and it costs about 1 ms per view.
+  int max_background_samples = 1000;
   double regularization = 1e-3;  // added to the materials' covariances
   // Added to the background mixture's covariances; smaller than the
   // materials'. Mean material IoU per phase (1 deg pose noise) at 1e-3 (=
@@ -102,10 +104,10 @@ struct SegmenterOptions {
   double solve_scale = 1.0;
   // With solve_scale 1: a ROI of more pixels than this is solved at the
   // scale that brings it to this size (labels back by nearest neighbour), so
-  // a view costs at most about this many pixels whatever the sensor (0 = no
-  // limit). The default is above the largest ROI of the built-in VGA scenes
-  // (about 107 000 px), which stay at full resolution.
-  int max_roi_pixels = 120000;
+  // a view never costs more than a whole VGA frame whatever the sensor (0 =
+  // no limit). VGA views are never reduced: at 120 000 some of harsh's were,
+  // and full's error over all joints rose 2.80 -> 2.86 cm.
+  int max_roi_pixels = 640 * 480;
   // Gaussian blur of the image before the features (0 = none). Sensor noise
   // in dark light makes hue and saturation noisy; on harsh (1 deg pose
   // noise) 1 px raised the dark phase's material IoU 0.718 -> 0.744 and left
