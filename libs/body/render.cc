@@ -223,7 +223,7 @@ bool ProjectMeshVertices(const Camera& cam, const Eigen::Matrix3Xd& V, Projected
   const int nv = static_cast<int>(V.cols());
   const Eigen::Matrix3d R = cam.cam_from_world.RotationMatrix();
   const Eigen::Vector3d T = cam.cam_from_world.translation;
-  const double near = 0.01;  // as RenderMesh
+  const double near = 0.01;                              // as RenderMesh
   const Eigen::Matrix3Xd p_cam = (R * V).colwise() + T;  // as RenderMesh
   out->uv.resize(nv);
   out->inv_z.resize(nv);

@@ -378,9 +378,10 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
       s.mean_detection_ms, s.mean_segmentation_ms, 5 * views, s.mean_image_sog_ms, views,
       s.mean_optimisation_ms, s.mean_tracker_ms, frame_ms, cams);
   if (s.mean_tracker_ms > frame_ms && s.published > 0)
-    log->warn("the tracker takes {:.1f} ms per frameset, over the {:.1f} ms of one frame at {:.0f} "
-              "fps: framesets are dropped",
-              s.mean_tracker_ms, frame_ms, fps);
+    log->warn(
+        "the tracker takes {:.1f} ms per frameset, over the {:.1f} ms of one frame at {:.0f} "
+        "fps: framesets are dropped",
+        s.mean_tracker_ms, frame_ms, fps);
 }
 
 ServiceStatus CaptureService::status() const { return impl_->service_status(); }

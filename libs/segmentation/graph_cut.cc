@@ -91,8 +91,8 @@ int Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>& 
       const int j = node[q];
       if (j < 0) {  // q keeps its label (fixed, alpha, or alpha forbidden): unary on p
         const int lq = (*labels)[q];
-        if (lq != lp) cost_source[i] += w;    // keeping its label next to q
-        if (lq != alpha) cost_sink[i] += w;   // switching to alpha next to q
+        if (lq != lp) cost_source[i] += w;   // keeping its label next to q
+        if (lq != alpha) cost_sink[i] += w;  // switching to alpha next to q
         continue;
       }
       if (q < p) continue;  // each pair of members once

@@ -245,8 +245,8 @@ std::vector<cv::Mat> ComputePosePrior(const Actor& actor, const Eigen::VectorXd&
                                       const Eigen::VectorXd& velocity, const Camera& camera,
                                       int num_labels, const PosePriorOptions& o,
                                       std::uint64_t frame_seed) {
-  return RenderPosePrior(actor, SamplePriorPoses(actor, predicted, velocity, o, frame_seed),
-                         camera, num_labels, o)
+  return RenderPosePrior(actor, SamplePriorPoses(actor, predicted, velocity, o, frame_seed), camera,
+                         num_labels, o)
       .FullMaps();
 }
 

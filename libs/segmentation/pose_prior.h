@@ -33,7 +33,7 @@ struct PosePriorOptions {
   // on harsh, 1 deg pose noise: material IoU +3-6 points from 2 to 1 deg).
   double rotation_sigma_deg = 2;
   double translation_sigma_m = 0.02;
-  double motion_gain = 0.5;       // sigma += gain x |predicted per-frame change|
+  double motion_gain = 0.5;  // sigma += gain x |predicted per-frame change|
   // Render at this fraction of the image size, (0, 1]. The prior is a blur
   // of the samples: a quarter scored level with a half (docs/segmentation.md)
   // and costs half the rasterisation.

@@ -132,8 +132,8 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
   for (size_t l = 0; l < prior.size(); ++l)
     cv::resize(prior[l], small_prior[l], small, 0, 0, cv::INTER_AREA);
   const double ms_resize = MsSince(t0);
-  SegmentationResult r = SegmentAtFullResolution(
-      small_image, PosePrior::FromFullMaps(small_prior), FrameMean(small_image));
+  SegmentationResult r = SegmentAtFullResolution(small_image, PosePrior::FromFullMaps(small_prior),
+                                                 FrameMean(small_image));
   cv::Mat labels;
   cv::resize(r.labels, labels, image.size(), 0, 0, cv::INTER_NEAREST);
   r.labels = labels;
@@ -258,11 +258,9 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   for (int l = 0; l < L; ++l) {
     h[l].create(H, W, CV_32F);
     h[l].setTo(l == 0 ? 1.0f : 0.0f);
-    if (inside.area() > 0)
-      prior.h[l](inside - prior.roi.tl()).copyTo(h[l](inside - roi.tl()));
+    if (inside.area() > 0) prior.h[l](inside - prior.roi.tl()).copyTo(h[l](inside - roi.tl()));
   }
-  auto collect = [&](int l, int dims,
-                     const std::function<void(int, Eigen::RowVectorXd&)>& fill) {
+  auto collect = [&](int l, int dims, const std::function<void(int, Eigen::RowVectorXd&)>& fill) {
     // X_l = {x : H_l(x) > t}; small parts (hands, head) rarely reach t with a
     // noisy prior, so t drops to 70% of the label's peak probability there.
     double peak = 0;
@@ -326,7 +324,8 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   // The augmented feature Phi_BG at pixel p into out[0 .. bg_dims).
   auto augmented = [&](int p, double* out) {
     for (int i = 0; i < 4; ++i) out[i] = fp[static_cast<size_t>(i) * N + p];
-    for (int l = 1; l < L; ++l) out[3 + l] = std::min(dist[static_cast<size_t>(l) * N + p], cap) / cap;
+    for (int l = 1; l < L; ++l)
+      out[3 + l] = std::min(dist[static_cast<size_t>(l) * N + p], cap) / cap;
   };
   if (o.refit_models || background_.empty()) {
     const Eigen::MatrixXd s =

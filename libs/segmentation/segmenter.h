@@ -130,7 +130,7 @@ struct SegmentationResult {
   cv::Mat labels;  // CV_8U
   SegmentationQuality quality;
   double ms_features = 0, ms_appearance = 0, ms_graph_cut = 0;
-  cv::Rect roi;  // the solved region; outside it every pixel is background
+  cv::Rect roi;         // the solved region; outside it every pixel is background
   int free_pixels = 0;  // ROI pixels left to the cut after its exact reduction (graph_cut.h)
   // With options.keep_costs: per label, the data cost Ep x Ea and the
   // appearance distance Ea over the ROI (CV_32F, roi.size()).

@@ -113,8 +113,9 @@ TEST_CASE("material segmentation: a ROI above max_roi_pixels is solved at a redu
   int n = 0;
   for (int f = 1; f < 12; ++f) {
     const Eigen::VectorXd q = fixture.sim.PoseAt(f / 30.0);
-    const PosePrior h = RenderPosePrior(actor, SamplePriorPoses(actor, q, Eigen::VectorXd(), prior, f),
-                                        session.cameras()[c], L, prior);
+    const PosePrior h =
+        RenderPosePrior(actor, SamplePriorPoses(actor, q, Eigen::VectorXd(), prior, f),
+                        session.cameras()[c], L, prior);
     const cv::Mat image = session.ReadFrame(c, f);
     const SegmentationResult a = full.Segment(image, h), b = reduced.Segment(image, h);
     REQUIRE(a.roi.area() > budget.max_roi_pixels);  // the budget applies

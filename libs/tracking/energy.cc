@@ -126,9 +126,11 @@ class ImageSogGrid {
       if (k.count == 0) continue;
       const double r = cutoff_ * std::sqrt(a + k.b_max);
       const int x0 = std::max(0, static_cast<int>(std::floor((m.x() - r - k.lo.x()) / k.cell)));
-      const int x1 = std::min(k.nx - 1, static_cast<int>(std::floor((m.x() + r - k.lo.x()) / k.cell)));
+      const int x1 =
+          std::min(k.nx - 1, static_cast<int>(std::floor((m.x() + r - k.lo.x()) / k.cell)));
       const int y0 = std::max(0, static_cast<int>(std::floor((m.y() - r - k.lo.y()) / k.cell)));
-      const int y1 = std::min(k.ny - 1, static_cast<int>(std::floor((m.y() + r - k.lo.y()) / k.cell)));
+      const int y1 =
+          std::min(k.ny - 1, static_cast<int>(std::floor((m.y() + r - k.lo.y()) / k.cell)));
       for (int y = y0; y <= y1; ++y) {
         for (int x = x0; x <= x1; ++x) {
           const int c = y * k.nx + x;

@@ -106,8 +106,7 @@ double ReferenceOverlapEnergy(const SogBody& sog, const SkeletonState& state, co
   double e_model = 0, z_model = 0;
   for (size_t i = 0; i < m.size(); ++i) {
     double sum = 0;
-    for (const ImageGaussian& img : image)
-      sum += (label ? 1.0 : sim_of(i, img)) * overlap(i, img);
+    for (const ImageGaussian& img : image) sum += (label ? 1.0 : sim_of(i, img)) * overlap(i, img);
     e_model += clamp(sum, M_PI * a[i]);
     z_model += M_PI * a[i];
   }

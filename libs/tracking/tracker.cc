@@ -403,8 +403,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     if (round + 1 < rounds && o.next_round_min_shift_m > 0) {
       // Another round re-segments around the refined pose: worth it only
       // when the fit moved the body away from where this round's prior was.
-      const auto before = actor_.skeleton.CanonicalPositions(
-          actor_.skeleton.ForwardKinematics(prior_centre));
+      const auto before =
+          actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(prior_centre));
       const auto after =
           actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(current));
       double shift = 0;

@@ -88,7 +88,7 @@ struct RecoveryOptions {
 
 struct TrackerOptions {
   TrackingMethod method = TrackingMethod::kFull;
-  int rounds = 2;       // K (full); bt / bt_det fit once
+  int rounds = 2;  // K (full); bt / bt_det fit once
   // Rounds 2..K run only when the previous round's fit moved some canonical
   // joint by at least this much from the pose its prior was centred on
   // (otherwise the new prior, and so the labels, would hardly change);
