@@ -209,13 +209,18 @@ PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const
   return prior;
 }
 
-std::vector<cv::Mat> PosePrior::FullMaps() const {
+std::vector<cv::Mat> PosePrior::MapsOver(const cv::Rect& rect) const {
   std::vector<cv::Mat> out(h.size());
+  const cv::Rect inside = rect & roi;
   for (size_t l = 0; l < h.size(); ++l) {
-    out[l] = cv::Mat(image_size, CV_32F, cv::Scalar(l == 0 ? 1.0f : 0.0f));
-    if (roi.area() > 0) h[l].copyTo(out[l](roi));
+    out[l] = cv::Mat(rect.size(), CV_32F, cv::Scalar(l == 0 ? 1.0f : 0.0f));
+    if (inside.area() > 0) h[l](inside - roi.tl()).copyTo(out[l](inside - rect.tl()));
   }
   return out;
+}
+
+std::vector<cv::Mat> PosePrior::FullMaps() const {
+  return MapsOver(cv::Rect(cv::Point(0, 0), image_size));
 }
 
 PosePrior PosePrior::FromFullMaps(const std::vector<cv::Mat>& maps) {

@@ -60,6 +60,8 @@ struct PosePrior {
   cv::Rect roi;
   std::vector<cv::Mat> h;
   int num_labels() const { return static_cast<int>(h.size()); }
+  // The maps over `rect` (image pixels; H_0 = 1 outside the prior's box).
+  std::vector<cv::Mat> MapsOver(const cv::Rect& rect) const;
   // The maps at the image's full size.
   std::vector<cv::Mat> FullMaps() const;
   // The same prior from full-size maps (its box: the pixels with H_0 < 1).

@@ -99,19 +99,14 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
     small_prior.image_size = small;
     small_prior.roi = cv::Rect(cv::Point(0, 0), small);
     small_prior.h.resize(num_labels_);
-    const cv::Rect inside = roi & pose_prior.roi;
-    for (int l = 0; l < num_labels_; ++l) {
-      cv::Mat h(roi.size(), CV_32F, cv::Scalar(l == 0 ? 1.0f : 0.0f));
-      if (inside.area() > 0)
-        pose_prior.h[l](inside - pose_prior.roi.tl()).copyTo(h(inside - roi.tl()));
-      cv::resize(h, small_prior.h[l], small, 0, 0, cv::INTER_AREA);
-    }
+    const std::vector<cv::Mat> h = pose_prior.MapsOver(roi);
+    for (int l = 0; l < num_labels_; ++l)
+      cv::resize(h[l], small_prior.h[l], small, 0, 0, cv::INTER_AREA);
     const double ms_resize = MsSince(t0);
     SegmentationResult r = SegmentAtFullResolution(small_image, small_prior, FrameMean(image));
-    result_labels_.create(roi.size(), CV_8U);
-    cv::resize(r.labels, result_labels_, roi.size(), 0, 0, cv::INTER_NEAREST);
     cv::Mat labels = cv::Mat::zeros(image.size(), CV_8U);
-    result_labels_.copyTo(labels(roi));
+    cv::Mat labels_roi = labels(roi);  // resized in place (same size and type)
+    cv::resize(r.labels, labels_roi, roi.size(), 0, 0, cv::INTER_NEAREST);
     r.labels = labels;
     const double area_scale = static_cast<double>(roi.area()) / small_image.total();
     for (double& a : r.quality.area) a *= area_scale;
@@ -252,14 +247,7 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
 
   // Appearance models of the materials from the confident prior.
   t0 = std::chrono::steady_clock::now();
-  // The prior over the ROI (H_0 = 1 where the prior's box ends).
-  std::vector<cv::Mat> h(L);
-  const cv::Rect inside = roi & prior.roi;
-  for (int l = 0; l < L; ++l) {
-    h[l].create(H, W, CV_32F);
-    h[l].setTo(l == 0 ? 1.0f : 0.0f);
-    if (inside.area() > 0) prior.h[l](inside - prior.roi.tl()).copyTo(h[l](inside - roi.tl()));
-  }
+  const std::vector<cv::Mat> h = prior.MapsOver(roi);  // H_0 = 1 where the prior's box ends
   auto collect = [&](int l, int dims, const std::function<void(int, Eigen::RowVectorXd&)>& fill) {
     // X_l = {x : H_l(x) > t}; small parts (hands, head) rarely reach t with a
     // noisy prior, so t drops to 70% of the label's peak probability there.

@@ -165,7 +165,6 @@ class MaterialSegmenter {
   // Per-frame buffers kept between frames (no allocation in the steady state).
   std::vector<float> feature_planes_, brightness_, distances_;
   std::vector<int> sample_pixels_;
-  cv::Mat result_labels_;
 };
 
 }  // namespace stagecap
