@@ -1,59 +1,75 @@
 #include "segmentation/appearance.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <Eigen/Dense>
 
 namespace stagecap {
 
-Eigen::VectorXd WeiszfeldMedian(const Eigen::MatrixXd& points, int max_iterations,
-                                double tolerance) {
+Eigen::VectorXd WeiszfeldMedian(const Eigen::MatrixXd& points, int max_iterations, double tolerance,
+                                const Eigen::VectorXd* start) {
   const int n = static_cast<int>(points.rows()), dims = static_cast<int>(points.cols());
   Eigen::VectorXd y = points.colwise().mean().transpose();
   if (n <= 1) return y;
-  // Column-major copy with one point per column: contiguous per point, and
-  // no allocation inside the iterations.
+  if (start != nullptr && start->size() == dims && start->allFinite()) y = *start;
+  // Column-major copy with one point per column (contiguous per point) and
+  // plain loops over it: the iterations allocate nothing, and the distance
+  // loop is not an expression of dynamic-size temporaries (11 medians per
+  // view and frame, up to 1000 points each).
   const Eigen::MatrixXd pts = points.transpose();
-  Eigen::VectorXd num(dims), r(dims), t(dims);
+  const double* data = pts.data();
+  std::vector<double> num(dims), r(dims), t(dims);
   for (int it = 0; it < max_iterations; ++it) {
-    num.setZero();
-    r.setZero();
+    std::fill(num.begin(), num.end(), 0.0);
+    std::fill(r.begin(), r.end(), 0.0);
     double den = 0;
     int coincident = 0;
     for (int i = 0; i < n; ++i) {
-      const auto p = pts.col(i);
-      const double dist = (p - y).norm();
+      const double* p = data + static_cast<size_t>(i) * dims;
+      double d2 = 0;
+      for (int k = 0; k < dims; ++k) d2 += (p[k] - y[k]) * (p[k] - y[k]);
+      const double dist = std::sqrt(d2);
       if (dist < 1e-12) {
         ++coincident;
         continue;
       }
       const double w = 1.0 / dist;
-      num.noalias() += w * p;
+      for (int k = 0; k < dims; ++k) {
+        num[k] += w * p[k];
+        r[k] += w * (p[k] - y[k]);
+      }
       den += w;
-      r.noalias() += w * (p - y);
     }
     if (den == 0) break;
-    t.noalias() = num / den;
+    for (int k = 0; k < dims; ++k) t[k] = num[k] / den;
     if (coincident > 0) {  // Vardi-Zhang: y is a data point
-      const double rn = r.norm();
+      double rn2 = 0;
+      for (int k = 0; k < dims; ++k) rn2 += r[k] * r[k];
+      const double rn = std::sqrt(rn2);
       if (rn <= coincident) break;  // y is the median
       const double gamma = std::min(1.0, coincident / rn);
-      t = (1 - gamma) * t + gamma * y;
+      for (int k = 0; k < dims; ++k) t[k] = (1 - gamma) * t[k] + gamma * y[k];
     }
-    const double step = (t - y).norm();
-    y = t;
-    if (step < tolerance) break;
+    double step2 = 0;
+    for (int k = 0; k < dims; ++k) {
+      step2 += (t[k] - y[k]) * (t[k] - y[k]);
+      y[k] = t[k];
+    }
+    if (std::sqrt(step2) < tolerance) break;
   }
   return y;
 }
 
-AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularization) {
+AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularization,
+                              const Eigen::VectorXd* centre_start) {
   AppearanceModel m;
   const int d = static_cast<int>(samples.cols());
   m.support = static_cast<int>(samples.rows());
   if (m.support == 0) return m;
-  m.mean = WeiszfeldMedian(samples, 30, 1e-6);
+  m.mean = WeiszfeldMedian(samples, 30, 1e-6, centre_start);
   const Eigen::MatrixXd centered = samples.rowwise() - samples.colwise().mean();
   m.cov = (centered.transpose() * centered) / std::max(1, m.support - 1);
   m.cov += regularization * Eigen::MatrixXd::Identity(d, d);
@@ -133,7 +149,8 @@ std::vector<AppearanceModel> FitMixture(const Eigen::MatrixXd& samples, int comp
     if (static_cast<int>(rows.size()) < 2 * d) continue;
     Eigen::MatrixXd s(rows.size(), d);
     for (size_t r = 0; r < rows.size(); ++r) s.row(r) = samples.row(rows[r]);
-    out.push_back(FitAppearance(s, regularization));
+    const bool matched = static_cast<int>(previous.size()) == k && previous[c].mean.size() == d;
+    out.push_back(FitAppearance(s, regularization, matched ? &previous[c].mean : nullptr));
   }
   return out;
 }

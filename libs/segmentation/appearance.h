@@ -11,9 +11,10 @@
 namespace stagecap {
 
 // Geometric median of the rows of `points` (N x D) by Weiszfeld's algorithm
-// (with the Vardi-Zhang fix when an iterate hits a data point).
+// (with the Vardi-Zhang fix when an iterate hits a data point), from
+// `start` (D; e.g. the previous frame's median) or, when null, the mean.
 Eigen::VectorXd WeiszfeldMedian(const Eigen::MatrixXd& points, int max_iterations = 50,
-                                double tolerance = 1e-9);
+                                double tolerance = 1e-9, const Eigen::VectorXd* start = nullptr);
 
 struct AppearanceModel {
   Eigen::VectorXd mean;     // D (the geometric median)
@@ -26,7 +27,10 @@ struct AppearanceModel {
 };
 
 // Fits a model to samples (rows). `regularization` is added to the diagonal.
-AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularization);
+// centre_start: where the median's iterations begin (the previous frame's
+// centre: about half the iterations of the mean's start; null = the mean).
+AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularization,
+                              const Eigen::VectorXd* centre_start = nullptr);
 
 // previous <- (1 - forget) previous + forget current (centres and
 // covariances), or current when previous is invalid.

@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <limits>
 
-#include <opencv2/imgproc/detail/gcgraph.hpp>
-
 #include "core/check.h"
 #include "core/options.h"
+#include "segmentation/max_flow.h"
 
 namespace stagecap {
 
@@ -35,67 +34,78 @@ double GridEnergy::Evaluate(const std::vector<std::uint8_t>& l) const {
 
 namespace {
 
-// The 4-neighbourhood of pixel p with the weights of its edges.
-struct Neighbours {
-  int count = 0;
-  int q[4];
-  float w[4];
+// The grid's edge weights in a layout indexed by pixel: right[p] between p
+// and p + 1 (0 at the end of a row), down[p] between p and p + W (0 on the
+// last row). A pixel's neighbours then need no division: the left one is
+// p - 1 with right[p - 1], 0 when p starts a row (a zero weight adds
+// nothing to the energy, so such a pair is skipped).
+struct PaddedWeights {
+  int width = 0, size = 0;
+  std::vector<float> right, down;
+  explicit PaddedWeights(const GridEnergy& E) : width(E.width), size(E.width * E.height) {
+    const int W = E.width, H = E.height;
+    right.assign(size, 0.0f);
+    down.assign(size, 0.0f);
+    for (int y = 0; y < H; ++y) {
+      for (int x = 0; x + 1 < W; ++x) right[y * W + x] = E.horizontal[y * (W - 1) + x];
+    }
+    std::copy(E.vertical.begin(), E.vertical.end(), down.begin());
+  }
+  // f(q, w) for the neighbours q of p joined by a positive weight w.
+  template <typename F>
+  void ForEachNeighbour(int p, F&& f) const {
+    if (p > 0 && right[p - 1] > 0) f(p - 1, right[p - 1]);
+    if (right[p] > 0) f(p + 1, right[p]);
+    if (p >= width && down[p - width] > 0) f(p - width, down[p - width]);
+    if (down[p] > 0) f(p + width, down[p]);
+  }
 };
-
-Neighbours NeighboursOf(const GridEnergy& E, int p) {
-  const int W = E.width, H = E.height, x = p % W, y = p / W;
-  Neighbours n;
-  if (x > 0) n.q[n.count] = p - 1, n.w[n.count++] = E.horizontal[y * (W - 1) + x - 1];
-  if (x + 1 < W) n.q[n.count] = p + 1, n.w[n.count++] = E.horizontal[y * (W - 1) + x];
-  if (y > 0) n.q[n.count] = p - W, n.w[n.count++] = E.vertical[p - W];
-  if (y + 1 < H) n.q[n.count] = p + W, n.w[n.count++] = E.vertical[p];
-  return n;
-}
 
 // One expansion move of `alpha` over the free pixels `band` (or, with two
 // labels, the exact binary cut over them). Updates `labels` in place (the
 // move is the cheapest of all expansions of alpha, keeping every label
 // among them, so the energy never rises) and returns how many pixels changed.
-int Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>& band,
-           std::vector<int>* node_of, std::vector<std::uint8_t>* labels) {
+// band: the free pixels where alpha is allowed (binary: all free pixels).
+int Expand(const GridEnergy& E, const PaddedWeights& pw, int alpha, bool binary,
+           const std::vector<int>& band, std::vector<int>* node_of,
+           std::vector<std::uint8_t>* labels) {
   std::vector<int>& node = *node_of;  // -1 outside the move
-  std::vector<int> members;
-  members.reserve(band.size());
+  thread_local std::vector<int> members;
+  thread_local std::vector<float> cost_source, cost_sink;
+  thread_local BoundedDegreeMaxFlow g;
+  members.clear();
   for (int p : band) {
     // In the move: may switch to alpha. Out: already alpha, or alpha is forbidden here.
-    if (binary || ((*labels)[p] != alpha && E.Data(p, alpha) < kForbiddenCost)) {
+    if (binary || (*labels)[p] != alpha) {
       node[p] = static_cast<int>(members.size());
       members.push_back(p);
     }
   }
   const int active = static_cast<int>(members.size());
   if (active == 0) return 0;
-  cv::detail::GCGraph<float> g(active, 2 * 2 * active);
-  for (int i = 0; i < active; ++i) g.addVtx();
+  g.Reset(active);
   // Unary: x = 0 (source) keeps l_p (binary: label 1 - alpha), x = 1 (sink) takes alpha.
-  std::vector<float> cost_source(active), cost_sink(active);
-  int edges = 0;
+  cost_source.resize(active);
+  cost_sink.resize(active);
   for (int i = 0; i < active; ++i) {
     const int p = members[i];
     const int keep = binary ? 1 - alpha : (*labels)[p];
     cost_source[i] = E.Data(p, keep);
     cost_sink[i] = E.Data(p, alpha);
   }
+  int edges = 0;
   for (int i = 0; i < active; ++i) {
     const int p = members[i];
     const int lp = binary ? 1 - alpha : (*labels)[p];
-    const Neighbours n = NeighboursOf(E, p);
-    for (int k = 0; k < n.count; ++k) {
-      const int q = n.q[k];
-      const float w = n.w[k];
+    pw.ForEachNeighbour(p, [&](int q, float w) {
       const int j = node[q];
       if (j < 0) {  // q keeps its label (fixed, alpha, or alpha forbidden): unary on p
         const int lq = (*labels)[q];
         if (lq != lp) cost_source[i] += w;   // keeping its label next to q
         if (lq != alpha) cost_sink[i] += w;  // switching to alpha next to q
-        continue;
+        return;
       }
-      if (q < p) continue;  // each pair of members once
+      if (q < p) return;  // each pair of members once
       const int lq = binary ? 1 - alpha : (*labels)[q];
       const float A = lp != lq ? w : 0.f, B = w, C = w, D = 0.f;  // V(0,0), V(0,1), V(1,0), V(1,1)
       // E = A + (C - A) x_p + (D - C) x_q + (B + C - A - D)(1 - x_p) x_q
@@ -104,22 +114,22 @@ int Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>& 
       cost_source[j] += C - D;
       const float cap = B + C - A - D;  // >= 0 for Potts
       if (cap > 0) {
-        g.addEdges(i, j, cap, 0.f);  // cut when p in S (x_p = 0) and q in T (x_q = 1)
+        g.AddEdge(i, j, cap, 0.f);  // cut when p in S (x_p = 0) and q in T (x_q = 1)
         ++edges;
       }
-    }
+    });
   }
   for (int i = 0; i < active; ++i) {
-    // GCGraph: addTermWeights(i, source -> i, i -> sink); the s->i edge is cut
-    // when i ends in the sink set, so it carries the cost of x_i = 1.
+    // The source -> i link is cut when i ends on the sink side (x_i = 1), so
+    // it carries the cost of x_i = 1; i -> sink the cost of x_i = 0.
     const float m = std::min(cost_source[i], cost_sink[i]);
-    g.addTermWeights(i, cost_sink[i] - m, cost_source[i] - m);
+    g.AddTerminals(i, cost_sink[i] - m, cost_source[i] - m);
   }
-  if (edges > 0) g.maxFlow();  // GCGraph asserts on a graph without edges
+  g.Solve();
   int changed = 0;
   for (int i = 0; i < active; ++i) {
     const int p = members[i];
-    const bool to_alpha = edges > 0 ? !g.inSourceSegment(i) : cost_sink[i] < cost_source[i];
+    const bool to_alpha = !g.InSourceSet(i);
     const std::uint8_t before = (*labels)[p];
     if (to_alpha) {
       (*labels)[p] = static_cast<std::uint8_t>(alpha);
@@ -132,9 +142,17 @@ int Expand(const GridEnergy& E, int alpha, bool binary, const std::vector<int>& 
   return changed;
 }
 
+std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw);
+
 }  // namespace
 
 std::vector<std::uint8_t> DominatedPixels(const GridEnergy& E) {
+  return Dominated(E, PaddedWeights(E));
+}
+
+namespace {
+
+std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw) {
   // Pixel p can be fixed at its cheapest label a when, for every other l,
   //   D_p(l) - D_p(a) >= sum_{q free or fixed at l} w_pq - sum_{q fixed at a} w_pq
   // (switching p from l to a changes the edge to q by +w at most when q is
@@ -144,18 +162,33 @@ std::vector<std::uint8_t> DominatedPixels(const GridEnergy& E) {
   // one after another keeps that true (each step is justified given the
   // earlier ones). Fixing a pixel only lowers its neighbours' requirements,
   // so they are examined again; the result does not depend on the order.
+  // The largest requirement is all of p's weight (every neighbour free), so
+  // a pixel whose margin covers that is fixed at once, without the queue
+  // (most of the ROI: the pixels only the background may take).
   const int N = E.width * E.height, L = E.num_labels;
-  std::vector<std::uint8_t> best(N, 0), out(N, kFreePixel);
-  for (int p = 0; p < N; ++p) {
+  std::vector<std::uint8_t> best(N, 0), out(N, kFreePixel), queued(N, 0);
+  std::vector<int> work;
+  work.reserve(N);
+  for (int p = N - 1; p >= 0; --p) {
+    const float* d = &E.data[static_cast<size_t>(p) * L];
     int b = 0;
     for (int l = 1; l < L; ++l) {
-      if (E.Data(p, l) < E.Data(p, b)) b = l;
+      if (d[l] < d[b]) b = l;
     }
     best[p] = static_cast<std::uint8_t>(b);
+    float margin = std::numeric_limits<float>::infinity();
+    for (int l = 0; l < L; ++l) {
+      if (l != b) margin = std::min(margin, d[l] - d[b]);
+    }
+    float total = 0;
+    pw.ForEachNeighbour(p, [&](int, float w) { total += w; });
+    if (margin >= total) {
+      out[p] = static_cast<std::uint8_t>(b);
+    } else {
+      work.push_back(p);  // examined from p = 0 up
+      queued[p] = 1;
+    }
   }
-  std::vector<int> work(N);
-  for (int p = 0; p < N; ++p) work[p] = N - 1 - p;
-  std::vector<std::uint8_t> queued(N, 1);
   std::vector<float> at_label(L);
   while (!work.empty()) {
     const int p = work.back();
@@ -163,17 +196,16 @@ std::vector<std::uint8_t> DominatedPixels(const GridEnergy& E) {
     queued[p] = 0;
     if (out[p] != kFreePixel) continue;
     const int a = best[p];
-    const Neighbours n = NeighboursOf(E, p);
     float free_w = 0;
     std::fill(at_label.begin(), at_label.end(), 0.0f);
-    for (int k = 0; k < n.count; ++k) {
-      const int fq = out[n.q[k]];
+    pw.ForEachNeighbour(p, [&](int q, float w) {
+      const int fq = out[q];
       if (fq == kFreePixel) {
-        free_w += n.w[k];
+        free_w += w;
       } else {
-        at_label[fq] += n.w[k];
+        at_label[fq] += w;
       }
-    }
+    });
     const float da = E.Data(p, a);
     bool dominated = true;
     for (int l = 0; l < L && dominated; ++l) {
@@ -181,16 +213,17 @@ std::vector<std::uint8_t> DominatedPixels(const GridEnergy& E) {
     }
     if (!dominated) continue;
     out[p] = static_cast<std::uint8_t>(a);
-    for (int k = 0; k < n.count; ++k) {
-      const int q = n.q[k];
+    pw.ForEachNeighbour(p, [&](int q, float) {
       if (out[q] == kFreePixel && !queued[q]) {
         queued[q] = 1;
         work.push_back(q);
       }
-    }
+    });
   }
   return out;
 }
+
+}  // namespace
 
 GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o) {
   ThrowIfInvalid(o, "GraphCutOptions");
@@ -210,9 +243,10 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
     r.energy = E.Evaluate(r.labels);
     return r;
   }
+  const PaddedWeights pw(E);
   std::vector<std::uint8_t> fixed(N, 0);
   if (o.fix_dominated) {
-    const std::vector<std::uint8_t> dominated = DominatedPixels(E);
+    const std::vector<std::uint8_t> dominated = Dominated(E, pw);
     for (int p = 0; p < N; ++p) fixed[p] = dominated[p] != kFreePixel;
   }
   std::vector<int> band;
@@ -222,17 +256,25 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
   r.free_pixels = static_cast<int>(band.size());
   std::vector<int> node(N, -1);
   if (E.num_labels == 2) {
-    Expand(E, 1, /*binary=*/true, band, &node, &r.labels);
+    Expand(E, pw, 1, /*binary=*/true, band, &node, &r.labels);
     r.energy = E.Evaluate(r.labels);
     r.cycles = 1;
     return r;
+  }
+  // Per label the free pixels where it is allowed (its expansions touch no other).
+  std::vector<std::vector<int>> allowed(E.num_labels);
+  for (int p : band) {
+    const float* d = &E.data[static_cast<size_t>(p) * E.num_labels];
+    for (int l = 0; l < E.num_labels; ++l) {
+      if (d[l] < kForbiddenCost) allowed[l].push_back(p);
+    }
   }
   for (r.cycles = 0; r.cycles < o.max_cycles && !band.empty();) {
     ++r.cycles;
     bool improved = false;
     for (int alpha = 0; alpha < E.num_labels; ++alpha) {
       if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
-      improved |= Expand(E, alpha, false, band, &node, &r.labels) > 0;
+      improved |= Expand(E, pw, alpha, false, allowed[alpha], &node, &r.labels) > 0;
     }
     if (!improved) break;
   }

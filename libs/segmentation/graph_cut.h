@@ -4,8 +4,9 @@
 // on a 4-connected H x W grid (contrast-sensitive Potts when w_pq comes from
 // the image). Two labels: one exact s-t cut. More: alpha-expansion (Boykov,
 // Veksler, Zabih 2001), within 2x the optimum for Potts. The max-flow solver
-// is OpenCV's cv::detail::GCGraph (BSD/Apache licensed Boykov-Kolmogorov);
-// GPL libmaxflow is not used.
+// is max_flow.h's Boykov-Kolmogorov for degree-4 graphs (our own; its test
+// checks it against OpenCV's cv::detail::GCGraph and brute force); GPL
+// libmaxflow is not used.
 //
 // Only the uncertain band is solved: a pixel whose cheapest label beats every
 // other by more than the weights of its edges that could disagree is fixed

@@ -7,6 +7,7 @@
 #include <functional>
 #include <limits>
 
+#include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
 #include "core/options.h"
@@ -157,21 +158,43 @@ float MedianOfBrightness(const std::vector<float>& v) {
   return 1.0f;
 }
 
-// q[i] = d_i^T A d_i over a chunk of n pixels, d in D planes (plane c at
-// d + c * stride), A symmetric D x D (row-major): the 4-wide (SSE) or wider
-// loops the compiler vectorises.
-void QuadraticForm(const float* d, int stride, int D, const float* A, int n, float* q) {
+// q[t] = |U d_t|^2 = d_t^T A d_t over a chunk of n pixels, d in D planes
+// (plane c at d + c * stride), U the D x D upper Cholesky factor of the
+// symmetric positive definite A (A = U^T U, row-major): D (D + 1) / 2 + D
+// multiply-adds per pixel instead of the quadratic form's D (D + 1), in
+// loops over t the compiler vectorises.
+void WhitenedNorm2(const float* d, int stride, int D, const float* U, int n, float* q, float* row) {
   std::fill(q, q + n, 0.0f);
   for (int i = 0; i < D; ++i) {
     const float* di = d + i * stride;
-    const float aii = A[i * D + i];
-    for (int t = 0; t < n; ++t) q[t] += aii * di[t] * di[t];
+    const float uii = U[i * D + i];
+    for (int t = 0; t < n; ++t) row[t] = uii * di[t];
     for (int j = i + 1; j < D; ++j) {
       const float* dj = d + j * stride;
-      const float aij = 2 * A[i * D + j];
-      for (int t = 0; t < n; ++t) q[t] += aij * di[t] * dj[t];
+      const float uij = U[i * D + j];
+      for (int t = 0; t < n; ++t) row[t] += uij * dj[t];
     }
+    for (int t = 0; t < n; ++t) q[t] += row[t] * row[t];
   }
+}
+
+// The upper Cholesky factor of a model's inverse covariance (float, row-major).
+std::vector<float> UpperFactor(const Eigen::MatrixXd& inv_cov) {
+  const int D = static_cast<int>(inv_cov.rows());
+  Eigen::LLT<Eigen::MatrixXd> llt(inv_cov);
+  Eigen::MatrixXd u = Eigen::MatrixXd::Zero(D, D);
+  if (llt.info() == Eigen::Success) {
+    u = llt.matrixU();
+  } else {  // not positive definite in double: clamp via the eigenvalues
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(inv_cov);
+    const Eigen::VectorXd ev = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    // A = V diag(ev^2) V^T = (diag(ev) V^T)^T (diag(ev) V^T): any square root works.
+    u = ev.asDiagonal() * es.eigenvectors().transpose();
+  }
+  std::vector<float> out(static_cast<size_t>(D) * D);
+  for (int i = 0; i < D; ++i)
+    for (int j = 0; j < D; ++j) out[i * D + j] = static_cast<float>(u(i, j));
+  return out;
 }
 
 constexpr int kChunk = 512;  // pixels per block of the distance loops (stays in L1)
@@ -248,6 +271,44 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   // Appearance models of the materials from the confident prior.
   t0 = std::chrono::steady_clock::now();
   const std::vector<cv::Mat> h = prior.MapsOver(roi);  // H_0 = 1 where the prior's box ends
+  // Materials are impossible far from where the prior puts them (support
+  // dilated by the ROI margin). A pixel outside every material's support is
+  // background whatever its appearance: the distances, the data costs and
+  // the cut are computed only on each row's span of open pixels (about half
+  // the ROI's pixels for a standing actor).
+  std::vector<cv::Mat>& support = support_;
+  support.resize(L);
+  cv::Mat open = cv::Mat::zeros(H, W, CV_8U);
+  if (o.use_prior) {
+    const cv::Mat kernel = cv::getStructuringElement(
+        cv::MORPH_ELLIPSE, cv::Size(2 * o.roi_margin_px + 1, 2 * o.roi_margin_px + 1));
+    for (int l = 1; l < L; ++l) {
+      cv::dilate(h[l] > 0.0f, support[l], kernel);
+      open |= support[l];
+    }
+  } else {
+    open.setTo(1);
+  }
+  std::vector<int>& span_begin = span_begin_;
+  std::vector<int>& span_end = span_end_;  // open pixels of row y: [span_begin[y], span_end[y])
+  span_begin.assign(H, 0);
+  span_end.assign(H, 0);
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* op = open.ptr<std::uint8_t>(y);
+    int x0 = 0, x1 = W;
+    while (x0 < W && !op[x0]) ++x0;
+    while (x1 > x0 && !op[x1 - 1]) --x1;
+    span_begin[y] = x0;
+    span_end[y] = x1;
+    result.open_pixels += x1 - x0;
+  }
+  // Calls f(p0, n) on runs of at most kChunk open-span pixels.
+  auto for_each_run = [&](const std::function<void(int, int)>& f) {
+    for (int y = 0; y < H; ++y) {
+      for (int x = span_begin[y]; x < span_end[y]; x += kChunk)
+        f(y * W + x, std::min(kChunk, span_end[y] - x));
+    }
+  };
   auto collect = [&](int l, int dims, const std::function<void(int, Eigen::RowVectorXd&)>& fill) {
     // X_l = {x : H_l(x) > t}; small parts (hands, head) rarely reach t with a
     // noisy prior, so t drops to 70% of the label's peak probability there.
@@ -280,47 +341,62 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
       row << fp[p], fp[N + p], fp[2 * N + p], fp[3 * N + p];
     });
     if (s.rows() >= 12) {
-      models_[l] = BlendAppearance(models_[l], FitAppearance(s, o.regularization), o.forget,
+      const Eigen::VectorXd* start = models_[l].valid() ? &models_[l].mean : nullptr;
+      models_[l] = BlendAppearance(models_[l], FitAppearance(s, o.regularization, start), o.forget,
                                    o.regularization);
     }
   }
   // Per-pixel material distances (planes, dist[l * N + p]), in chunks of
-  // pixels: d = Phi - mu, q = d^T C^-1 d, Ea = sqrt(q).
+  // pixels: d = Phi - mu, q = d^T C^-1 d = |U d|^2, Ea = sqrt(q).
   std::vector<float>& dist = distances_;
   dist.assign(static_cast<size_t>(L) * N, static_cast<float>(o.appearance_cap));
-  std::vector<float> centred(static_cast<size_t>(kChunk) * 9), q(kChunk), A;
+  std::vector<float> centred(static_cast<size_t>(kChunk) * 9), q(kChunk), row(kChunk);
+  std::vector<std::vector<float>> factor(L);  // U of each material model
   for (int l = 1; l < L; ++l) {
     if (!models_[l].valid()) continue;
-    A.resize(16);
-    for (int i = 0; i < 16; ++i) A[i] = static_cast<float>(models_[l].inv_cov(i / 4, i % 4));
+    factor[l] = UpperFactor(models_[l].inv_cov);
     float mu[4];
     for (int i = 0; i < 4; ++i) mu[i] = static_cast<float>(models_[l].mean(i));
-    for (int p0 = 0; p0 < N; p0 += kChunk) {
-      const int n = std::min(kChunk, N - p0);
+    for_each_run([&](int p0, int n) {
       for (int c = 0; c < 4; ++c) {
         const float* f = &fp[static_cast<size_t>(c) * N + p0];
         float* d = &centred[static_cast<size_t>(c) * kChunk];
         for (int t = 0; t < n; ++t) d[t] = f[t] - mu[c];
       }
-      QuadraticForm(centred.data(), kChunk, 4, A.data(), n, q.data());
+      WhitenedNorm2(centred.data(), kChunk, 4, factor[l].data(), n, q.data(), row.data());
       float* out = &dist[static_cast<size_t>(l) * N + p0];
       for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, q[t]));
-    }
+    });
   }
+  // Material distance at one pixel outside the open spans (the background's
+  // samples reach there): the loop above at a single pixel.
+  auto material_distance = [&](int l, int p) {
+    if (!models_[l].valid()) return static_cast<float>(o.appearance_cap);
+    float d[4], r1 = 0, qp = 0;
+    for (int i = 0; i < 4; ++i)
+      d[i] = fp[static_cast<size_t>(i) * N + p] - static_cast<float>(models_[l].mean(i));
+    WhitenedNorm2(d, 1, 4, factor[l].data(), 1, &qp, &r1);
+    return std::sqrt(std::max(0.0f, qp));
+  };
   const int bg_dims = 4 + (L - 1);
   const float cap = static_cast<float>(o.appearance_cap);
   // The augmented feature Phi_BG at pixel p into out[0 .. bg_dims).
   auto augmented = [&](int p, double* out) {
     for (int i = 0; i < 4; ++i) out[i] = fp[static_cast<size_t>(i) * N + p];
-    for (int l = 1; l < L; ++l)
-      out[3 + l] = std::min(dist[static_cast<size_t>(l) * N + p], cap) / cap;
+    const int x = p % W, y = p / W;
+    const bool in_span = x >= span_begin[y] && x < span_end[y];
+    for (int l = 1; l < L; ++l) {
+      const float d = in_span ? dist[static_cast<size_t>(l) * N + p] : material_distance(l, p);
+      out[3 + l] = std::min(d, cap) / cap;
+    }
   };
   if (o.refit_models || background_.empty()) {
     const Eigen::MatrixXd s =
         collect(0, bg_dims, [&](int p, Eigen::RowVectorXd& row) { augmented(p, row.data()); });
     if (s.rows() >= 12) {
       const double r = o.background_regularization;
-      models_[0] = BlendAppearance(models_[0], FitAppearance(s, r), o.forget, r);
+      const Eigen::VectorXd* start = models_[0].valid() ? &models_[0].mean : nullptr;
+      models_[0] = BlendAppearance(models_[0], FitAppearance(s, r, start), o.forget, r);
       background_ = BlendMixture(
           background_, FitMixture(s, o.background_components, background_, r), o.forget, r);
     }
@@ -330,18 +406,13 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     const int K = static_cast<int>(background_.size()), D = bg_dims;
     centred.resize(static_cast<size_t>(kChunk) * D);
     std::vector<float> best(kChunk), phi(static_cast<size_t>(kChunk) * D);
-    A.resize(static_cast<size_t>(K) * D * D);
+    std::vector<std::vector<float>> bg_factor(K);
     std::vector<float> means(static_cast<size_t>(K) * D);
     for (int k = 0; k < K; ++k) {
-      for (int i = 0; i < D; ++i) {
-        means[k * D + i] = static_cast<float>(background_[k].mean(i));
-        for (int j = 0; j < D; ++j)
-          A[(static_cast<size_t>(k) * D + i) * D + j] =
-              static_cast<float>(background_[k].inv_cov(i, j));
-      }
+      bg_factor[k] = UpperFactor(background_[k].inv_cov);
+      for (int i = 0; i < D; ++i) means[k * D + i] = static_cast<float>(background_[k].mean(i));
     }
-    for (int p0 = 0; p0 < N; p0 += kChunk) {
-      const int n = std::min(kChunk, N - p0);
+    for_each_run([&](int p0, int n) {
       for (int i = 0; i < 4; ++i)
         std::copy_n(&fp[static_cast<size_t>(i) * N + p0], n, &phi[static_cast<size_t>(i) * kChunk]);
       for (int l = 1; l < L; ++l) {
@@ -357,12 +428,12 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
           float* d = &centred[static_cast<size_t>(i) * kChunk];
           for (int t = 0; t < n; ++t) d[t] = f[t] - m;
         }
-        QuadraticForm(centred.data(), kChunk, D, &A[static_cast<size_t>(k) * D * D], n, q.data());
+        WhitenedNorm2(centred.data(), kChunk, D, bg_factor[k].data(), n, q.data(), row.data());
         for (int t = 0; t < n; ++t) best[t] = std::min(best[t], q[t]);
       }
       float* out = &dist[p0];
       for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, best[t]));
-    }
+    });
   }
   result.ms_appearance = MsSince(t0);
 
@@ -375,15 +446,23 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   E.data.resize(static_cast<size_t>(N) * L);
   const float prior_floor = static_cast<float>(o.prior_floor),
               appearance_floor = static_cast<float>(o.appearance_floor);
+  // Outside the open spans only the background is possible (cost 0: the
+  // energy counts the open pixels).
+  for (int p = 0; p < N; ++p) {
+    float* dp = &E.data[static_cast<size_t>(p) * L];
+    dp[0] = 0.0f;
+    std::fill(dp + 1, dp + L, kForbiddenCost);
+  }
   for (int l = 0; l < L; ++l) {
     const float* dl = &dist[static_cast<size_t>(l) * N];
     for (int y = 0; y < H; ++y) {
       const float* hp = h[l].ptr<float>(y);
-      for (int x = 0; x < W; ++x) {
+      const std::uint8_t* sp = l > 0 && o.use_prior ? support[l].ptr<std::uint8_t>(y) : nullptr;
+      for (int x = span_begin[y]; x < span_end[y]; ++x) {
         const int p = y * W + x;
         const float ep = o.use_prior ? 1.0f - hp[x] + prior_floor : 1.0f;
         const float ea = std::min(dl[p] + appearance_floor, cap);
-        E.data[static_cast<size_t>(p) * L + l] = ep * ea;
+        E.data[static_cast<size_t>(p) * L + l] = sp == nullptr || sp[x] ? ep * ea : kForbiddenCost;
       }
     }
   }
@@ -417,22 +496,6 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   const float lambda = static_cast<float>(o.smoothness);
   for (float& w : E.horizontal) w = lambda * std::exp(-w * inv2s2);
   for (float& w : E.vertical) w = lambda * std::exp(-w * inv2s2);
-  // Materials are impossible far from where the prior puts them (support
-  // dilated by the ROI margin): their expansions only touch that support.
-  if (o.use_prior) {
-    const cv::Mat kernel = cv::getStructuringElement(
-        cv::MORPH_ELLIPSE, cv::Size(2 * o.roi_margin_px + 1, 2 * o.roi_margin_px + 1));
-    for (int l = 1; l < L; ++l) {
-      cv::Mat support;
-      cv::dilate(h[l] > 0.0f, support, kernel);
-      for (int y = 0; y < H; ++y) {
-        const std::uint8_t* sp = support.ptr<std::uint8_t>(y);
-        for (int x = 0; x < W; ++x) {
-          if (!sp[x]) E.data[static_cast<size_t>(y * W + x) * L + l] = kForbiddenCost;
-        }
-      }
-    }
-  }
   result.roi = roi;
   if (o.keep_costs) {
     for (int l = 0; l < L; ++l) {

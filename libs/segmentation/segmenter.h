@@ -131,6 +131,7 @@ struct SegmentationResult {
   SegmentationQuality quality;
   double ms_features = 0, ms_appearance = 0, ms_graph_cut = 0;
   cv::Rect roi;         // the solved region; outside it every pixel is background
+  int open_pixels = 0;  // ROI pixels on the open spans (some material possible)
   int free_pixels = 0;  // ROI pixels left to the cut after its exact reduction (graph_cut.h)
   // With options.keep_costs: per label, the data cost Ep x Ea and the
   // appearance distance Ea over the ROI (CV_32F, roi.size()).
@@ -164,7 +165,8 @@ class MaterialSegmenter {
   std::vector<double> previous_area_;
   // Per-frame buffers kept between frames (no allocation in the steady state).
   std::vector<float> feature_planes_, brightness_, distances_;
-  std::vector<int> sample_pixels_;
+  std::vector<int> sample_pixels_, span_begin_, span_end_;
+  std::vector<cv::Mat> support_;  // per material: where the prior allows it
 };
 
 }  // namespace stagecap

@@ -116,10 +116,25 @@ class ImageSogGrid {
       Class& k = classes_[class_of_[j]];
       k.items[k.fill[cell_of_[j]]++] = static_cast<int>(j);
     }
+    // The positions and variances in cell order, contiguous: a query reads
+    // them in sequence and touches image[j] only for the pairs that pass.
+    for (Class& k : classes_) {
+      k.packed.resize(k.count);
+      for (int i = 0; i < k.count; ++i) {
+        const ImageGaussian& g = image[k.items[i]];
+        k.packed[i] = {g.mean_px.x(), g.mean_px.y(), g.sigma_px * g.sigma_px, k.items[i]};
+      }
+    }
   }
 
-  // Calls f(j) for every image Gaussian that may lie within reach of a model
-  // Gaussian at m with variance a (a superset; the caller tests exactly).
+  // One image Gaussian as the pair search reads it.
+  struct Candidate {
+    double x, y, b;  // mean (px), variance (px^2)
+    int index;       // into the image SoG
+  };
+
+  // Calls f(candidate) for every image Gaussian that may lie within reach of
+  // a model Gaussian at m with variance a (a superset; the caller tests exactly).
   template <typename F>
   void ForEachCandidate(const Eigen::Vector2d& m, double a, F&& f) const {
     for (const Class& k : classes_) {
@@ -134,7 +149,7 @@ class ImageSogGrid {
       for (int y = y0; y <= y1; ++y) {
         for (int x = x0; x <= x1; ++x) {
           const int c = y * k.nx + x;
-          for (int i = k.start[c]; i < k.start[c + 1]; ++i) f(k.items[i]);
+          for (int i = k.start[c]; i < k.start[c + 1]; ++i) f(k.packed[i]);
         }
       }
     }
@@ -148,6 +163,7 @@ class ImageSogGrid {
     Eigen::Vector2d lo, hi;
     int nx = 0, ny = 0;
     std::vector<int> start, items, fill;
+    std::vector<Candidate> packed;  // items' Gaussians, same order
   };
   double cutoff_ = 0;
   std::array<Class, kClasses> classes_;
@@ -216,7 +232,12 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
     const ProjectedBlob& mb = blobs[k];
     const SogGaussian& g = sog.gaussians[mb.index];
     const double a = mb.s * mb.s;
-    s.grid.ForEachCandidate(mb.m, a, [&](int j) {
+    s.grid.ForEachCandidate(mb.m, a, [&](const ImageSogGrid::Candidate& c) {
+      const double b = c.b;
+      const Eigen::Vector2d diff(mb.m.x() - c.x, mb.m.y() - c.y);
+      const double d2 = diff.squaredNorm();
+      if (d2 > cutoff2 * (a + b)) return;
+      const int j = c.index;
       const ImageGaussian& img = image[j];
       double sim = 0;
       if (label) {
@@ -226,10 +247,6 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       }
       const double model_sim = label ? 1.0 : sim;
       if (sim <= 0 && (!model_side || model_sim <= 0)) return;
-      const double b = img.sigma_px * img.sigma_px;
-      const Eigen::Vector2d diff = mb.m - img.mean_px;
-      const double d2 = diff.squaredNorm();
-      if (d2 > cutoff2 * (a + b)) return;
       const double D = 2 * M_PI * a * b / (a + b) * std::exp(-d2 / (2 * (a + b)));
       if (model_side && model_sim > 0) {
         const double Dm = model_sim * D;

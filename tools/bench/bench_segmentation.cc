@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
     PosePriorOptions po;
     double prior = 0, feat = 0, app_ms = 0, cut = 0, grab = 0;
     double grab_fg_iou = 0, our_fg_iou = 0;
+    double roi_px = 0, open_px = 0, free_px = 0;
     int views = 0, grab_views = 0;
     const int warmup = 2;  // models settle
     for (int f = 0; f < frames + warmup; ++f) {
@@ -66,6 +67,9 @@ int main(int argc, char** argv) {
         feat += r.ms_features;
         app_ms += r.ms_appearance;
         cut += r.ms_graph_cut;
+        roi_px += r.roi.area();
+        open_px += r.open_pixels;
+        free_px += r.free_pixels;
         ++views;
         const cv::Mat gt_fg = frame.labels > 0;
         auto iou = [&](const cv::Mat& fg) {
@@ -89,6 +93,8 @@ int main(int argc, char** argv) {
         "  stagecap: {:.2f} = prior {:.2f} + features {:.2f} + appearance {:.2f} + graph "
         "cut {:.2f}   (foreground IoU {:.3f})\n",
         ours, prior / views, feat / views, app_ms / views, cut / views, our_fg_iou / views);
+    fmt::print("  pixels per view: ROI {:.0f}, open spans {:.0f}, left to the cut {:.0f}\n",
+               roi_px / views, open_px / views, free_px / views);
     if (grab_views > 0) {
       fmt::print("  grabCut:  {:.2f} (3 iterations from the prior's box; foreground IoU {:.3f})\n",
                  grab / grab_views, grab_fg_iou / grab_views);
