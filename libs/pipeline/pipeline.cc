@@ -267,6 +267,7 @@ void CapturePipeline::TrackJob(Job& job) {
       if (v < static_cast<int>(r.w_s.size())) vo.w_s = r.w_s[v];
       if (v < static_cast<int>(r.w_d.size())) vo.w_d = r.w_d[v];
       if (v < static_cast<int>(r.reliability.size())) vo.reliability = r.reliability[v];
+      if (v < static_cast<int>(r.visibility.size())) vo.actor = r.visibility[v];
       if (v < static_cast<int>(r.quality.size())) {
         vo.prior_iou = r.quality[v].prior_iou;
         double change = 0;

@@ -32,6 +32,21 @@ pb::ViewStatus ToProto(ViewStatus s) {
   return pb::VIEW_STATUS_UNSPECIFIED;
 }
 
+pb::ActorVisibility ToProto(ActorVisibility v) {
+  switch (v) {
+    case ActorVisibility::kNoImage:
+      return pb::ACTOR_NO_IMAGE;
+    case ActorVisibility::kOutOfView:
+      return pb::ACTOR_OUT_OF_VIEW;
+    case ActorVisibility::kClipped:
+      return pb::ACTOR_CLIPPED;
+
+    case ActorVisibility::kInView:
+      return pb::ACTOR_IN_VIEW;
+  }
+  return pb::ACTOR_VISIBILITY_UNSPECIFIED;
+}
+
 }  // namespace
 
 pb::StreamHeader MakeStreamHeader(const Skeleton& skeleton, const StreamDescription& d) {
@@ -111,6 +126,7 @@ pb::SkeletonFrame MakeSkeletonFrame(const Skeleton& skeleton, const PipelineOutp
     vs->set_prior_iou(static_cast<float>(v.prior_iou));
     vs->set_area_change(static_cast<float>(v.area_change));
     vs->set_detected_joints(v.detected_joints);
+    vs->set_actor(ToProto(v.actor));
   }
   pb::StageTimes* t = f.mutable_times();
   t->set_detection_ms(static_cast<float>(out.detection_ms));

@@ -31,6 +31,7 @@ PipelineOutput SomeOutput(const Skeleton& sk, double t) {
   for (int k = 0; k < kNumCanonicalJoints; ++k) out.confidence[k] = 0.3 + 0.03 * k;
   out.views.resize(2);
   out.views[1].status = ViewStatus::kLost;
+  out.views[0].actor = ActorVisibility::kClipped;
   return out;
 }
 
@@ -53,6 +54,8 @@ TEST_CASE("skeleton frames round-trip through protobuf bytes", "[stream]") {
   const pb::SkeletonFrame& f = back.frame();
   CHECK(f.frame() == 7);
   CHECK(f.views(1).status() == pb::VIEW_STATUS_LOST);
+  CHECK(f.views(0).actor() == pb::ACTOR_CLIPPED);
+  CHECK(f.views(1).actor() == pb::ACTOR_NO_IMAGE);
   const int wrist = sk.CanonicalIndex(CanonicalJoint::kLWrist);
   CHECK(f.joints(wrist).confidence() ==
         Approx(out.confidence[static_cast<int>(CanonicalJoint::kLWrist)]));

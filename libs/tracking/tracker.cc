@@ -106,7 +106,11 @@ class TrackingObjective : public ceres::FirstOrderFunction {
 };
 
 // Bounding box of the projected model Gaussians (their 2-sigma discs) plus a margin.
-cv::Rect ProjectedBox(const Actor& actor, const Eigen::VectorXd& q, const Camera& cam, int margin) {
+// The model's footprint in the view (2 sigma of every projected Gaussian,
+// plus margin px), clipped to the image; *unclipped (optional) before the
+// clipping (empty when no Gaussian projects).
+cv::Rect ProjectedBox(const Actor& actor, const Eigen::VectorXd& q, const Camera& cam, int margin,
+                      cv::Rect* unclipped = nullptr) {
   std::vector<Gaussian2d> g2;
   ProjectSog(actor.sog, actor.skeleton.ForwardKinematics(q), cam, &g2);
   double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
@@ -116,10 +120,22 @@ cv::Rect ProjectedBox(const Actor& actor, const Eigen::VectorXd& q, const Camera
     x1 = std::max(x1, g.mean_px.x() + 2 * g.sigma_px);
     y1 = std::max(y1, g.mean_px.y() + 2 * g.sigma_px);
   }
+  if (unclipped) *unclipped = cv::Rect();
   if (g2.empty()) return {};
+  // Bounded before the conversion: a Gaussian far outside (or nearly in the
+  // camera's plane) must not overflow int.
+  const double limit = 4.0 * std::max(cam.width, cam.height) + margin;
+  auto bound = [&](double v) { return std::clamp(v, -limit, limit); };
+  x0 = bound(x0), y0 = bound(y0), x1 = bound(x1), y1 = bound(y1);
   cv::Rect r(static_cast<int>(x0) - margin, static_cast<int>(y0) - margin,
              static_cast<int>(x1 - x0) + 2 * margin, static_cast<int>(y1 - y0) + 2 * margin);
+  if (unclipped) *unclipped = r;
   return r & cv::Rect(0, 0, cam.width, cam.height);
+}
+
+ActorVisibility Visibility(const cv::Rect& unclipped, const cv::Rect& clipped) {
+  if (clipped.area() == 0) return ActorVisibility::kOutOfView;
+  return clipped == unclipped ? ActorVisibility::kInView : ActorVisibility::kClipped;
 }
 
 }  // namespace
@@ -129,6 +145,21 @@ TrackingMethod ParseTrackingMethod(const std::string& name) {
   if (name == "bt_det") return TrackingMethod::kBtDet;
   if (name == "full") return TrackingMethod::kFull;
   throw std::invalid_argument("unknown tracking method '" + name + "' (bt, bt_det, full)");
+}
+
+const char* ActorVisibilityName(ActorVisibility v) {
+  switch (v) {
+    case ActorVisibility::kNoImage:
+      return "no_image";
+    case ActorVisibility::kOutOfView:
+      return "out_of_view";
+    case ActorVisibility::kClipped:
+      return "clipped";
+
+    case ActorVisibility::kInView:
+      return "in_view";
+  }
+  return "?";
 }
 
 const char* TrackingMethodName(TrackingMethod m) {
@@ -163,6 +194,7 @@ bool RecoveryOptions::Check() const {
 bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(rounds, 1);
   STAGECAP_CHECK_OPTION_GE(next_round_min_shift_m, 0.0);
+
   STAGECAP_CHECK_OPTION_GE(iterations, 1);
   STAGECAP_CHECK_OPTION_GE(sog_weight, 0.0);
   STAGECAP_CHECK_OPTION_GE(detection_weight, 0.0);
@@ -279,6 +311,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   result.quality.resize(V);
   result.reliability.assign(V, 1.0);
   result.labels.resize(V);
+  result.visibility.assign(V, ActorVisibility::kNoImage);
   const int rounds = full ? o.rounds : 1;
   const bool any_detection = std::any_of(detections.begin(), detections.end(),
                                          [](const ViewDetections& d) { return !d.empty(); });
@@ -311,22 +344,33 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     }
     auto segment_view = [&](int v) {
       image_sog[v].clear();
-      if (v >= static_cast<int>(in.images.size()) || in.images[v].empty()) return;
+      if (v >= static_cast<int>(in.images.size()) || in.images[v].empty()) {
+        result.visibility[v] = ActorVisibility::kNoImage;
+        return;
+      }
       const Camera& cam = cameras_[v];
       auto t1 = std::chrono::steady_clock::now();
+      cv::Rect unclipped;
+      const cv::Rect box = ProjectedBox(actor_, current, cam, o.roi_margin_px, &unclipped);
+      ActorVisibility visibility = Visibility(unclipped, box);
       if (full) {
         const PosePrior prior = RenderPosePrior(actor_, samples, cam, num_labels_, po);
+        if (PriorRegionOfInterest(prior, 0).area() == 0) {
+          visibility = ActorVisibility::kOutOfView;  // no sample reaches the image
+        } else if (visibility == ActorVisibility::kOutOfView) {
+          visibility = ActorVisibility::kClipped;  // only the prior's spread reaches it
+        }
         const SegmentationResult seg = segmenters_[v]->Segment(in.images[v], prior);
         if (round == 0) result.quality[v] = seg.quality;
+
         result.labels[v] = seg.labels;
         seg_ms[v] = MsSince(t1);
         t1 = std::chrono::steady_clock::now();
-        image_sog[v] = BuildLabelSog(
-            seg.labels, ProjectedBox(actor_, current, cam, o.roi_margin_px), o.image_sog);
-      } else {
-        image_sog[v] = BuildColorSog(
-            in.images[v], ProjectedBox(actor_, current, cam, o.roi_margin_px), o.image_sog);
+        if (box.area() > 0) image_sog[v] = BuildLabelSog(seg.labels, box, o.image_sog);
+      } else if (box.area() > 0) {
+        image_sog[v] = BuildColorSog(in.images[v], box, o.image_sog);
       }
+      result.visibility[v] = visibility;
       sog_ms[v] = MsSince(t1);
     };
     // The views largest first (by their last time), each core pulling the

@@ -49,6 +49,18 @@
 namespace stagecap {
 
 enum class TrackingMethod { kBt, kBtDet, kFull };
+
+// Where the actor is in a view, from the model's projection at the pose a
+// round starts from (and, for full, the pose prior's footprint): kNoImage
+// (the view's image is missing), kOutOfView (nothing of the model falls in
+// the image, or the prior is empty: the view adds no SoG term), kClipped
+// (the footprint crosses the image border: only the visible part is
+// segmented and fitted), kInView. It is where the model is, not whether the
+// image shows the actor there: the segmentation takes its appearance models
+// from the prior, so an actor gone from a view the track still covers is
+// seen through the adaptive weights (reliability) and the detections.
+enum class ActorVisibility { kNoImage, kOutOfView, kClipped, kInView };
+const char* ActorVisibilityName(ActorVisibility v);
 TrackingMethod ParseTrackingMethod(const std::string& name);  // bt | bt_det | full; throws
 const char* TrackingMethodName(TrackingMethod m);
 
@@ -148,6 +160,7 @@ struct TrackerResult {
   std::vector<SegmentationQuality> quality;  // per view, round 1 (full)
   std::vector<double> reliability;           // per view, r of the adaptive weights
   std::vector<cv::Mat> labels;               // per view, last round (full)
+  std::vector<ActorVisibility> visibility;   // per view, last round
   int rounds = 0;                            // segment-fit rounds run
   double ms_segmentation = 0, ms_image_sog = 0, ms_optimisation = 0;
   double final_cost = 0;

@@ -1,5 +1,6 @@
 #include "tracking/tracker.h"
 
+#include <algorithm>
 #include <random>
 
 #include <catch2/catch.hpp>
@@ -183,6 +184,129 @@ TEST_CASE("a limb stuck far from the detections is recovered from the triangulat
     } else {
       CHECK(recovered_at == -1);
       CHECK(wrist_error(q) > 0.1);
+    }
+  }
+}
+
+// Colour images of the actor at `q` over a noisy grey background (CV_8UC3),
+// and per view whether its label map touches the image border.
+std::vector<cv::Mat> RenderViews(const Actor& actor, const std::vector<Camera>& cams,
+                                 const Eigen::VectorXd* q, std::vector<bool>* touches_border) {
+  std::vector<cv::Mat> images;
+  if (touches_border) touches_border->assign(cams.size(), false);
+  PosedMesh posed;
+  if (q) actor.PoseMesh(actor.skeleton.ForwardKinematics(*q), &posed);
+  cv::RNG rng(7);
+  for (size_t v = 0; v < cams.size(); ++v) {
+    cv::Mat image(cams[v].height, cams[v].width, CV_8UC3);
+    rng.fill(image, cv::RNG::NORMAL, cv::Scalar::all(110), cv::Scalar::all(12));
+    if (q) {
+      RenderTarget t;
+      t.Reset(cams[v].width, cams[v].height, true, true);
+      RenderMesh(cams[v], actor.View(posed), Lighting{}, &t);
+      cv::Mat colour;
+      t.color.convertTo(colour, CV_8UC3, 255);
+      colour.copyTo(image, t.labels > 0);
+      if (touches_border) {
+        const cv::Mat fg = t.labels > 0;
+        const int W = fg.cols, H = fg.rows;
+        (*touches_border)[v] = cv::countNonZero(fg.row(0)) + cv::countNonZero(fg.row(H - 1)) +
+                                   cv::countNonZero(fg.col(0)) + cv::countNonZero(fg.col(W - 1)) >
+                               0;
+      }
+    }
+    images.push_back(image);
+  }
+  return images;
+}
+
+bool AllFinite(const Eigen::VectorXd& q) { return q.allFinite(); }
+
+// The actor partly outside one view: that view is reported clipped, the
+// others in view, and the track holds (the visible part is segmented).
+TEST_CASE("full tracking with the actor leaving one view's image: clipped, and the track holds") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  Eigen::VectorXd truth = TestPose(sk);
+  // Sideways, so the actor crosses the border of the views that face it.
+  int tx = -1;
+  for (int d = 0; d < sk.num_dofs(); ++d) {
+    if (sk.dofs()[d].type == DofType::kTx && tx < 0) tx = d;
+  }
+  REQUIRE(tx >= 0);
+  truth(tx) += 1.75;
+  std::vector<bool> border;
+  TrackerInput in;
+  in.images = RenderViews(actor, cams, &truth, &border);
+  const int clipped_views = static_cast<int>(std::count(border.begin(), border.end(), true));
+  REQUIRE(clipped_views >= 1);
+  REQUIRE(clipped_views < static_cast<int>(cams.size()));
+  TrackerOptions o;
+  o.method = TrackingMethod::kFull;
+  PoseTracker tracker(actor, cams, o);
+  tracker.Initialize(truth);
+  TrackerResult r;
+  for (int f = 0; f < 3; ++f) r = tracker.Track(in);
+  REQUIRE(AllFinite(r.dofs));
+  for (size_t v = 0; v < cams.size(); ++v) {
+    INFO("view " << v << ": " << ActorVisibilityName(r.visibility[v]));
+    CHECK(r.visibility[v] == (border[v] ? ActorVisibility::kClipped : ActorVisibility::kInView));
+  }
+  const double error = MeanJointError(sk, r.dofs, truth);
+  INFO("mean joint error " << error << " m");
+  CHECK(error < 0.03);
+}
+
+// The actor absent from every image (the track is where it was) and one
+// camera down: the missing image is reported and the poses stay finite
+// (without detections nothing anchors the track: the labelled background
+// moves it 0.16, 0.45, 0.95 m in three frames; the pipeline re-initialises
+// from detections); a track far outside every view (40 m up, behind every
+// camera's image plane) is reported out of view in each and stays put.
+TEST_CASE("full tracking with the actor in no view: reported per view, finite poses, no stall") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  const Eigen::VectorXd truth = TestPose(sk);
+  TrackerOptions o;
+  o.method = TrackingMethod::kFull;
+  {
+    TrackerInput in;
+    in.images = RenderViews(actor, cams, nullptr, nullptr);  // background only
+    in.images[2] = cv::Mat();                                // and one camera down
+    PoseTracker tracker(actor, cams, o);
+    tracker.Initialize(truth);
+    for (int f = 0; f < 4; ++f) {
+      const TrackerResult r = tracker.Track(in);
+      REQUIRE(AllFinite(r.dofs));
+      for (size_t v = 0; v < cams.size(); ++v) {
+        INFO("frame " << f << " view " << v << ": " << ActorVisibilityName(r.visibility[v]));
+        if (v == 2) {
+          CHECK(r.visibility[v] == ActorVisibility::kNoImage);
+        } else {  // where the (drifting) model is
+          CHECK(r.visibility[v] != ActorVisibility::kNoImage);
+        }
+      }
+    }
+  }
+  {
+    Eigen::VectorXd away = truth;
+    for (int d = 0; d < sk.num_dofs(); ++d) {
+      if (sk.dofs()[d].type == DofType::kTz) away(d) += 40;  // 40 m up: above every view
+    }
+    TrackerInput in;
+    in.images = RenderViews(actor, cams, &truth, nullptr);  // the actor is where it was
+    PoseTracker tracker(actor, cams, o);
+    tracker.Initialize(away);
+    for (int f = 0; f < 3; ++f) {
+      const TrackerResult r = tracker.Track(in);
+      REQUIRE(AllFinite(r.dofs));
+      for (size_t v = 0; v < cams.size(); ++v) {
+        INFO("frame " << f << " view " << v << ": " << ActorVisibilityName(r.visibility[v]));
+        CHECK(r.visibility[v] == ActorVisibility::kOutOfView);
+      }
+      CHECK(MeanJointError(sk, r.dofs, away) < 0.05);  // nothing pulls it: it stays
     }
   }
 }

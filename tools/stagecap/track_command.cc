@@ -185,7 +185,7 @@ void RunTrack(const TrackArgs& a) {
   std::ofstream weights;
   if (!a.weights.empty()) {
     weights.open(a.weights, std::ios::trunc);
-    weights << "frame,camera,w_s,w_d,reliability,prior_iou\n";
+    weights << "frame,camera,w_s,w_d,reliability,prior_iou,actor\n";
   }
   double seg = 0, sog = 0, opt = 0, det_ms = 0;
   int recoveries = 0;
@@ -230,8 +230,9 @@ void RunTrack(const TrackArgs& a) {
     writer.Write(p);
     if (weights.is_open()) {
       for (int c = 0; c < nc; ++c) {
-        weights << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f}\n", f, session.cameras()[c].name,
-                               r.w_s[c], r.w_d[c], r.reliability[c], r.quality[c].prior_iou);
+        weights << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{}\n", f,
+                               session.cameras()[c].name, r.w_s[c], r.w_d[c], r.reliability[c],
+                               r.quality[c].prior_iou, ActorVisibilityName(r.visibility[c]));
       }
     }
     const double s =
