@@ -1,7 +1,7 @@
 stagecap_add_library(NAME segmentation
   SRCS appearance.cc features.cc graph_cut.cc max_flow.cc pose_prior.cc segmenter.cc
   DEPS core body
-  LINK opencv_imgproc)
+  LINK opencv_imgproc TBB::tbb)
 
 stagecap_add_test(NAME segmentation_unit SRCS segmentation_test.cc DEPS segmentation)
 stagecap_add_test(NAME max_flow SRCS max_flow_test.cc DEPS segmentation)

@@ -4,8 +4,10 @@
 #include <random>
 
 #include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
 
 #include "body/render.h"
+#include "body/skinning.h"
 #include "core/options.h"
 
 namespace stagecap {
@@ -68,10 +70,12 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
   const Skeleton& sk = actor.skeleton;
   std::mt19937_64 rng(o.seed * 1000003 + frame_seed);
   std::normal_distribution<double> n01(0, 1);
-  PriorSamples out;
-  out.states.reserve(o.samples);
+  // The draws in sequence (the same poses whatever the threads), then the
+  // kinematics and the skinning of the samples in parallel: this runs once
+  // per frame and round before any view can start.
+  std::vector<Eigen::VectorXd> draws(o.samples, predicted);
   for (int s = 0; s < o.samples; ++s) {
-    Eigen::VectorXd q = predicted;
+    Eigen::VectorXd& q = draws[s];
     for (int d = 0; d < sk.num_dofs(); ++d) {
       const bool rot = sk.dofs()[d].type == DofType::kRotation;
       const double base = rot ? o.rotation_sigma_deg * M_PI / 180 : o.translation_sigma_m;
@@ -79,14 +83,19 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
           base + o.motion_gain * std::abs(velocity.size() == q.size() ? velocity(d) : 0.0);
       q(d) += sigma * n01(rng);
     }
-    out.states.push_back(sk.ForwardKinematics(sk.ClampToLimits(q)));
   }
-  if (o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0) {
-    const SkeletonState rest = sk.ForwardKinematics(sk.RestPose());
-    out.meshes.resize(o.samples);
-    for (int s = 0; s < o.samples; ++s)
-      actor.PoseMesh(out.states[s], rest, &out.meshes[s], /*low_res=*/true);
-  }
+  PriorSamples out;
+  out.states.resize(o.samples);
+  const bool mesh = o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0;
+  if (mesh) out.meshes.resize(o.samples);
+  const SkeletonState rest = sk.ForwardKinematics(sk.RestPose());
+  tbb::parallel_for(0, o.samples, [&](int s) {
+    out.states[s] = sk.ForwardKinematics(sk.ClampToLimits(draws[s]));
+    // Labels need no normals: vertices only.
+    if (mesh)
+      SkinMesh(actor.low_res_mesh, actor.low_res_weights, rest, out.states[s],
+               &out.meshes[s].vertices, nullptr);
+  });
   return out;
 }
 

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 
+#include "core/check.h"
 #include "core/options.h"
 
 namespace stagecap {
@@ -170,6 +171,28 @@ class ImageSogGrid {
   std::vector<int> class_of_, cell_of_;
 };
 
+}  // namespace
+
+struct SogImageIndex::Impl {
+  ImageSogGrid grid;
+  double cutoff = 0;
+  size_t size = 0;
+};
+
+SogImageIndex::SogImageIndex(const std::vector<ImageGaussian>& image, double cutoff)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->grid.Build(image, cutoff);
+  impl_->cutoff = cutoff;
+  impl_->size = image.size();
+}
+SogImageIndex::~SogImageIndex() = default;
+SogImageIndex::SogImageIndex(SogImageIndex&&) noexcept = default;
+SogImageIndex& SogImageIndex::operator=(SogImageIndex&&) noexcept = default;
+double SogImageIndex::cutoff() const { return impl_->cutoff; }
+size_t SogImageIndex::size() const { return impl_->size; }
+
+namespace {
+
 // Per-thread scratch of SogOverlapEnergy: no allocation in the steady state.
 struct OverlapScratch {
   ImageSogGrid grid;
@@ -190,7 +213,8 @@ struct OverlapScratch {
 double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonState& state,
                         const Camera& camera, const std::vector<ImageGaussian>& image,
                         SogSimilarity similarity, const SogEnergyOptions& o,
-                        Eigen::VectorXd* gradient, std::vector<Eigen::Vector4d>* model_gradient) {
+                        Eigen::VectorXd* gradient, std::vector<Eigen::Vector4d>* model_gradient,
+                        const SogImageIndex* index) {
   if (gradient) gradient->setZero(sk.num_dofs());
   if (model_gradient) model_gradient->assign(sog.size(), Eigen::Vector4d::Zero());
   if (image.empty()) return 0;
@@ -214,7 +238,13 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
     blobs.push_back(b);
   }
   const size_t nb = blobs.size(), ni = image.size();
-  s.grid.Build(image, o.cutoff);
+  const ImageSogGrid* grid = &s.grid;
+  if (index != nullptr) {
+    STAGECAP_CHECK(index->cutoff() == o.cutoff && index->size() == image.size());
+    grid = &index->impl().grid;
+  } else {
+    s.grid.Build(image, o.cutoff);
+  }
   // Model side: each model Gaussian's overlap with the silhouette (label
   // images: any image Gaussian) or with the image Gaussians of a similar
   // colour (colour images, sim-weighted), clamped at its self-overlap.
@@ -232,7 +262,7 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
     const ProjectedBlob& mb = blobs[k];
     const SogGaussian& g = sog.gaussians[mb.index];
     const double a = mb.s * mb.s;
-    s.grid.ForEachCandidate(mb.m, a, [&](const ImageSogGrid::Candidate& c) {
+    grid->ForEachCandidate(mb.m, a, [&](const ImageSogGrid::Candidate& c) {
       const double b = c.b;
       const Eigen::Vector2d diff(mb.m.x() - c.x, mb.m.y() - c.y);
       const double d2 = diff.squaredNorm();
@@ -247,14 +277,15 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
       }
       const double model_sim = label ? 1.0 : sim;
       if (sim <= 0 && (!model_side || model_sim <= 0)) return;
-      const double D = 2 * M_PI * a * b / (a + b) * std::exp(-d2 / (2 * (a + b)));
+      // One division per pair (1 / (a + b)); the rest are products.
+      const double inv_ab = 1.0 / (a + b);
+      const double D = 2 * M_PI * a * b * inv_ab * std::exp(-0.5 * d2 * inv_ab);
       if (model_side && model_sim > 0) {
         const double Dm = model_sim * D;
         s.S_m[k] += Dm;
         if (any_gradient) {
-          const double ab = a + b;
-          s.gm_m[k] += -Dm * diff / ab;
-          s.gs_m[k] += Dm * (b / (a * ab) + d2 / (2 * ab * ab)) * 2 * mb.s;
+          s.gm_m[k] -= (Dm * inv_ab) * diff;
+          s.gs_m[k] += Dm * (b * inv_ab / a + 0.5 * d2 * inv_ab * inv_ab) * 2 * mb.s;
         }
       }
       if (sim <= 0) return;
@@ -293,9 +324,9 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& sk, const SkeletonSt
     for (const OverlapScratch::Pair& t : s.pairs) {
       const double df_dsum = s.image_df[t.image];
       if (df_dsum <= 0) continue;
-      const double ab = t.a + t.b;
-      s.g_m[t.blob] += -df_dsum * t.w * t.diff / ab;
-      const double dDda = t.w * (t.b / (t.a * ab) + t.d2 / (2 * ab * ab));
+      const double inv_ab = 1.0 / (t.a + t.b);
+      s.g_m[t.blob] -= (df_dsum * t.w * inv_ab) * t.diff;
+      const double dDda = t.w * (t.b * inv_ab / t.a + 0.5 * t.d2 * inv_ab * inv_ab);
       s.g_s[t.blob] += df_dsum * dDda * 2 * std::sqrt(t.a);
     }
     // Combine per blob: (1 - w) dE_img + w dE_model (quotient rule for the

@@ -26,6 +26,7 @@
 // so an outlier costs at most its confidence.
 
 #include <array>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -79,6 +80,26 @@ struct SogEnergyOptions {
   bool Check() const;
 };
 
+// An image SoG bucketed for SogOverlapEnergy's pair search (per size class
+// a grid of cell lists). The image SoG does not change between the
+// evaluations of one fit, so the tracker builds this once per view and fit
+// instead of once per evaluation. It copies what it needs; `cutoff` must be
+// the options' (checked when used).
+class SogImageIndex {
+ public:
+  SogImageIndex(const std::vector<ImageGaussian>& image, double cutoff);
+  ~SogImageIndex();
+  SogImageIndex(SogImageIndex&&) noexcept;
+  SogImageIndex& operator=(SogImageIndex&&) noexcept;
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+  double cutoff() const;
+  size_t size() const;  // image Gaussians indexed
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
 // Returns E in [0, 1] (0 when the image has no Gaussians). `gradient`, when
 // non-null, receives dE/dtheta (size num_dofs, overwritten).
 // `model_gradient`, when non-null, receives per model Gaussian (sog order)
@@ -88,7 +109,8 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& skeleton, const Skel
                         const Camera& camera, const std::vector<ImageGaussian>& image,
                         SogSimilarity similarity, const SogEnergyOptions& options,
                         Eigen::VectorXd* gradient,
-                        std::vector<Eigen::Vector4d>* model_gradient = nullptr);
+                        std::vector<Eigen::Vector4d>* model_gradient = nullptr,
+                        const SogImageIndex* index = nullptr);
 
 // 2D joint detections of one view (pixels, distorted image coordinates).
 struct ViewDetections {

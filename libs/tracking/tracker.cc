@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include <ceres/ceres.h>
@@ -38,7 +39,13 @@ class TrackingObjective : public ceres::FirstOrderFunction {
         similarity_(similarity),
         detections_(detections),
         w_s_(w_s),
-        w_d_(w_d) {}
+        w_d_(w_d) {
+    // The pair search's index of each view's image SoG, once per fit.
+    index_.resize(image_sog.size());
+    tbb::parallel_for(0, static_cast<int>(image_sog.size()), [&](int v) {
+      if (!image_sog[v].empty()) index_[v].emplace(image_sog[v], o.sog.cutoff);
+    });
+  }
 
   int NumParameters() const override { return actor_.skeleton.num_dofs(); }
 
@@ -57,8 +64,9 @@ class TrackingObjective : public ceres::FirstOrderFunction {
       gv.setZero(D);
       Eigen::VectorXd gt(D);
       if (v < static_cast<int>(image_sog_.size()) && w_s_[v] > 0 && !image_sog_[v].empty()) {
-        const double e = SogOverlapEnergy(actor_.sog, sk, state, cameras_[v], image_sog_[v],
-                                          similarity_, o_.sog, gradient ? &gt : nullptr);
+        const double e =
+            SogOverlapEnergy(actor_.sog, sk, state, cameras_[v], image_sog_[v], similarity_, o_.sog,
+                             gradient ? &gt : nullptr, nullptr, index_[v] ? &*index_[v] : nullptr);
         view_f_[v] -= w_s_[v] * e;
         if (gradient) gv -= w_s_[v] * gt;
       }
@@ -100,6 +108,7 @@ class TrackingObjective : public ceres::FirstOrderFunction {
   const std::vector<ViewDetections>& detections_;
   const std::vector<double>& w_s_;
   const std::vector<double>& w_d_;
+  std::vector<std::optional<SogImageIndex>> index_;  // per view (none: no image SoG)
   // Per-view terms of one evaluation (Ceres evaluates one point at a time).
   mutable std::vector<double> view_f_;
   mutable std::vector<Eigen::VectorXd> view_g_;

@@ -18,6 +18,7 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <sys/resource.h>
 
 #include "bench_util.h"
 #include "sim/simulator.h"
@@ -36,6 +37,13 @@ struct Frame {
 };
 
 }  // namespace
+
+// User + system CPU time of this process (all threads), s.
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 int main(int argc, char** argv) {
   CLI::App app{"bench_tracking: frames per second of each tracking method, split by stage"};
@@ -82,8 +90,8 @@ int main(int argc, char** argv) {
     }
     fmt::print("{} {}x{}, {} views, {} frames, {} hardware threads; per frame:\n", scenario_name, w,
                h, V, frames, std::thread::hardware_concurrency());
-    fmt::print("  {:<12} {:>9} {:>14} {:>11} {:>14}\n", "method", "fps", "segmentation",
-               "image SoG", "optimisation");
+    fmt::print("  {:<12} {:>9} {:>14} {:>11} {:>14} {:>7} {:>6}\n", "method", "fps", "segmentation",
+               "image SoG", "optimisation", "rounds", "cores");
     std::stringstream list(methods);
     for (std::string name; std::getline(list, name, ',');) {
       if (name == "triangulate") {
@@ -104,16 +112,22 @@ int main(int argc, char** argv) {
       PoseTracker tracker(actor, cams, o);
       tracker.Initialize(sim.PoseAt(0));
       double seg = 0, sog = 0, opt = 0;
+      int rounds = 0;
+      const double cpu0 = ProcessCpuSeconds();
       const auto t0 = std::chrono::steady_clock::now();
       for (const Frame& fr : data) {
         const TrackerResult r = tracker.Track({fr.images, fr.detections});
         seg += r.ms_segmentation;
         sog += r.ms_image_sog;
         opt += r.ms_optimisation;
+        rounds += r.rounds;
       }
-      const double ms = Ms(t0) / frames;
-      fmt::print("  {:<12} {:>9.2f} {:>11.1f} ms {:>8.1f} ms {:>11.1f} ms\n", name, 1000 / ms,
-                 seg / frames, sog / frames, opt / frames);
+      const double wall_ms = Ms(t0), ms = wall_ms / frames;
+      // Cores busy on average: process CPU time over wall time (2 = both of 2 cores).
+      const double cores = (ProcessCpuSeconds() - cpu0) * 1000 / wall_ms;
+      fmt::print("  {:<12} {:>9.2f} {:>11.1f} ms {:>8.1f} ms {:>11.1f} ms {:>7.2f} {:>6.2f}\n",
+                 name, 1000 / ms, seg / frames, sog / frames, opt / frames,
+                 static_cast<double>(rounds) / frames, cores);
     }
     fmt::print(
         "  (segmentation and image SoG are summed over views and rounds; views run in parallel, "

@@ -76,6 +76,7 @@ struct TrackArgs {
   double detection_weight = TrackerOptions{}.detection_weight;
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
+  double prior_scale = TrackerOptions{}.prior.resolution_scale;
   bool albedo_colors = false;
   bool prediction_prior = false;
   int recovery_min_views = TrackerOptions{}.recovery.min_views;
@@ -168,6 +169,7 @@ void RunTrack(const TrackArgs& a) {
   o.detection_weight = a.detection_weight;
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
+  o.prior.resolution_scale = a.prior_scale;
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
   o.recovery.min_views = a.recovery_min_views;
@@ -565,6 +567,12 @@ void RegisterTrackCommands(CLI::App& app) {
                    "segmentation prior, rounds 2..: std around the refined pose, degrees (full)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  track
+      ->add_option("--prior-scale", t->prior_scale,
+                   "segmentation prior: resolution of its label maps, fraction of the image's (at "
+                   "most 160 x 120 pixels; full)")
+      ->check(CLI::Range(0.05, 1.0))
+      ->capture_default_str();
   track->add_option("--iterations", t->iterations, "optimiser iterations per fit")
       ->capture_default_str();
   track->add_option("--weights", t->weights, "CSV of the per-view adaptive weights");
