@@ -7,7 +7,7 @@ studio: {name: replay_demo}
 # pacing: recorded = real time at the recorded timestamps, dropping framesets
 # when the pipeline falls behind (as with live cameras); consumer = as fast as
 # the pipeline takes them, nothing dropped (with when_behind: wait).
-replay: {session: ../build/demo/stage_lights, pacing: consumer, loop: false}
+replay: {session: ../build/demo/stage_lights, pacing: consumer, loop: false, preload: true}
 pipeline:
   method: full            # bt | bt_det | full
   detections: session     # the session's detections/ (blazepose: in-process BlazePose)

@@ -12,6 +12,7 @@ namespace stagecap {
 
 bool ReplayOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(speed, 0.0);
+  STAGECAP_CHECK_OPTION_GT(preload_max_mb, 0.0);
   return true;
 }
 
@@ -53,6 +54,28 @@ void ReplayCamera::DoOpen() {
   if (reader_->num_frames() == 0) {
     reader_.reset();
     Fail(fmt::format("session {} has no frames", session_dir_.string()));
+  }
+  preloaded_.clear();
+  if (options_.preload) {
+    const Camera& cam = reader_->cameras()[index_];
+    const double mb = 3.0 * cam.width * cam.height * reader_->num_frames() / (1024.0 * 1024.0);
+    if (mb > options_.preload_max_mb) {
+      reader_.reset();
+      Fail(fmt::format("preloading camera '{}' of {} needs {:.0f} MB, above preload_max_mb {:.0f}",
+                       session_camera_, session_dir_.string(), mb, options_.preload_max_mb));
+    }
+    const auto& index = reader_->index(index_);
+    preloaded_.resize(reader_->num_frames());
+    for (std::int64_t k = 0; k < reader_->num_frames(); ++k) {
+      if (index[k].status == FrameStatus::kMissing) continue;
+      try {
+        preloaded_[k] = reader_->ReadFrame(index_, k).clone();
+      } catch (const std::exception& e) {
+        reader_.reset();
+        preloaded_.clear();
+        Fail(fmt::format("preloading frame {} of camera '{}': {}", k, session_camera_, e.what()));
+      }
+    }
   }
   info_.backend = "replay";
   info_.id = session_camera_;
@@ -128,11 +151,15 @@ void ReplayCamera::Run() {
         }
       }
       cv::Mat image;
-      try {
-        image = reader_->ReadFrame(index_, k);
-      } catch (const std::exception& ex) {
-        ReportLoss(ex.what());
-        return;
+      if (options_.preload) {
+        image = preloaded_[k];
+      } else {
+        try {
+          image = reader_->ReadFrame(index_, k);
+        } catch (const std::exception& ex) {
+          ReportLoss(ex.what());
+          return;
+        }
       }
       image.copyTo(frame->image);  // decode target is the reader's; one copy into the pool
       frame->meta.frame_id = k + loop * n;
@@ -152,6 +179,9 @@ void ReplayCamera::DoStop() {
   if (thread_.joinable()) thread_.join();
 }
 
-void ReplayCamera::DoClose() { reader_.reset(); }
+void ReplayCamera::DoClose() {
+  reader_.reset();
+  preloaded_.clear();
+}
 
 }  // namespace stagecap

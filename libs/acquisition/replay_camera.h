@@ -23,6 +23,9 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "acquisition/camera_device.h"
 
@@ -52,6 +55,13 @@ struct ReplayOptions {
   std::shared_ptr<ReplayStartGate> gate;  // null: start at once
   bool loop = false;
   double speed = 1.0;  // > 0, kRecorded only
+  // Decode every frame when the camera opens and deliver from memory: a
+  // live camera hands over a finished buffer, so with preload a replay
+  // measures the pipeline, not the session's video decoder (4 huffyuv VGA
+  // streams at 30 fps take about 0.7 of 2 cores). Costs width x height x 3
+  // bytes per frame; a session above preload_max_mb per camera fails to open.
+  bool preload = false;
+  double preload_max_mb = 2048;  // > 0
   bool Check() const;
 };
 
@@ -80,6 +90,7 @@ class ReplayCamera : public CameraDevice {
   std::string session_camera_;
   ReplayOptions options_;
   std::unique_ptr<SessionReader> reader_;
+  std::vector<cv::Mat> preloaded_;  // per frame (empty: missing), with options_.preload
   int index_ = -1;
   std::thread thread_;
   std::atomic<bool> stop_{false}, finished_{false};

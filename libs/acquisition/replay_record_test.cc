@@ -78,8 +78,12 @@ struct Got {
 };
 
 TEST_CASE("replay paced at the recorded timestamps delivers the recorded frames") {
-  const auto dir = MakeSession("replay_paced");
-  ReplayCamera cam("cam_02", dir, "");
+  const bool preload = GENERATE(false, true);  // decoded as it goes, or all at Open
+  INFO("preload " << preload);
+  const auto dir = MakeSession(preload ? "replay_paced_preload" : "replay_paced");
+  ReplayOptions o;
+  o.preload = preload;
+  ReplayCamera cam("cam_02", dir, "", o);
   cam.Open();
   cam.Configure(Small());
   Got got;
@@ -174,6 +178,11 @@ TEST_CASE("replay errors: unknown session camera, wrong size") {
   StreamConfig s = Small();
   s.width = 640;
   CHECK_THROWS_WITH(ok.Configure(s), Catch::Contains("cam_01") && Catch::Contains("160x120"));
+  ReplayOptions small;  // 20 frames of 160 x 120 need 1.1 MB
+  small.preload = true;
+  small.preload_max_mb = 0.5;
+  ReplayCamera big("cam_01", dir, "", small);
+  CHECK_THROWS_WITH(big.Open(), Catch::Contains("preload_max_mb") && Catch::Contains("cam_01"));
 }
 
 TEST_CASE("studio config: strict keys, defaults, per-camera settings, clear errors") {

@@ -68,6 +68,7 @@ nlohmann::json ServiceStatus::ToJson() const {
   j["recording"] = recording;
   if (recording) j["recording_dir"] = recording_dir;
   j["cpu_s"] = cpu_s;
+  j["streaming_after_s"] = streaming_after_s;
   nlohmann::json cams = nlohmann::json::array();
   for (const GroupCameraState& c : cameras) {
     cams.push_back({{"name", c.name},
@@ -109,6 +110,7 @@ struct CaptureService::Impl {
   std::int64_t outputs = 0;
   std::atomic<std::int64_t> framesets{0};
   TimestampNs start_ns = MonotonicNowNs();
+  std::atomic<double> streaming_after_s{0}, cpu_at_streaming_s{0};
 
   std::unique_ptr<JointDetector> MakeDetector(int view) {
     switch (config.detections) {
@@ -336,6 +338,8 @@ ServiceStatus CaptureService::Impl::service_status() const {
     if (recorder) s.recording_dir = recorder->dir().string();
   }
   s.cpu_s = CpuSeconds();
+  s.streaming_after_s = streaming_after_s.load();
+  s.cpu_at_streaming_s = cpu_at_streaming_s.load();
   return s;
 }
 
@@ -380,8 +384,11 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
   if (s.mean_tracker_ms > frame_ms && s.published > 0)
     log->warn(
         "the tracker takes {:.1f} ms per frameset, over the {:.1f} ms of one frame at {:.0f} "
-        "fps: framesets are dropped",
-        s.mean_tracker_ms, frame_ms, fps);
+        "fps: {}",
+        s.mean_tracker_ms, frame_ms, fps,
+        config.pipeline.when_behind == WhenBehind::kDrop
+            ? "framesets are dropped"
+            : "the replay runs slower than recorded (when_behind: wait)");
 }
 
 ServiceStatus CaptureService::status() const { return impl_->service_status(); }
@@ -390,7 +397,14 @@ int CaptureService::Run(std::atomic<bool>& stop) {
   Impl& m = *impl_;
   m.stop = &stop;
   m.start_ns = MonotonicNowNs();
+  if (m.config.replay_session && m.config.replay_start_delay_s > 0) {
+    const TimestampNs until = m.start_ns + SecondsToNs(m.config.replay_start_delay_s);
+    while (!stop.load() && MonotonicNowNs() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   const std::vector<std::string> errors = m.group->Start();
+  m.cpu_at_streaming_s = CpuSeconds();
+  m.streaming_after_s = NsToSeconds(MonotonicNowNs() - m.start_ns);
   for (const std::string& e : errors) m.log->error("{}", e);
   if (!errors.empty())
     m.log->warn("{} of {} cameras did not start; the others stream, the watchdog retries",

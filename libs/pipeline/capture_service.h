@@ -52,6 +52,9 @@ struct ServiceStatus {
   bool recording = false;
   std::string recording_dir;
   double cpu_s = 0;  // process user + system CPU time
+  // When the cameras had started (opening them includes a replay's preload):
+  // seconds after Run began, and the process CPU time (s) then; 0 before.
+  double streaming_after_s = 0, cpu_at_streaming_s = 0;
   nlohmann::json ToJson() const;
 };
 

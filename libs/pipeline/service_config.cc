@@ -168,6 +168,11 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
     ro.speed = r.Get("speed", 1.0);
     if (ro.speed <= 0) r.Fail("speed", "must be > 0");
     ro.loop = r.Get("loop", false);
+    ro.preload = r.Get("preload", false);
+    c.replay_start_delay_s = r.Get("start_delay_s", c.replay_start_delay_s);
+    if (c.replay_start_delay_s < 0) r.Fail("start_delay_s", "must be >= 0");
+    ro.preload_max_mb = r.Get("preload_max_mb", ro.preload_max_mb);
+    if (ro.preload_max_mb <= 0) r.Fail("preload_max_mb", "must be > 0");
     r.Finish();
     const double fps = c.studio.group.sync.fps;
     try {

@@ -5,7 +5,8 @@
 // are ConfigError naming the file, key and line. Paths are relative to the
 // file. See config/replay-demo.yaml and config/studio-gige-4cams.yaml.
 //
-//   replay:   {session: DIR, pacing: recorded|consumer, speed: 1.0, loop: false}
+//   replay:   {session: DIR, pacing: recorded|consumer, speed: 1.0, loop: false,
+//              preload: false, preload_max_mb: 2048}
 //             # instead of `cameras`: every camera of the session, its
 //             # calibration, fps and actor
 //   actor:    actor/actor.yaml        # default: the replayed session's actor,
@@ -20,6 +21,7 @@
 //   control:  {endpoint: tcp://127.0.0.1:5556}     # "" disables
 //   status_interval_s: 5
 //   exit_at_end: true        # a replay without loop ends the daemon (exit 0)
+//   replay: {..., start_delay_s: 0.5}  # subscribers connect before the first frame
 
 #include <filesystem>
 #include <optional>
@@ -48,6 +50,11 @@ struct ServiceConfig {
   ControlOptions control;
   double status_interval_s = 5;
   bool exit_at_end = true;
+  // A replay's cameras start this long after the publisher binds, so that
+  // subscribers already waiting for it have (re)connected and get the first
+  // frame (ZeroMQ retries a connect every 100 ms; a PUB socket drops what
+  // it sends before a subscriber is there). Live cameras start at once. >= 0.
+  double replay_start_delay_s = 0.5;
 };
 
 // replay_session: replay this session instead of the config's cameras or

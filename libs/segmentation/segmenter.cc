@@ -36,6 +36,7 @@ bool SegmenterOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(smoothness, 0.0);
   STAGECAP_CHECK_OPTION_GE(roi_margin_px, 0);
   STAGECAP_CHECK_OPTION_GE(max_roi_pixels, 0);
+  STAGECAP_CHECK_OPTION_GE(working_pixels, 0);
   STAGECAP_CHECK_OPTION_GE(background_components, 1);
   STAGECAP_CHECK_OPTION_GT(solve_scale, 0.0);
   STAGECAP_CHECK_OPTION_GE(feature_blur_sigma_px, 0.0);
@@ -85,13 +86,18 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
   const SegmenterOptions& o = options_;
   if (o.solve_scale >= 1.0) {
     const cv::Rect roi = PriorRegionOfInterest(pose_prior, o.roi_margin_px);
-    if (o.max_roi_pixels <= 0 || roi.area() <= o.max_roi_pixels)
+    // The scale the ROI is solved at: the working resolution's (a sensor
+    // above working_pixels) and the ROI budget's (an actor near a camera).
+    double f = 1.0;
+    if (o.working_pixels > 0 && static_cast<double>(image.total()) > o.working_pixels)
+      f = std::sqrt(static_cast<double>(o.working_pixels) / image.total());
+    if (o.max_roi_pixels > 0 && f * f * roi.area() > o.max_roi_pixels)
+      f = std::sqrt(static_cast<double>(o.max_roi_pixels) / roi.area());
+    if (f >= 1.0 || roi.area() == 0)
       return SegmentAtFullResolution(image, pose_prior, FrameMean(image));
-    // A large ROI (a high-resolution sensor, or the actor near a camera):
-    // solve the ROI at the scale that brings it to max_roi_pixels, labels
-    // back by nearest neighbour; the cost follows the budget, not the sensor.
+    // Solve the ROI at scale f, labels back by nearest neighbour: the cost
+    // follows the budget, not the sensor.
     const auto t0 = std::chrono::steady_clock::now();
-    const double f = std::sqrt(static_cast<double>(o.max_roi_pixels) / roi.area());
     const cv::Size small(std::max(1, static_cast<int>(std::lround(roi.width * f))),
                          std::max(1, static_cast<int>(std::lround(roi.height * f))));
     cv::Mat small_image;

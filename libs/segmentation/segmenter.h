@@ -108,6 +108,12 @@ struct SegmenterOptions {
   // no limit). VGA views are never reduced: at 120 000 some of harsh's were,
   // and full's error over all joints rose 2.80 -> 2.86 cm.
   int max_roi_pixels = 640 * 480;
+  // With solve_scale 1: an image of more pixels than this is segmented at
+  // the scale that brings the whole image to this size (its ROI resized,
+  // labels back by nearest neighbour), so a high-resolution sensor costs
+  // about what a VGA one does: the actor's pixels at that scale, not the
+  // sensor's (0 = no limit). VGA and smaller views are never reduced.
+  int working_pixels = 640 * 480;
   // Gaussian blur of the image before the features (0 = none). Sensor noise
   // in dark light makes hue and saturation noisy; on harsh (1 deg pose
   // noise) 1 px raised the dark phase's material IoU 0.718 -> 0.744 and left

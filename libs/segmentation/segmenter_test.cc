@@ -97,7 +97,9 @@ TEST_CASE("material segmentation of a simulated session with a light switch") {
 // A ROI above the pixel budget is solved at the scale that brings it to the
 // budget: the labels still follow the actor, the areas still cover the
 // image, and the solved ROI holds about the budget's pixels.
-TEST_CASE("material segmentation: a ROI above max_roi_pixels is solved at a reduced scale") {
+TEST_CASE(
+    "material segmentation: a ROI above max_roi_pixels, or an image above working_pixels, is "
+    "solved at a reduced scale") {
   if (!SwitchSession::Present()) return;
   SwitchSession fixture;
   SessionReader& session = fixture.session;
@@ -108,8 +110,10 @@ TEST_CASE("material segmentation: a ROI above max_roi_pixels is solved at a redu
   const int c = 0;
   SegmenterOptions budget;
   budget.max_roi_pixels = 6000;  // the ROI is about 9200 px: solved at 0.8
-  MaterialSegmenter full(L), reduced(L, budget);
-  double fg_full = 0, fg_reduced = 0;
+  SegmenterOptions working;
+  working.working_pixels = 320 * 240 * 64 / 100;  // a 320 x 240 view solved at 0.8
+  MaterialSegmenter full(L), reduced(L, budget), at_working(L, working);
+  double fg_full = 0, fg_reduced = 0, fg_working = 0;
   int n = 0;
   for (int f = 1; f < 12; ++f) {
     const Eigen::VectorXd q = fixture.sim.PoseAt(f / 30.0);
@@ -118,8 +122,13 @@ TEST_CASE("material segmentation: a ROI above max_roi_pixels is solved at a redu
                         session.cameras()[c], L, prior);
     const cv::Mat image = session.ReadFrame(c, f);
     const SegmentationResult a = full.Segment(image, h), b = reduced.Segment(image, h);
+    const SegmentationResult w = at_working.Segment(image, h);
     REQUIRE(a.roi.area() > budget.max_roi_pixels);  // the budget applies
     CHECK(b.roi == a.roi);
+    CHECK(w.roi == a.roi);
+    // Solved at 0.8: about 0.64 of the full resolution's open pixels.
+    CHECK(w.open_pixels < 0.75 * a.open_pixels);
+    CHECK(w.open_pixels > 0.5 * a.open_pixels);
     double area = 0;
     for (double x : b.quality.area) area += x;
     CHECK(area == Approx(static_cast<double>(image.total())).epsilon(0.02));
@@ -128,15 +137,19 @@ TEST_CASE("material segmentation: a ROI above max_roi_pixels is solved at a redu
     const cv::Mat gt = session.ReadLabels(c, f);
     fg_full += Compare(a.labels, gt, L).foreground;
     fg_reduced += Compare(b.labels, gt, L).foreground;
+    fg_working += Compare(w.labels, gt, L).foreground;
     ++n;
   }
   fg_full /= n;
   fg_reduced /= n;
-  INFO("foreground IoU: full resolution " << fg_full << ", reduced " << fg_reduced);
+  fg_working /= n;
+  INFO("foreground IoU: full resolution " << fg_full << ", reduced " << fg_reduced
+                                          << ", working resolution " << fg_working);
   // This actor is small (limbs 4-6 px wide at 320x240), so even 0.8 costs
   // some foreground (0.96 -> 0.86 measured); the budget is for large ROIs.
   CHECK(fg_reduced > 0.8);
   CHECK(fg_reduced > fg_full - 0.15);
+  CHECK(fg_working > fg_full - 0.15);
 }
 
 TEST_CASE("white balance: models fitted under white light still hold under a colour cast") {

@@ -44,12 +44,15 @@ int main(int argc, char** argv) {
   CLI::App app{"bench_service: stagecapd throughput and latency on a replayed session"};
   std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
   int max_in_flight = 2;
-  bool stalled = false;
+  bool stalled = false, decode = false;
   app.add_option("--session", session, "Session to replay")->required();
   app.add_option("--methods", methods, "Comma-separated: bt, bt_det, full")->capture_default_str();
   app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")
       ->capture_default_str();
   app.add_option("--max-in-flight", max_in_flight, "Framesets in the graph")->capture_default_str();
+  app.add_flag("--decode", decode,
+               "Decode the session's video while replaying (default: decoded into memory first, "
+               "as live cameras deliver finished frames)");
   app.add_flag("--stalled-subscriber", stalled,
                "Also connect a subscriber that never reads (must not change the figures)");
   CLI11_PARSE(app, argc, argv);
@@ -77,6 +80,7 @@ int main(int argc, char** argv) {
         ro.speed = std::stod(pacing) / session_fps;
         c.pipeline.when_behind = WhenBehind::kDrop;
       }
+      ro.preload = !decode;
       UseReplaySession(c, session, ro);
       c.studio.group.sync.fps = session_fps;
       c.pipeline.tracker.method = ParseTrackingMethod(method);
@@ -115,11 +119,16 @@ int main(int argc, char** argv) {
                1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
       };
       const ServiceStatus s = service.status();
+      // From the moment the cameras streamed: opening them (a preload
+      // decodes the whole session) is not the pipeline's time.
+      const double streaming_wall = std::max(1e-3, wall - s.streaming_after_s);
+      const double streaming_cpu = secs(r1) - std::max(secs(r0), s.cpu_at_streaming_s);
       fmt::print(
           "{:<7} {:<7} {:>8} {:>8} {:>9.2f} {:>8.1f} {:>10.1f} {:>10.1f} {:>6.2f}  {:.0f} / {:.1f} "
           "/ {:.0f} / {:.0f}  (subscriber got {}; sync: {} incomplete, {} late)\n",
-          method, pacing, s.published, s.dropped + s.sync_dropped, s.published / wall, wall,
-          s.latency.p50_ms, s.latency.p99_ms, (secs(r1) - secs(r0)) / wall, s.mean_segmentation_ms,
+          method, pacing, s.published, s.dropped + s.sync_dropped, s.published / streaming_wall,
+          streaming_wall, s.latency.p50_ms, s.latency.p99_ms, streaming_cpu / streaming_wall,
+          s.mean_segmentation_ms,
           s.mean_image_sog_ms, s.mean_optimisation_ms, s.mean_tracker_ms, received,
           s.sync_incomplete, s.sync_late);
       std::fflush(stdout);
