@@ -4,8 +4,11 @@
 #include <cmath>
 #include <condition_variable>
 #include <mutex>
+#include <thread>
 
 #include <oneapi/tbb/flow_graph.h>
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/task_arena.h>
 #include <spdlog/spdlog.h>
 
 #include "core/check.h"
@@ -69,6 +72,20 @@ struct CapturePipeline::LastPose {
   std::mutex mutex;
   bool valid = false;
   std::array<Eigen::Vector3d, kNumCanonicalJoints> joints{};
+};
+
+// The threads the graph runs on. TBB sizes its worker pool for a caller
+// that joins in (hardware threads - 1 workers), but Submit's thread only
+// enqueues and waits: left at the default, the whole graph, the tracker's
+// parallel views included, ran on one worker (stagecapd used 1.0 of 2
+// cores while bench_tracking, calling Track itself, used 1.85). So the
+// graph gets its own arena of hardware-threads slots, none reserved for
+// callers, and the process allows that many workers.
+struct CapturePipeline::Workers {
+  const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  tbb::global_control parallelism{tbb::global_control::max_allowed_parallelism,
+                                  static_cast<size_t>(threads) + 1};
+  tbb::task_arena arena{threads, /*reserved_for_masters=*/0};
 };
 
 struct CapturePipeline::Graph {
@@ -138,8 +155,13 @@ CapturePipeline::CapturePipeline(const Actor& actor, const std::vector<Camera>& 
     }
   }
   tracker_ = std::make_unique<PoseTracker>(actor_, cameras_, options_.tracker);
-  graph_ =
-      std::make_unique<Graph>(*this, static_cast<int>(cameras_.size()), options_.max_in_flight);
+  workers_ = std::make_unique<Workers>();
+  // Built inside the arena: a flow graph spawns its tasks into the arena it
+  // was created in, whoever calls try_put.
+  workers_->arena.execute([&] {
+    graph_ =
+        std::make_unique<Graph>(*this, static_cast<int>(cameras_.size()), options_.max_in_flight);
+  });
 }
 
 CapturePipeline::~CapturePipeline() { Wait(); }

@@ -148,6 +148,8 @@ class CapturePipeline {
   std::vector<std::unique_ptr<ViewSchedule>> schedules_;  // per view (its node only)
   std::unique_ptr<PoseTracker> tracker_;
   std::atomic<bool> reset_{false};
+  struct Workers;
+  std::unique_ptr<Workers> workers_;  // before graph_: outlives it
   std::unique_ptr<Graph> graph_;
   std::int64_t next_index_ = 0;
   TimestampNs first_timestamp_ns_ = -1;

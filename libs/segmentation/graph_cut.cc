@@ -75,11 +75,26 @@ int Expand(const GridEnergy& E, const PaddedWeights& pw, int alpha, bool binary,
   thread_local BoundedDegreeMaxFlow g;
   members.clear();
   for (int p : band) {
-    // In the move: may switch to alpha. Out: already alpha, or alpha is forbidden here.
-    if (binary || (*labels)[p] != alpha) {
+    // In the move: may switch to alpha. Out: already alpha, alpha forbidden
+    // here, or alpha dearer than keeping by more than all of p's edge
+    // weights: dropping such a p from any switch set lowers the energy
+    // (its data term falls by more than its edges can rise), so no optimal
+    // move switches it and it is a constant of the move (exact).
+    if (binary) {
       node[p] = static_cast<int>(members.size());
       members.push_back(p);
+      continue;
     }
+    const int lp = (*labels)[p];
+    if (lp == alpha) continue;
+    const float rise = E.Data(p, alpha) - E.Data(p, lp);
+    if (rise > 0) {
+      float weights = 0;
+      pw.ForEachNeighbour(p, [&](int, float w) { weights += w; });
+      if (rise > weights) continue;
+    }
+    node[p] = static_cast<int>(members.size());
+    members.push_back(p);
   }
   const int active = static_cast<int>(members.size());
   if (active == 0) return 0;

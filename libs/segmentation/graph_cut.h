@@ -12,7 +12,10 @@
 // other by more than the weights of its edges that could disagree is fixed
 // at that label first (an exact reduction: some optimal labelling agrees
 // with every fixed pixel; graph_cut.cc), and the expansions run over the
-// remaining free pixels with the fixed ones as constants.
+// remaining free pixels with the fixed ones as constants. Each expansion of
+// alpha also leaves out the free pixels where alpha is forbidden or dearer
+// than their label by more than all their edge weights (no optimal move
+// switches them).
 
 #include <cstdint>
 #include <vector>

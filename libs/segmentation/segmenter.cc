@@ -80,9 +80,67 @@ cv::Scalar FrameMean(const cv::Mat& image) {
 
 }  // namespace
 
+Camera SegmentationCamera(const Camera& camera, const SegmenterOptions& o) {
+  const double pixels = static_cast<double>(camera.width) * camera.height;
+  if (o.working_pixels <= 0 || o.solve_scale < 1.0 || pixels <= o.working_pixels) return camera;
+  return ScaleCamera(camera, std::sqrt(o.working_pixels / pixels));
+}
+
+SegmentationResult MaterialSegmenter::SegmentWithSmallerPrior(const cv::Mat& image,
+                                                              const PosePrior& pose_prior) {
+  const SegmenterOptions& o = options_;
+  const auto t0 = std::chrono::steady_clock::now();
+  // Prior pixel centres: x_s = (x + 0.5) k - 0.5 (ScaleCamera), so the
+  // prior's pixels [x0, x1) cover the image's [x0 / k, x1 / k).
+  const double kx = static_cast<double>(pose_prior.image_size.width) / image.cols,
+               ky = static_cast<double>(pose_prior.image_size.height) / image.rows;
+  const cv::Rect roi = PriorRegionOfInterest(pose_prior, o.roi_margin_px);  // prior pixels
+  if (roi.area() == 0) {
+    SegmentationResult r;
+    r.labels = cv::Mat::zeros(image.size(), CV_8U);
+    return r;
+  }
+  const cv::Rect image_rect(0, 0, image.cols, image.rows);
+  const int x0 = static_cast<int>(std::floor(roi.x / kx)),
+            y0 = static_cast<int>(std::floor(roi.y / ky));
+  const int x1 = static_cast<int>(std::ceil((roi.x + roi.width) / kx)),
+            y1 = static_cast<int>(std::ceil((roi.y + roi.height) / ky));
+  const cv::Rect roi_image = cv::Rect(x0, y0, x1 - x0, y1 - y0) & image_rect;
+  cv::Mat small_image;
+  cv::resize(image(roi_image), small_image, roi.size(), 0, 0, cv::INTER_AREA);
+  // The prior over the ROI: views of its maps, no copy.
+  PosePrior small_prior;
+  small_prior.image_size = roi.size();
+  const cv::Rect inside = pose_prior.roi & roi;
+  small_prior.roi = inside - roi.tl();
+  small_prior.h.resize(num_labels_);
+  for (int l = 0; l < num_labels_; ++l)
+    small_prior.h[l] =
+        inside.area() > 0 ? pose_prior.h[l](inside - pose_prior.roi.tl()) : cv::Mat(0, 0, CV_32F);
+  const double ms_resize = MsSince(t0);
+  SegmentationResult r = SegmentAtFullResolution(small_image, small_prior, FrameMean(image));
+  cv::Mat labels = cv::Mat::zeros(image.size(), CV_8U);
+  cv::Mat labels_roi = labels(roi_image);  // resized in place (same size and type)
+  cv::resize(r.labels, labels_roi, roi_image.size(), 0, 0, cv::INTER_NEAREST);
+  r.labels = labels;
+  const double area_scale = static_cast<double>(roi_image.area()) / small_image.total();
+  for (double& a : r.quality.area) a *= area_scale;
+  if (!r.quality.area.empty())
+    r.quality.area[0] += static_cast<double>(image.total()) - roi_image.area();
+  r.roi = roi_image;
+  r.ms_features += ms_resize;
+  return r;
+}
+
 SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePrior& pose_prior) {
-  CV_Assert(image.type() == CV_8UC3 && pose_prior.num_labels() == num_labels_ &&
-            pose_prior.image_size == image.size());
+  CV_Assert(image.type() == CV_8UC3 && pose_prior.num_labels() == num_labels_);
+  if (pose_prior.image_size != image.size()) {
+    // A prior rendered at a smaller scale (SegmentationCamera): same aspect.
+    const double kx = static_cast<double>(pose_prior.image_size.width) / image.cols,
+                 ky = static_cast<double>(pose_prior.image_size.height) / image.rows;
+    CV_Assert(kx > 0 && kx < 1 && ky > 0 && ky < 1 && std::abs(kx - ky) < 0.02);
+    return SegmentWithSmallerPrior(image, pose_prior);
+  }
   const SegmenterOptions& o = options_;
   if (o.solve_scale >= 1.0) {
     const cv::Rect roi = PriorRegionOfInterest(pose_prior, o.roi_margin_px);
@@ -102,13 +160,27 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
                          std::max(1, static_cast<int>(std::lround(roi.height * f))));
     cv::Mat small_image;
     cv::resize(image(roi), small_image, small, 0, 0, cv::INTER_AREA);
+    // The prior at scale f: its own maps resized (never the full-resolution
+    // ROI's: 7 maps of a 1080p ROI are 11 MB) into maps of the small ROI,
+    // H_0 = 1 where the prior's box does not reach.
     PosePrior small_prior;
     small_prior.image_size = small;
     small_prior.roi = cv::Rect(cv::Point(0, 0), small);
     small_prior.h.resize(num_labels_);
-    const std::vector<cv::Mat> h = pose_prior.MapsOver(roi);
-    for (int l = 0; l < num_labels_; ++l)
-      cv::resize(h[l], small_prior.h[l], small, 0, 0, cv::INTER_AREA);
+    const cv::Rect inside = pose_prior.roi & roi;  // image pixels
+    const cv::Rect to(static_cast<int>(std::lround((inside.x - roi.x) * f)),
+                      static_cast<int>(std::lround((inside.y - roi.y) * f)),
+                      std::max(1, static_cast<int>(std::lround(inside.width * f))),
+                      std::max(1, static_cast<int>(std::lround(inside.height * f))));
+    const cv::Rect to_clipped = to & small_prior.roi;
+    for (int l = 0; l < num_labels_; ++l) {
+      small_prior.h[l] = cv::Mat(small, CV_32F, cv::Scalar(l == 0 ? 1.0f : 0.0f));
+      if (inside.area() == 0 || to_clipped.area() == 0) continue;
+      cv::Mat resized;
+      cv::resize(pose_prior.h[l](inside - pose_prior.roi.tl()), resized, to.size(), 0, 0,
+                 cv::INTER_AREA);
+      resized(to_clipped - to.tl()).copyTo(small_prior.h[l](to_clipped));
+    }
     const double ms_resize = MsSince(t0);
     SegmentationResult r = SegmentAtFullResolution(small_image, small_prior, FrameMean(image));
     cv::Mat labels = cv::Mat::zeros(image.size(), CV_8U);

@@ -144,13 +144,22 @@ struct SegmentationResult {
   std::vector<cv::Mat> data_cost, appearance_distance;
 };
 
+// The camera to render a view's pose prior for: `camera` itself up to
+// options.working_pixels pixels, above that the same view at the scale that
+// brings it to working_pixels (ScaleCamera), so that the prior comes at the
+// resolution the segmentation works at and no full-resolution maps are made.
+Camera SegmentationCamera(const Camera& camera, const SegmenterOptions& options);
+
 // Stateful per view: appearance models and previous areas carry over.
 class MaterialSegmenter {
  public:
   MaterialSegmenter(int num_labels, const SegmenterOptions& options = {});
 
-  // image: CV_8UC3 BGR; prior: of the image's size with num_labels labels
-  // (pose_prior.h). Only the prior's box (plus the margin) is solved.
+  // image: CV_8UC3 BGR; prior: num_labels labels (pose_prior.h), of the
+  // image's size, or of a smaller size with the same aspect (rendered for
+  // SegmentationCamera's camera): the segmentation then runs at the prior's
+  // resolution on the image's ROI resized to it, labels back by nearest
+  // neighbour. Only the prior's box (plus the margin) is solved.
   SegmentationResult Segment(const cv::Mat& image, const PosePrior& prior);
   // The same with num_labels full-size CV_32F maps.
   SegmentationResult Segment(const cv::Mat& image, const std::vector<cv::Mat>& prior);
@@ -161,6 +170,7 @@ class MaterialSegmenter {
   const std::vector<AppearanceModel>& background_mixture() const { return background_; }
 
  private:
+  SegmentationResult SegmentWithSmallerPrior(const cv::Mat& image, const PosePrior& prior);
   // frame_mean: the whole frame's mean colour (white balance).
   SegmentationResult SegmentAtFullResolution(const cv::Mat& image, const PosePrior& prior,
                                              const cv::Scalar& frame_mean);

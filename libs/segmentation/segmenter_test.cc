@@ -112,8 +112,8 @@ TEST_CASE(
   budget.max_roi_pixels = 6000;  // the ROI is about 9200 px: solved at 0.8
   SegmenterOptions working;
   working.working_pixels = 320 * 240 * 64 / 100;  // a 320 x 240 view solved at 0.8
-  MaterialSegmenter full(L), reduced(L, budget), at_working(L, working);
-  double fg_full = 0, fg_reduced = 0, fg_working = 0;
+  MaterialSegmenter full(L), reduced(L, budget), at_working(L, working), small_prior(L, working);
+  double fg_full = 0, fg_reduced = 0, fg_working = 0, fg_small_prior = 0;
   int n = 0;
   for (int f = 1; f < 12; ++f) {
     const Eigen::VectorXd q = fixture.sim.PoseAt(f / 30.0);
@@ -123,6 +123,15 @@ TEST_CASE(
     const cv::Mat image = session.ReadFrame(c, f);
     const SegmentationResult a = full.Segment(image, h), b = reduced.Segment(image, h);
     const SegmentationResult w = at_working.Segment(image, h);
+    // The prior rendered at the working resolution (as the tracker does).
+    const Camera small_cam = SegmentationCamera(session.cameras()[c], working);
+    REQUIRE(small_cam.width == 256);
+    const PosePrior hs = RenderPosePrior(
+        actor, SamplePriorPoses(actor, q, Eigen::VectorXd(), prior, f), small_cam, L, prior);
+    const SegmentationResult sp = small_prior.Segment(image, hs);
+    REQUIRE(sp.labels.size() == image.size());
+    CHECK((sp.roi & a.roi).area() > 0.9 * a.roi.area());
+    CHECK(sp.open_pixels < 0.75 * a.open_pixels);
     REQUIRE(a.roi.area() > budget.max_roi_pixels);  // the budget applies
     CHECK(b.roi == a.roi);
     CHECK(w.roi == a.roi);
@@ -138,18 +147,22 @@ TEST_CASE(
     fg_full += Compare(a.labels, gt, L).foreground;
     fg_reduced += Compare(b.labels, gt, L).foreground;
     fg_working += Compare(w.labels, gt, L).foreground;
+    fg_small_prior += Compare(sp.labels, gt, L).foreground;
     ++n;
   }
   fg_full /= n;
   fg_reduced /= n;
   fg_working /= n;
+  fg_small_prior /= n;
   INFO("foreground IoU: full resolution " << fg_full << ", reduced " << fg_reduced
-                                          << ", working resolution " << fg_working);
+                                          << ", working resolution " << fg_working
+                                          << ", with the prior rendered at it " << fg_small_prior);
   // This actor is small (limbs 4-6 px wide at 320x240), so even 0.8 costs
   // some foreground (0.96 -> 0.86 measured); the budget is for large ROIs.
   CHECK(fg_reduced > 0.8);
   CHECK(fg_reduced > fg_full - 0.15);
   CHECK(fg_working > fg_full - 0.15);
+  CHECK(fg_small_prior > fg_full - 0.15);
 }
 
 TEST_CASE("white balance: models fitted under white light still hold under a colour cast") {

@@ -363,7 +363,9 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       const cv::Rect box = ProjectedBox(actor_, current, cam, o.roi_margin_px, &unclipped);
       ActorVisibility visibility = Visibility(unclipped, box);
       if (full) {
-        const PosePrior prior = RenderPosePrior(actor_, samples, cam, num_labels_, po);
+        // At the segmentation's working resolution (a sensor above VGA's pixels).
+        const PosePrior prior =
+            RenderPosePrior(actor_, samples, SegmentationCamera(cam, o.segmenter), num_labels_, po);
         if (PriorRegionOfInterest(prior, 0).area() == 0) {
           visibility = ActorVisibility::kOutOfView;  // no sample reaches the image
         } else if (visibility == ActorVisibility::kOutOfView) {

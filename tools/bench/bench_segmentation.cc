@@ -59,7 +59,9 @@ int main(int argc, char** argv) {
       for (int c = 0; c < nc; ++c) {
         const Simulator::CameraFrame frame = sim.RenderSessionFrame(c, f, 1);
         auto t0 = std::chrono::steady_clock::now();
-        const PosePrior h_prior = RenderPosePrior(actor, samples, sim.cameras()[c], L, po);
+        // The prior at the segmentation's working resolution, as the tracker renders it.
+        const PosePrior h_prior = RenderPosePrior(
+            actor, samples, SegmentationCamera(sim.cameras()[c], SegmenterOptions{}), L, po);
         const double ms_prior = Ms(t0) + ms_samples;
         const SegmentationResult r = segmenters[c].Segment(frame.image, h_prior);
         if (f < warmup) continue;
@@ -79,7 +81,14 @@ int main(int argc, char** argv) {
         our_fg_iou += iou(r.labels > 0);
         if (no_grabcut) continue;
         t0 = std::chrono::steady_clock::now();
-        const cv::Rect box = PriorRegionOfInterest(h_prior, 12);
+        cv::Rect box = PriorRegionOfInterest(h_prior, 12);  // in the prior's pixels
+        if (h_prior.image_size != frame.image.size()) {
+          const double k = static_cast<double>(frame.image.cols) / h_prior.image_size.width;
+          box = cv::Rect(static_cast<int>(box.x * k), static_cast<int>(box.y * k),
+                         static_cast<int>(std::ceil(box.width * k)),
+                         static_cast<int>(std::ceil(box.height * k))) &
+                cv::Rect(0, 0, frame.image.cols, frame.image.rows);
+        }
         cv::Mat mask, bgd, fgd;
         cv::grabCut(frame.image, mask, box, bgd, fgd, 3, cv::GC_INIT_WITH_RECT);
         grab += Ms(t0);

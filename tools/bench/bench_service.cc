@@ -45,11 +45,17 @@ int main(int argc, char** argv) {
   std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
   int max_in_flight = 2;
   bool stalled = false, decode = false;
+  std::string detections = "session";
   app.add_option("--session", session, "Session to replay")->required();
   app.add_option("--methods", methods, "Comma-separated: bt, bt_det, full")->capture_default_str();
   app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")
       ->capture_default_str();
   app.add_option("--max-in-flight", max_in_flight, "Framesets in the graph")->capture_default_str();
+  app.add_option("--detections", detections,
+                 "session (the session's detections/) | lite | full (in-process BlazePose, the "
+                 "detection schedule's budget = one frame)")
+      ->check(CLI::IsMember({"session", "lite", "full"}))
+      ->capture_default_str();
   app.add_flag("--decode", decode,
                "Decode the session's video while replaying (default: decoded into memory first, "
                "as live cameras deliver finished frames)");
@@ -66,7 +72,7 @@ int main(int argc, char** argv) {
              std::thread::hardware_concurrency());
   fmt::print("{:<7} {:<7} {:>8} {:>8} {:>9} {:>8} {:>10} {:>10} {:>6}  {}\n", "method", "pacing",
              "frames", "dropped", "msg/s", "wall s", "lat p50 ms", "lat p99 ms", "CPU",
-             "per frame: seg / SoG / opt / tracker ms");
+             "per frame: det / seg / SoG / opt / tracker ms");
   int port = 27755;
   for (const std::string& method : Split(methods)) {
     for (const std::string& pacing : Split(pacings)) {
@@ -84,6 +90,11 @@ int main(int argc, char** argv) {
       UseReplaySession(c, session, ro);
       c.studio.group.sync.fps = session_fps;
       c.pipeline.tracker.method = ParseTrackingMethod(method);
+      if (detections != "session") {
+        c.detections = DetectionSource::kBlazePose;
+        c.blazepose_model = detections;
+        c.pipeline.detection_budget_ms = 1000.0 / session_fps;  // as stagecapd's default
+      }
       c.pipeline.max_in_flight = max_in_flight;
       c.publish.endpoint = fmt::format("tcp://127.0.0.1:{}", port++);
       c.control.endpoint.clear();
@@ -124,13 +135,13 @@ int main(int argc, char** argv) {
       const double streaming_wall = std::max(1e-3, wall - s.streaming_after_s);
       const double streaming_cpu = secs(r1) - std::max(secs(r0), s.cpu_at_streaming_s);
       fmt::print(
-          "{:<7} {:<7} {:>8} {:>8} {:>9.2f} {:>8.1f} {:>10.1f} {:>10.1f} {:>6.2f}  {:.0f} / {:.1f} "
-          "/ {:.0f} / {:.0f}  (subscriber got {}; sync: {} incomplete, {} late)\n",
+          "{:<7} {:<7} {:>8} {:>8} {:>9.2f} {:>8.1f} {:>10.1f} {:>10.1f} {:>6.2f}  {:.0f} / {:.0f} "
+          "/ "
+          "{:.1f} / {:.0f} / {:.0f}  (subscriber got {}; sync: {} incomplete, {} late)\n",
           method, pacing, s.published, s.dropped + s.sync_dropped, s.published / streaming_wall,
           streaming_wall, s.latency.p50_ms, s.latency.p99_ms, streaming_cpu / streaming_wall,
-          s.mean_segmentation_ms,
-          s.mean_image_sog_ms, s.mean_optimisation_ms, s.mean_tracker_ms, received,
-          s.sync_incomplete, s.sync_late);
+          s.mean_detection_ms, s.mean_segmentation_ms, s.mean_image_sog_ms, s.mean_optimisation_ms,
+          s.mean_tracker_ms, received, s.sync_incomplete, s.sync_late);
       std::fflush(stdout);
     }
   }

@@ -30,6 +30,7 @@ struct SegmentArgs {
   double smoothness = -1;      // < 0: SegmenterOptions' default
   int background_components = SegmenterOptions{}.background_components;
   double solve_scale = 1.0;
+  int working_pixels = SegmenterOptions{}.working_pixels;
   double feature_blur_sigma_px = SegmenterOptions{}.feature_blur_sigma_px;
   std::string prior_renderer = "mesh";
   double prior_scale = PosePriorOptions{}.resolution_scale;
@@ -109,6 +110,7 @@ void RunSegment(const SegmentArgs& a) {
   so.graph_cut.max_cycles = a.cut_sweeps;
   so.background_components = a.background_components;
   so.solve_scale = a.solve_scale;
+  so.working_pixels = a.working_pixels;
   so.feature_blur_sigma_px = a.feature_blur_sigma_px;
   PosePriorOptions po;
   po.seed = a.seed;
@@ -390,6 +392,11 @@ void RegisterSegmentCommands(CLI::App& app) {
   seg->add_option("--solve-scale", s->solve_scale, "solve at this fraction of the resolution")
       ->capture_default_str()
       ->check(CLI::Range(0.1, 1.0));
+  seg->add_option("--working-pixels", s->working_pixels,
+                  "images above this many pixels are segmented at the scale that brings them to "
+                  "it (0 = full resolution)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   seg->add_option("--actor", s->actor, "actor file (default: the session's actor/actor.yaml)");
   seg->add_option("--feature-blur", s->feature_blur_sigma_px,
                   "Gaussian blur (sigma, px) of the image before the colour features")

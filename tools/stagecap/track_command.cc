@@ -77,6 +77,7 @@ struct TrackArgs {
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
   double prior_scale = TrackerOptions{}.prior.resolution_scale;
+  int working_pixels = TrackerOptions{}.segmenter.working_pixels;
   bool albedo_colors = false;
   bool prediction_prior = false;
   int recovery_min_views = TrackerOptions{}.recovery.min_views;
@@ -170,6 +171,7 @@ void RunTrack(const TrackArgs& a) {
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
   o.prior.resolution_scale = a.prior_scale;
+  o.segmenter.working_pixels = a.working_pixels;
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
   o.recovery.min_views = a.recovery_min_views;
@@ -573,6 +575,12 @@ void RegisterTrackCommands(CLI::App& app) {
                    "most 160 x 120 pixels; full)")
       ->check(CLI::Range(0.05, 1.0))
       ->capture_default_str();
+  track
+      ->add_option("--working-pixels", t->working_pixels,
+                   "segmentation: images above this many pixels are segmented at the scale that "
+                   "brings them to it (0 = full resolution; full)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track->add_option("--iterations", t->iterations, "optimiser iterations per fit")
       ->capture_default_str();
   track->add_option("--weights", t->weights, "CSV of the per-view adaptive weights");
