@@ -192,6 +192,10 @@ std::vector<GroupCamera> MakeGroupCameras(const StudioConfig& config) {
       g->expected = 0;
     }
     ++g->expected;
+    // Preloading cameras decode their session while opening, one after
+    // another, before the last one starts: give them time (about 4 ms per
+    // VGA frame; 2048 MB is about 2300 VGA frames per camera).
+    if (c.replay.preload) g->timeout_s = std::max(g->timeout_s, 300.0);
   }
   for (const CameraConfig& config_camera : config.cameras) {
     CameraConfig c = config_camera;

@@ -8,6 +8,7 @@
 
 #include <oneapi/tbb/flow_graph.h>
 #include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/info.h>
 #include <oneapi/tbb/task_arena.h>
 #include <spdlog/spdlog.h>
 
@@ -82,7 +83,8 @@ struct CapturePipeline::LastPose {
 // graph gets its own arena of hardware-threads slots, none reserved for
 // callers, and the process allows that many workers.
 struct CapturePipeline::Workers {
-  const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  // The cores this process may use (affinity and cgroup limits respected).
+  const int threads = std::max(1, tbb::info::default_concurrency());
   tbb::global_control parallelism{tbb::global_control::max_allowed_parallelism,
                                   static_cast<size_t>(threads) + 1};
   tbb::task_arena arena{threads, /*reserved_for_masters=*/0};

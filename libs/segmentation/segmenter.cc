@@ -80,6 +80,29 @@ cv::Scalar FrameMean(const cv::Mat& image) {
 
 }  // namespace
 
+namespace {
+
+// A result solved on a resized ROI, back at the image's size: labels by
+// nearest neighbour into `roi` (image pixels), background elsewhere; the
+// areas in image pixels; the resizing time counted with the features.
+SegmentationResult ToImage(SegmentationResult r, const cv::Size& image_size, const cv::Rect& roi,
+                           double ms_resize) {
+  const cv::Size solved = r.labels.size();
+  cv::Mat labels = cv::Mat::zeros(image_size, CV_8U);
+  cv::Mat labels_roi = labels(roi);  // resized in place (same size and type)
+  cv::resize(r.labels, labels_roi, roi.size(), 0, 0, cv::INTER_NEAREST);
+  r.labels = labels;
+  const double area_scale = static_cast<double>(roi.area()) / std::max(1, solved.area());
+  for (double& a : r.quality.area) a *= area_scale;
+  if (!r.quality.area.empty())  // empty: nothing was solved
+    r.quality.area[0] += static_cast<double>(image_size.area()) - roi.area();
+  r.roi = roi;
+  r.ms_features += ms_resize;
+  return r;
+}
+
+}  // namespace
+
 Camera SegmentationCamera(const Camera& camera, const SegmenterOptions& o) {
   const double pixels = static_cast<double>(camera.width) * camera.height;
   if (o.working_pixels <= 0 || o.solve_scale < 1.0 || pixels <= o.working_pixels) return camera;
@@ -118,18 +141,8 @@ SegmentationResult MaterialSegmenter::SegmentWithSmallerPrior(const cv::Mat& ima
     small_prior.h[l] =
         inside.area() > 0 ? pose_prior.h[l](inside - pose_prior.roi.tl()) : cv::Mat(0, 0, CV_32F);
   const double ms_resize = MsSince(t0);
-  SegmentationResult r = SegmentAtFullResolution(small_image, small_prior, FrameMean(image));
-  cv::Mat labels = cv::Mat::zeros(image.size(), CV_8U);
-  cv::Mat labels_roi = labels(roi_image);  // resized in place (same size and type)
-  cv::resize(r.labels, labels_roi, roi_image.size(), 0, 0, cv::INTER_NEAREST);
-  r.labels = labels;
-  const double area_scale = static_cast<double>(roi_image.area()) / small_image.total();
-  for (double& a : r.quality.area) a *= area_scale;
-  if (!r.quality.area.empty())
-    r.quality.area[0] += static_cast<double>(image.total()) - roi_image.area();
-  r.roi = roi_image;
-  r.ms_features += ms_resize;
-  return r;
+  return ToImage(SegmentAtFullResolution(small_image, small_prior, FrameMean(image)), image.size(),
+                 roi_image, ms_resize);
 }
 
 SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePrior& pose_prior) {
@@ -182,17 +195,8 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
       resized(to_clipped - to.tl()).copyTo(small_prior.h[l](to_clipped));
     }
     const double ms_resize = MsSince(t0);
-    SegmentationResult r = SegmentAtFullResolution(small_image, small_prior, FrameMean(image));
-    cv::Mat labels = cv::Mat::zeros(image.size(), CV_8U);
-    cv::Mat labels_roi = labels(roi);  // resized in place (same size and type)
-    cv::resize(r.labels, labels_roi, roi.size(), 0, 0, cv::INTER_NEAREST);
-    r.labels = labels;
-    const double area_scale = static_cast<double>(roi.area()) / small_image.total();
-    for (double& a : r.quality.area) a *= area_scale;
-    r.quality.area[0] += static_cast<double>(image.total()) - roi.area();  // outside the ROI
-    r.roi = roi;
-    r.ms_features += ms_resize;
-    return r;
+    return ToImage(SegmentAtFullResolution(small_image, small_prior, FrameMean(image)),
+                   image.size(), roi, ms_resize);
   }
   const std::vector<cv::Mat> prior = pose_prior.FullMaps();
   // Coarse: solve at solve_scale, labels back by nearest neighbour.
@@ -263,11 +267,18 @@ std::vector<float> UpperFactor(const Eigen::MatrixXd& inv_cov) {
   Eigen::MatrixXd u = Eigen::MatrixXd::Zero(D, D);
   if (llt.info() == Eigen::Success) {
     u = llt.matrixU();
-  } else {  // not positive definite in double: clamp via the eigenvalues
+  } else {
+    // Not positive definite in double: the nearest matrix that is (its
+    // eigenvalues clamped above 0), factored again. WhitenedNorm2 reads the
+    // upper triangle only, so the factor must be triangular.
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(inv_cov);
-    const Eigen::VectorXd ev = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-    // A = V diag(ev^2) V^T = (diag(ev) V^T)^T (diag(ev) V^T): any square root works.
-    u = ev.asDiagonal() * es.eigenvectors().transpose();
+    const double floor = std::max(1e-12, 1e-9 * es.eigenvalues().cwiseAbs().maxCoeff());
+    const Eigen::MatrixXd clamped = es.eigenvectors() *
+                                    es.eigenvalues().cwiseMax(floor).asDiagonal() *
+                                    es.eigenvectors().transpose();
+    Eigen::LLT<Eigen::MatrixXd> again(clamped);
+    if (again.info() == Eigen::Success) u = again.matrixU();
+    // else: u stays 0 (every distance 0: the model gives no evidence)
   }
   std::vector<float> out(static_cast<size_t>(D) * D);
   for (int i = 0; i < D; ++i)
@@ -572,8 +583,14 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   const float inv2s2 =
       static_cast<float>(1.0 / (2.0 * std::max(1e-6, sum2 / std::max<size_t>(1, count))));
   const float lambda = static_cast<float>(o.smoothness);
-  for (float& w : E.horizontal) w = lambda * std::exp(-w * inv2s2);
-  for (float& w : E.vertical) w = lambda * std::exp(-w * inv2s2);
+  // lambda exp(-d2 / 2 sigma^2) with OpenCV's vectorised exp (2 per pixel).
+  for (std::vector<float>* weights : {&E.horizontal, &E.vertical}) {
+    if (weights->empty()) continue;
+    cv::Mat w(1, static_cast<int>(weights->size()), CV_32F, weights->data());
+    w *= -inv2s2;
+    cv::exp(w, w);
+    w *= lambda;
+  }
   result.roi = roi;
   if (o.keep_costs) {
     for (int l = 0; l < L; ++l) {

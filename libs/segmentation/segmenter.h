@@ -129,7 +129,7 @@ struct SegmentationQuality {
   std::vector<double> area;         // pixels per label
   std::vector<double> area_change;  // |area - previous| / max(previous, 1)
   double prior_iou = 0;             // foreground IoU with the prior's most likely labels
-  double energy_per_pixel = 0;
+  double energy_per_pixel = 0;      // of the ROI; pixels only the background may take count 0
 };
 
 struct SegmentationResult {

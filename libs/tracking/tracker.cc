@@ -114,7 +114,6 @@ class TrackingObjective : public ceres::FirstOrderFunction {
   mutable std::vector<Eigen::VectorXd> view_g_;
 };
 
-// Bounding box of the projected model Gaussians (their 2-sigma discs) plus a margin.
 // The model's footprint in the view (2 sigma of every projected Gaussian,
 // plus margin px), clipped to the image; *unclipped (optional) before the
 // clipping (empty when no Gaussian projects).
@@ -124,13 +123,14 @@ cv::Rect ProjectedBox(const Actor& actor, const Eigen::VectorXd& q, const Camera
   ProjectSog(actor.sog, actor.skeleton.ForwardKinematics(q), cam, &g2);
   double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
   for (const Gaussian2d& g : g2) {
+    if (!g.mean_px.allFinite() || !std::isfinite(g.sigma_px)) continue;
     x0 = std::min(x0, g.mean_px.x() - 2 * g.sigma_px);
     y0 = std::min(y0, g.mean_px.y() - 2 * g.sigma_px);
     x1 = std::max(x1, g.mean_px.x() + 2 * g.sigma_px);
     y1 = std::max(y1, g.mean_px.y() + 2 * g.sigma_px);
   }
   if (unclipped) *unclipped = cv::Rect();
-  if (g2.empty()) return {};
+  if (x1 < x0) return {};  // no (finite) Gaussian in front of the camera
   // Bounded before the conversion: a Gaussian far outside (or nearly in the
   // camera's plane) must not overflow int.
   const double limit = 4.0 * std::max(cam.width, cam.height) + margin;
