@@ -64,12 +64,13 @@ Eigen::VectorXd WeiszfeldMedian(const Eigen::MatrixXd& points, int max_iteration
 }
 
 AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularization,
-                              const Eigen::VectorXd* centre_start) {
+                              const Eigen::VectorXd* centre_start, bool median) {
   AppearanceModel m;
   const int d = static_cast<int>(samples.cols());
   m.support = static_cast<int>(samples.rows());
   if (m.support == 0) return m;
-  m.mean = WeiszfeldMedian(samples, 30, 1e-6, centre_start);
+  m.mean = median ? WeiszfeldMedian(samples, 30, 1e-6, centre_start)
+                  : Eigen::VectorXd(samples.colwise().mean().transpose());
   const Eigen::MatrixXd centered = samples.rowwise() - samples.colwise().mean();
   m.cov = (centered.transpose() * centered) / std::max(1, m.support - 1);
   m.cov += regularization * Eigen::MatrixXd::Identity(d, d);

@@ -29,8 +29,9 @@ struct AppearanceModel {
 // Fits a model to samples (rows). `regularization` is added to the diagonal.
 // centre_start: where the median's iterations begin (the previous frame's
 // centre: about half the iterations of the mean's start; null = the mean).
+// median = false: the centre is the samples' mean (no Weiszfeld iterations).
 AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularization,
-                              const Eigen::VectorXd* centre_start = nullptr);
+                              const Eigen::VectorXd* centre_start = nullptr, bool median = true);
 
 // previous <- (1 - forget) previous + forget current (centres and
 // covariances), or current when previous is invalid.

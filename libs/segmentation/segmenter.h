@@ -164,8 +164,8 @@ class MaterialSegmenter {
   // The same with num_labels full-size CV_32F maps.
   SegmentationResult Segment(const cv::Mat& image, const std::vector<cv::Mat>& prior);
 
-  // models()[0] is the background's single model (all its samples);
-  // background_mixture() its components.
+  // models()[0] summarises the background (mean and covariance of all its
+  // samples); background_mixture() holds the components its distance uses.
   const std::vector<AppearanceModel>& models() const { return models_; }
   const std::vector<AppearanceModel>& background_mixture() const { return background_; }
 
