@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   int max_in_flight = 2;
   bool stalled = false, decode = false;
   std::string detections = "session";
+  double detection_budget_ms = -1;
   app.add_option("--session", session, "Session to replay")->required();
   app.add_option("--methods", methods, "Comma-separated: bt, bt_det, full")->capture_default_str();
   app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")
@@ -56,6 +57,9 @@ int main(int argc, char** argv) {
                  "detection schedule's budget = one frame)")
       ->check(CLI::IsMember({"session", "lite", "full"}))
       ->capture_default_str();
+  app.add_option("--detection-budget", detection_budget_ms,
+                 "ms per view and frame the in-process detector may take before the schedule "
+                 "thins it (default: one frame)");
   app.add_flag("--decode", decode,
                "Decode the session's video while replaying (default: decoded into memory first, "
                "as live cameras deliver finished frames)");
@@ -93,7 +97,8 @@ int main(int argc, char** argv) {
       if (detections != "session") {
         c.detections = DetectionSource::kBlazePose;
         c.blazepose_model = detections;
-        c.pipeline.detection_budget_ms = 1000.0 / session_fps;  // as stagecapd's default
+        c.pipeline.detection_budget_ms =
+            detection_budget_ms >= 0 ? detection_budget_ms : 1000.0 / session_fps;
       }
       c.pipeline.max_in_flight = max_in_flight;
       c.publish.endpoint = fmt::format("tcp://127.0.0.1:{}", port++);
