@@ -157,17 +157,35 @@ int Expand(const GridEnergy& E, const PaddedWeights& pw, int alpha, bool binary,
   return changed;
 }
 
-std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw);
+// Per pixel its cheapest label (the lowest on ties).
+std::vector<std::uint8_t> CheapestLabels(const GridEnergy& E) {
+  const int N = E.width * E.height, L = E.num_labels;
+  std::vector<std::uint8_t> best(N, 0);
+  for (int p = 0; p < N; ++p) {
+    const float* d = &E.data[static_cast<size_t>(p) * L];
+    int b = 0;
+    for (int l = 1; l < L; ++l) {
+      if (d[l] < d[b]) b = l;
+    }
+    best[p] = static_cast<std::uint8_t>(b);
+  }
+  return best;
+}
+
+// best: CheapestLabels(E).
+std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw,
+                                    const std::vector<std::uint8_t>& best);
 
 }  // namespace
 
 std::vector<std::uint8_t> DominatedPixels(const GridEnergy& E) {
-  return Dominated(E, PaddedWeights(E));
+  return Dominated(E, PaddedWeights(E), CheapestLabels(E));
 }
 
 namespace {
 
-std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw) {
+std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw,
+                                    const std::vector<std::uint8_t>& best) {
   // Pixel p can be fixed at its cheapest label a when, for every other l,
   //   D_p(l) - D_p(a) >= sum_{q free or fixed at l} w_pq - sum_{q fixed at a} w_pq
   // (switching p from l to a changes the edge to q by +w at most when q is
@@ -181,16 +199,12 @@ std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw
   // a pixel whose margin covers that is fixed at once, without the queue
   // (most of the ROI: the pixels only the background may take).
   const int N = E.width * E.height, L = E.num_labels;
-  std::vector<std::uint8_t> best(N, 0), out(N, kFreePixel), queued(N, 0);
+  std::vector<std::uint8_t> out(N, kFreePixel), queued(N, 0);
   std::vector<int> work;
   work.reserve(N);
   for (int p = N - 1; p >= 0; --p) {
     const float* d = &E.data[static_cast<size_t>(p) * L];
-    int b = 0;
-    for (int l = 1; l < L; ++l) {
-      if (d[l] < d[b]) b = l;
-    }
-    best[p] = static_cast<std::uint8_t>(b);
+    const int b = best[p];
     float margin = std::numeric_limits<float>::infinity();
     for (int l = 0; l < L; ++l) {
       if (l != b) margin = std::min(margin, d[l] - d[b]);
@@ -246,14 +260,7 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
   STAGECAP_CHECK(static_cast<int>(E.data.size()) == E.width * E.height * E.num_labels);
   GraphCutResult r;
   const int N = E.width * E.height;
-  r.labels.assign(N, 0);
-  for (int p = 0; p < N; ++p) {
-    int best = 0;
-    for (int l = 1; l < E.num_labels; ++l) {
-      if (E.Data(p, l) < E.Data(p, best)) best = l;
-    }
-    r.labels[p] = static_cast<std::uint8_t>(best);
-  }
+  r.labels = CheapestLabels(E);
   if (E.num_labels == 1) {
     r.energy = E.Evaluate(r.labels);
     return r;
@@ -261,7 +268,7 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
   const PaddedWeights pw(E);
   std::vector<std::uint8_t> fixed(N, 0);
   if (o.fix_dominated) {
-    const std::vector<std::uint8_t> dominated = Dominated(E, pw);
+    const std::vector<std::uint8_t> dominated = Dominated(E, pw, r.labels);
     for (int p = 0; p < N; ++p) fixed[p] = dominated[p] != kFreePixel;
   }
   std::vector<int> band;

@@ -366,12 +366,13 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
         // At the segmentation's working resolution (a sensor above VGA's pixels).
         const PosePrior prior =
             RenderPosePrior(actor_, samples, SegmentationCamera(cam, o.segmenter), num_labels_, po);
-        if (PriorRegionOfInterest(prior, 0).area() == 0) {
+        const SegmentationResult seg = segmenters_[v]->Segment(in.images[v], prior);
+        // The solved region is empty exactly when the prior has no foreground.
+        if (seg.roi.area() == 0) {
           visibility = ActorVisibility::kOutOfView;  // no sample reaches the image
         } else if (visibility == ActorVisibility::kOutOfView) {
           visibility = ActorVisibility::kClipped;  // only the prior's spread reaches it
         }
-        const SegmentationResult seg = segmenters_[v]->Segment(in.images[v], prior);
         if (round == 0) result.quality[v] = seg.quality;
 
         result.labels[v] = seg.labels;
