@@ -50,7 +50,15 @@ struct PaddedWeights {
       for (int x = 0; x + 1 < W; ++x) right[y * W + x] = E.horizontal[y * (W - 1) + x];
     }
     std::copy(E.vertical.begin(), E.vertical.end(), down.begin());
+    total.resize(size);
+    for (int p = 0; p < size; ++p) {
+      float t = 0;  // summed in ForEachNeighbour's order
+      ForEachNeighbour(p, [&](int, float w) { t += w; });
+      total[p] = t;
+    }
   }
+  // The sum of p's edge weights.
+  std::vector<float> total;
   // f(q, w) for the neighbours q of p joined by a positive weight w.
   template <typename F>
   void ForEachNeighbour(int p, F&& f) const {
@@ -87,12 +95,7 @@ int Expand(const GridEnergy& E, const PaddedWeights& pw, int alpha, bool binary,
     }
     const int lp = (*labels)[p];
     if (lp == alpha) continue;
-    const float rise = E.Data(p, alpha) - E.Data(p, lp);
-    if (rise > 0) {
-      float weights = 0;
-      pw.ForEachNeighbour(p, [&](int, float w) { weights += w; });
-      if (rise > weights) continue;
-    }
+    if (E.Data(p, alpha) - E.Data(p, lp) > pw.total[p]) continue;
     node[p] = static_cast<int>(members.size());
     members.push_back(p);
   }
@@ -209,9 +212,7 @@ std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw
     for (int l = 0; l < L; ++l) {
       if (l != b) margin = std::min(margin, d[l] - d[b]);
     }
-    float total = 0;
-    pw.ForEachNeighbour(p, [&](int, float w) { total += w; });
-    if (margin >= total) {
+    if (margin >= pw.total[p]) {
       out[p] = static_cast<std::uint8_t>(b);
     } else {
       work.push_back(p);  // examined from p = 0 up

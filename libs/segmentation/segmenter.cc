@@ -65,7 +65,21 @@ namespace {
 // whatever the sensor).
 cv::Scalar FrameMean(const cv::Mat& image) {
   constexpr double kMaxPixels = 640.0 * 640.0;
-  if (image.total() <= kMaxPixels) return cv::mean(image);
+  if (image.total() <= kMaxPixels) {
+    // Integer sums a row at a time into per-column accumulators (a loop the
+    // compiler vectorises), scaled as cv::mean scales (the same doubles):
+    // 0.07 ms per VGA frame here against cv::mean's 0.17.
+    const int n = image.cols * 3;
+    std::vector<std::uint32_t> column(n, 0);
+    for (int y = 0; y < image.rows; ++y) {
+      const std::uint8_t* row = image.ptr<std::uint8_t>(y);
+      for (int i = 0; i < n; ++i) column[i] += row[i];
+    }
+    std::uint64_t sum[3] = {0, 0, 0};
+    for (int i = 0; i < n; ++i) sum[i % 3] += column[i];
+    const double scale = 1.0 / static_cast<double>(image.total());
+    return cv::Scalar(sum[0] * scale, sum[1] * scale, sum[2] * scale);
+  }
   const int k = static_cast<int>(std::ceil(std::sqrt(image.total() / kMaxPixels)));
   cv::Vec3d sum(0, 0, 0);
   int n = 0;
@@ -141,8 +155,8 @@ SegmentationResult MaterialSegmenter::SegmentWithSmallerPrior(const cv::Mat& ima
     small_prior.h[l] =
         inside.area() > 0 ? pose_prior.h[l](inside - pose_prior.roi.tl()) : cv::Mat(0, 0, CV_32F);
   const double ms_resize = MsSince(t0);
-  return ToImage(SegmentAtFullResolution(small_image, small_prior, FrameMean(image)), image.size(),
-                 roi_image, ms_resize);
+  return ToImage(SegmentAtFullResolution(small_image, small_prior, image), image.size(), roi_image,
+                 ms_resize);
 }
 
 SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePrior& pose_prior) {
@@ -164,8 +178,7 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
       f = std::sqrt(static_cast<double>(o.working_pixels) / image.total());
     if (o.max_roi_pixels > 0 && f * f * roi.area() > o.max_roi_pixels)
       f = std::sqrt(static_cast<double>(o.max_roi_pixels) / roi.area());
-    if (f >= 1.0 || roi.area() == 0)
-      return SegmentAtFullResolution(image, pose_prior, FrameMean(image));
+    if (f >= 1.0 || roi.area() == 0) return SegmentAtFullResolution(image, pose_prior, image);
     // Solve the ROI at scale f, labels back by nearest neighbour: the cost
     // follows the budget, not the sensor.
     const auto t0 = std::chrono::steady_clock::now();
@@ -195,8 +208,8 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
       resized(to_clipped - to.tl()).copyTo(small_prior.h[l](to_clipped));
     }
     const double ms_resize = MsSince(t0);
-    return ToImage(SegmentAtFullResolution(small_image, small_prior, FrameMean(image)),
-                   image.size(), roi, ms_resize);
+    return ToImage(SegmentAtFullResolution(small_image, small_prior, image), image.size(), roi,
+                   ms_resize);
   }
   const std::vector<cv::Mat> prior = pose_prior.FullMaps();
   // Coarse: solve at solve_scale, labels back by nearest neighbour.
@@ -210,8 +223,8 @@ SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image, const PosePr
   for (size_t l = 0; l < prior.size(); ++l)
     cv::resize(prior[l], small_prior[l], small, 0, 0, cv::INTER_AREA);
   const double ms_resize = MsSince(t0);
-  SegmentationResult r = SegmentAtFullResolution(small_image, PosePrior::FromFullMaps(small_prior),
-                                                 FrameMean(small_image));
+  SegmentationResult r =
+      SegmentAtFullResolution(small_image, PosePrior::FromFullMaps(small_prior), small_image);
   cv::Mat labels;
   cv::resize(r.labels, labels, image.size(), 0, 0, cv::INTER_NEAREST);
   r.labels = labels;
@@ -301,7 +314,7 @@ constexpr int kChunk = 512;  // pixels per block of the distance loops (stays in
 
 SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& image,
                                                               const PosePrior& prior,
-                                                              const cv::Scalar& frame_mean) {
+                                                              const cv::Mat& frame) {
   const SegmenterOptions& o = options_;
   SegmentationResult result;
   const int L = num_labels_;
@@ -316,7 +329,7 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   if (o.white_balance && !o.rgb_features) {
     // Grey world over the whole frame (von Kries): a global change of the
     // light's colour scales the channels, which this undoes.
-    const cv::Scalar& m = frame_mean;
+    const cv::Scalar m = FrameMean(frame);
     const double grey = (m[0] + m[1] + m[2]) / 3;
     cv::Scalar gain;
     for (int c = 0; c < 3; ++c) gain[c] = grey / std::max(1.0, m[c]);
@@ -353,6 +366,9 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     }
     const float median = MedianOfBrightness(v);
     const float w = static_cast<float>(o.relative_brightness_weight);
+    // V takes 256 values: w log(V / median) from a table (the same floats).
+    std::array<float, 258> relative{};
+    for (int i = 1; i < 258; ++i) relative[i] = w * std::log(static_cast<float>(i) / median);
     for (int y = 0; y < H; ++y) {
       const cv::Vec3f* c = colour_features.ptr<cv::Vec3f>(y);
       for (int x = 0; x < W; ++x) {
@@ -360,7 +376,7 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
         fp[p] = c[x][0];
         fp[N + p] = c[x][1];
         fp[2 * N + p] = c[x][2];
-        fp[3 * N + p] = w * std::log(v[p] / median);
+        fp[3 * N + p] = relative[static_cast<int>(v[p])];
       }
     }
   }
@@ -377,12 +393,30 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   std::vector<cv::Mat>& support = support_;
   support.resize(L);
   cv::Mat open = cv::Mat::zeros(H, W, CV_8U);
+  // Per label the box of its nonzero prior and that of its support (empty:
+  // none), ROI pixels: the per-label passes run only there (a hand's box is
+  // a few percent of the ROI).
+  std::vector<cv::Rect> label_box(L), support_box(L, cv::Rect(0, 0, W, H));
+  for (int l = 1; l < L; ++l) label_box[l] = cv::boundingRect(h[l] > 0.0f);
   if (o.use_prior) {
-    const cv::Mat kernel = cv::getStructuringElement(
-        cv::MORPH_ELLIPSE, cv::Size(2 * o.roi_margin_px + 1, 2 * o.roi_margin_px + 1));
+    const int r = o.roi_margin_px;
+    const cv::Mat kernel =
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+    const cv::Rect all(0, 0, W, H);
     for (int l = 1; l < L; ++l) {
-      cv::dilate(h[l] > 0.0f, support[l], kernel);
-      open |= support[l];
+      support[l] = cv::Mat::zeros(H, W, CV_8U);
+      support_box[l] = cv::Rect();
+      if (label_box[l].area() == 0) continue;
+      // The dilation of the box grown by the margin (zero beyond it).
+      const cv::Rect grown = cv::Rect(label_box[l].x - r, label_box[l].y - r,
+                                      label_box[l].width + 2 * r, label_box[l].height + 2 * r) &
+                             all;
+      cv::Mat dilated;
+      cv::dilate(h[l](grown) > 0.0f, dilated, kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
+                 cv::Scalar(0));
+      dilated.copyTo(support[l](grown));
+      support_box[l] = grown;
+      open(grown) |= dilated;
     }
   } else {
     open.setTo(1);
@@ -410,15 +444,17 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   auto collect = [&](int l, int dims, const std::function<void(int, Eigen::RowVectorXd&)>& fill) {
     // X_l = {x : H_l(x) > t}; small parts (hands, head) rarely reach t with a
     // noisy prior, so t drops to 70% of the label's peak probability there.
+    // Where H_l > 0 (a material's box; the background's is the ROI).
+    const cv::Rect box = l == 0 ? cv::Rect(0, 0, W, H) : label_box[l];
     double peak = 0;
-    cv::minMaxLoc(h[l], nullptr, &peak);
+    if (box.area() > 0) cv::minMaxLoc(h[l](box), nullptr, &peak);
     const float t = static_cast<float>(std::min(o.confident_prior, 0.7 * peak));
     std::vector<int>& pix = sample_pixels_;
     pix.clear();
     if (peak <= 0.05) return Eigen::MatrixXd(0, dims);
-    for (int y = 0; y < H; ++y) {
+    for (int y = box.y; y < box.y + box.height; ++y) {
       const float* hp = h[l].ptr<float>(y);
-      for (int x = 0; x < W; ++x) {
+      for (int x = box.x; x < box.x + box.width; ++x) {
         if (hp[x] > t) pix.push_back(y * W + x);
       }
     }
@@ -555,10 +591,12 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   }
   for (int l = 0; l < L; ++l) {
     const float* dl = &dist[static_cast<size_t>(l) * N];
-    for (int y = 0; y < H; ++y) {
+    const cv::Rect& b = support_box[l];  // outside it the label stays forbidden
+    for (int y = b.y; y < b.y + b.height; ++y) {
       const float* hp = h[l].ptr<float>(y);
       const std::uint8_t* sp = l > 0 && o.use_prior ? support[l].ptr<std::uint8_t>(y) : nullptr;
-      for (int x = span_begin[y]; x < span_end[y]; ++x) {
+      const int x0 = std::max(span_begin[y], b.x), x1 = std::min(span_end[y], b.x + b.width);
+      for (int x = x0; x < x1; ++x) {
         const int p = y * W + x;
         const float ep = o.use_prior ? 1.0f - hp[x] + prior_floor : 1.0f;
         const float ea = std::min(dl[p] + appearance_floor, cap);

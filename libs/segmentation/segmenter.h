@@ -171,9 +171,9 @@ class MaterialSegmenter {
 
  private:
   SegmentationResult SegmentWithSmallerPrior(const cv::Mat& image, const PosePrior& prior);
-  // frame_mean: the whole frame's mean colour (white balance).
+  // frame: the whole frame (its mean colour: the white balance; timed with the features).
   SegmentationResult SegmentAtFullResolution(const cv::Mat& image, const PosePrior& prior,
-                                             const cv::Scalar& frame_mean);
+                                             const cv::Mat& frame);
   int num_labels_;
   SegmenterOptions options_;
   std::vector<AppearanceModel> models_;      // 0: background (augmented), 1..: materials

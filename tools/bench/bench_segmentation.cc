@@ -6,7 +6,9 @@
 // on its accuracy). Printed, never asserted.
 //
 //   build/bin/bench_segmentation [--scenario stage_lights] [--size 640x480]
-//                                [--frames 20] [--no-grabcut]
+//                                [--frames 20] [--no-grabcut] [--repeat 1]
+// --repeat N segments every view N times from the same segmenter state and
+// counts each stage's fastest time: steadier figures on a shared machine.
 #include <chrono>
 
 #include <CLI/CLI.hpp>
@@ -28,10 +30,14 @@ int main(int argc, char** argv) {
   std::string scenario_name = "stage_lights", size = "640x480";
   int frames = 20;
   bool no_grabcut = false;
+  int repeat = 1;
   app.add_option("--scenario", scenario_name)->capture_default_str();
   app.add_option("--size", size, "WxH")->capture_default_str();
   app.add_option("--frames", frames)->capture_default_str();
   app.add_flag("--no-grabcut", no_grabcut);
+  app.add_option("--repeat", repeat, "segment each view this many times, count the fastest")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     cv::setNumThreads(1);
@@ -58,17 +64,27 @@ int main(int argc, char** argv) {
       const double ms_samples = Ms(t_samples) / nc;
       for (int c = 0; c < nc; ++c) {
         const Simulator::CameraFrame frame = sim.RenderSessionFrame(c, f, 1);
-        auto t0 = std::chrono::steady_clock::now();
-        // The prior at the segmentation's working resolution, as the tracker renders it.
-        const PosePrior h_prior = RenderPosePrior(
-            actor, samples, SegmentationCamera(sim.cameras()[c], SegmenterOptions{}), L, po);
-        const double ms_prior = Ms(t0) + ms_samples;
-        const SegmentationResult r = segmenters[c].Segment(frame.image, h_prior);
+        PosePrior h_prior;
+        SegmentationResult r;
+        double ms_prior = 1e30, ms_feat = 1e30, ms_app = 1e30, ms_cut = 1e30;
+        for (int k = 0; k < repeat; ++k) {
+          MaterialSegmenter seg = segmenters[c];  // the same state every time
+          auto t0 = std::chrono::steady_clock::now();
+          // The prior at the segmentation's working resolution, as the tracker renders it.
+          h_prior = RenderPosePrior(
+              actor, samples, SegmentationCamera(sim.cameras()[c], SegmenterOptions{}), L, po);
+          ms_prior = std::min(ms_prior, Ms(t0) + ms_samples);
+          r = seg.Segment(frame.image, h_prior);
+          ms_feat = std::min(ms_feat, r.ms_features);
+          ms_app = std::min(ms_app, r.ms_appearance);
+          ms_cut = std::min(ms_cut, r.ms_graph_cut);
+          if (k + 1 == repeat) segmenters[c] = std::move(seg);
+        }
         if (f < warmup) continue;
         prior += ms_prior;
-        feat += r.ms_features;
-        app_ms += r.ms_appearance;
-        cut += r.ms_graph_cut;
+        feat += ms_feat;
+        app_ms += ms_app;
+        cut += ms_cut;
         roi_px += r.roi.area();
         open_px += r.open_pixels;
         free_px += r.free_pixels;
@@ -80,7 +96,7 @@ int main(int argc, char** argv) {
         };
         our_fg_iou += iou(r.labels > 0);
         if (no_grabcut) continue;
-        t0 = std::chrono::steady_clock::now();
+        const auto t0 = std::chrono::steady_clock::now();
         cv::Rect box = PriorRegionOfInterest(h_prior, 12);  // in the prior's pixels
         if (h_prior.image_size != frame.image.size()) {
           const double k = static_cast<double>(frame.image.cols) / h_prior.image_size.width;
@@ -97,7 +113,8 @@ int main(int argc, char** argv) {
       }
     }
     const double ours = (prior + feat + app_ms + cut) / views;
-    fmt::print("{} {}x{}, {} views (1 thread), ms per view:\n", scenario_name, w, h, views);
+    fmt::print("{} {}x{}, {} views (1 thread{}), ms per view:\n", scenario_name, w, h, views,
+               repeat > 1 ? fmt::format(", fastest of {} runs per stage", repeat) : "");
     fmt::print(
         "  stagecap: {:.2f} = prior {:.2f} + features {:.2f} + appearance {:.2f} + graph "
         "cut {:.2f}   (foreground IoU {:.3f})\n",

@@ -35,6 +35,7 @@ struct SegmentArgs {
   std::string prior_renderer = "mesh";
   double prior_scale = PosePriorOptions{}.resolution_scale;
   bool prior_scale_given = false;
+  int prior_samples = PosePriorOptions{}.samples;
   int cut_sweeps = GraphCutOptions{}.max_cycles;
   bool fixed_models = false;
   std::uint64_t seed = 1;
@@ -132,6 +133,7 @@ void RunSegment(const SegmentArgs& a) {
   po.translation_sigma_m = std::max(0.02, kPriorShare * gain * 0.01 * a.pose_noise_deg);
   if (a.prior_sigma_deg > 0) po.rotation_sigma_deg = a.prior_sigma_deg;
   po.resolution_scale = a.prior_scale;
+  po.samples = a.prior_samples;
   if (a.prior_scale_given) po.max_render_pixels = 0;  // the scale asked for, whatever the size
   if (a.prior_renderer == "mesh") {
     po.renderer = PriorRenderer::kMesh;
@@ -406,6 +408,9 @@ void RegisterSegmentCommands(CLI::App& app) {
                   "quarter, at most 160 x 120 pixels)")
       ->check(CLI::Range(0.05, 1.0))
       ->each([s](const std::string&) { s->prior_scale_given = true; });
+  seg->add_option("--prior-samples", s->prior_samples, "poses drawn for the prior's label maps")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   seg->add_option("--cut-sweeps", s->cut_sweeps, "alpha-expansion sweeps of the graph cut")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

@@ -77,6 +77,7 @@ struct TrackArgs {
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
   double prior_scale = TrackerOptions{}.prior.resolution_scale;
+  int prior_samples = TrackerOptions{}.prior.samples;
   int working_pixels = TrackerOptions{}.segmenter.working_pixels;
   bool albedo_colors = false;
   bool prediction_prior = false;
@@ -171,6 +172,7 @@ void RunTrack(const TrackArgs& a) {
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
   o.prior.resolution_scale = a.prior_scale;
+  o.prior.samples = a.prior_samples;
   o.segmenter.working_pixels = a.working_pixels;
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
@@ -567,6 +569,11 @@ void RegisterTrackCommands(CLI::App& app) {
   track
       ->add_option("--refined-prior-sigma", t->refined_prior_sigma_deg,
                    "segmentation prior, rounds 2..: std around the refined pose, degrees (full)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  track
+      ->add_option("--prior-samples", t->prior_samples,
+                   "segmentation prior: poses drawn for its label maps")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   track
