@@ -1,6 +1,7 @@
 #include "tracking/tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -337,6 +338,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   }
   for (int round = 0; round < rounds; ++round) {
     std::vector<double> seg_ms(V, 0), sog_ms(V, 0);
+    std::vector<std::array<double, 3>> solved(V, {0, 0, 0});  // roi, open, cut pixels
     // The prior's poses, drawn and skinned once for every view.
     PosePriorOptions po = o.prior;
     if (round > 0) {
@@ -374,6 +376,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
           visibility = ActorVisibility::kClipped;  // only the prior's spread reaches it
         }
         if (round == 0) result.quality[v] = seg.quality;
+        solved[v] = {static_cast<double>(seg.roi.area()), static_cast<double>(seg.open_pixels),
+                     static_cast<double>(seg.free_pixels)};
 
         result.labels[v] = seg.labels;
         seg_ms[v] = MsSince(t1);
@@ -402,6 +406,9 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     for (int v = 0; v < V; ++v) {
       result.ms_segmentation += seg_ms[v];
       result.ms_image_sog += sog_ms[v];
+      result.roi_pixels += solved[v][0];
+      result.open_pixels += solved[v][1];
+      result.cut_pixels += solved[v][2];
     }
     // Weights: the adaptive scheme on round 1's quality signals.
     if (round == 0) {

@@ -163,6 +163,10 @@ struct TrackerResult {
   std::vector<ActorVisibility> visibility;   // per view, last round
   int rounds = 0;                            // segment-fit rounds run
   double ms_segmentation = 0, ms_image_sog = 0, ms_optimisation = 0;
+  // Pixels the segmentation solved, summed over views and rounds (full): its
+  // regions of interest (image pixels), their open spans and what was left
+  // to the graph cut (working-resolution pixels; SegmentationResult).
+  double roi_pixels = 0, open_pixels = 0, cut_pixels = 0;
   double final_cost = 0;
 };
 

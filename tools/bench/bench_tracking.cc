@@ -111,7 +111,7 @@ int main(int argc, char** argv) {
       o.refine_sog = false;  // refined above
       PoseTracker tracker(actor, cams, o);
       tracker.Initialize(sim.PoseAt(0));
-      double seg = 0, sog = 0, opt = 0;
+      double seg = 0, sog = 0, opt = 0, roi_px = 0, open_px = 0, cut_px = 0;
       int rounds = 0;
       const double cpu0 = ProcessCpuSeconds();
       const auto t0 = std::chrono::steady_clock::now();
@@ -121,6 +121,9 @@ int main(int argc, char** argv) {
         sog += r.ms_image_sog;
         opt += r.ms_optimisation;
         rounds += r.rounds;
+        roi_px += r.roi_pixels;
+        open_px += r.open_pixels;
+        cut_px += r.cut_pixels;
       }
       const double wall_ms = Ms(t0), ms = wall_ms / frames;
       // Cores busy on average: process CPU time over wall time (2 = both of 2 cores).
@@ -128,6 +131,13 @@ int main(int argc, char** argv) {
       fmt::print("  {:<12} {:>9.2f} {:>11.1f} ms {:>8.1f} ms {:>11.1f} ms {:>7.2f} {:>6.2f}\n",
                  name, 1000 / ms, seg / frames, sog / frames, opt / frames,
                  static_cast<double>(rounds) / frames, cores);
+      if (roi_px > 0) {
+        const double view_rounds = static_cast<double>(rounds) * cams.size();
+        fmt::print(
+            "  {:<12} pixels per view and round: ROI {:.0f}, open spans {:.0f}, left to the "
+            "cut {:.0f}\n",
+            "", roi_px / view_rounds, open_px / view_rounds, cut_px / view_rounds);
+      }
     }
     fmt::print(
         "  (segmentation and image SoG are summed over views and rounds; views run in parallel, "
