@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "body/actor.h"
+#include "body/render.h"
 #include "core/camera_ring.h"
 #include "support/shared_data.h"
 
@@ -213,6 +214,57 @@ TEST_CASE("renderer: a cube and a sphere cover exactly the expected pixels") {
   INFO("sphere: " << got << " px, expected " << expected);
   CHECK(std::abs(got - expected) <= 0.01 * expected);  // the tessellation is inscribed
   CHECK(t.depth.at<float>(240, 320) == Approx(4.5f).epsilon(1e-3));
+}
+
+// The prior's rasteriser against RenderMesh: the actor's reduced mesh in four
+// poses, every camera of a distorted ring, at the prior's size (a quarter of
+// VGA) and at full VGA, drawn into a window and into the whole image. The
+// same coverage rule term for term: the same label map, pixel for pixel.
+TEST_CASE("RasterizeMeshLabels draws RenderMesh's label map") {
+  const Actor& a = TestActor();
+  CameraRingOptions ring;
+  ring.look_at_world = {0, 0, 0.95};
+  ring.distortion = {-0.08, 0.01, 0, 0, 0};
+  const auto cams = MakeCameraRing(ring);
+  int foreground = 0, differing = 0;
+  for (const Eigen::VectorXd& q : TestPoses(a.skeleton)) {
+    PosedMesh posed;
+    a.PoseMesh(a.skeleton.ForwardKinematics(q), &posed, /*low_res=*/true);
+    const MeshView view = a.View(posed, /*low_res=*/true);
+    for (const Camera& full : cams) {
+      for (const double k : {0.25, 1.0}) {
+        Camera cam = full;
+        cam.width = static_cast<int>(full.width * k);
+        cam.height = static_cast<int>(full.height * k);
+        cam.fx *= k;
+        cam.fy *= k;
+        cam.cx = (full.cx + 0.5) * k - 0.5;
+        cam.cy = (full.cy + 0.5) * k - 0.5;
+        RenderTarget ref;
+        ref.Reset(cam.width, cam.height, false, true);
+        RenderMesh(cam, view, Lighting{}, &ref);
+        ProjectedVertices pv;
+        REQUIRE(ProjectMeshVertices(cam, posed.vertices, &pv));
+        // The whole image, and a window around the body offset from the origin.
+        const cv::Rect body = cv::boundingRect(ref.labels > 0);
+        REQUIRE(body.area() > 100);
+        for (const cv::Rect& w :
+             {cv::Rect(0, 0, cam.width, cam.height),
+              cv::Rect(body.x - 2, body.y - 3, body.width + 5, body.height + 4) &
+                  cv::Rect(0, 0, cam.width, cam.height)}) {
+          RenderTarget t;
+          t.Reset(w.width, w.height, false, true);
+          RasterizeMeshLabels(cam, view, pv, w.tl(), &t);
+          const cv::Mat expected = ref.labels(w);
+          foreground += cv::countNonZero(expected);
+          differing += cv::countNonZero(t.labels != expected);
+        }
+      }
+    }
+  }
+  INFO(differing << " of " << foreground << " foreground pixels differ");
+  CHECK(foreground > 100000);
+  CHECK(differing == 0);
 }
 
 TEST_CASE("the actor's label maps contain every material; colour responds to light") {
