@@ -56,6 +56,11 @@ int main(int argc, char** argv) {
   app.add_option("--size", size, "WxH")->capture_default_str();
   app.add_option("--frames", frames)->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--methods", methods, "comma-separated")->capture_default_str();
+  double prior_scale = TrackerOptions{}.prior.resolution_scale;
+  app.add_option("--prior-scale", prior_scale,
+                 "full: resolution of the prior's label maps, fraction of the image's")
+      ->capture_default_str()
+      ->check(CLI::Range(0.05, 1.0));
   CLI11_PARSE(app, argc, argv);
   try {
     Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
@@ -107,6 +112,7 @@ int main(int argc, char** argv) {
         continue;
       }
       TrackerOptions o;
+      o.prior.resolution_scale = prior_scale;
       o.method = ParseTrackingMethod(name);
       o.refine_sog = false;  // refined above
       PoseTracker tracker(actor, cams, o);
