@@ -65,6 +65,9 @@ nlohmann::json ServiceStatus::ToJson() const {
                    {"segmentation", mean_segmentation_ms},
                    {"image_sog", mean_image_sog_ms},
                    {"optimisation", mean_optimisation_ms}};
+  j["detector"] = {{"runs", detector_runs},
+                   {"reused", detections_reused},
+                   {"mean_age_frames", mean_detection_age_frames}};
   j["recording"] = recording;
   if (recording) j["recording_dir"] = recording_dir;
   j["cpu_s"] = cpu_s;
@@ -312,6 +315,11 @@ ServiceStatus CaptureService::Impl::service_status() const {
   const PipelineStats ps = pipeline->stats();
   s.dropped = ps.dropped;
   s.searching = ps.searching;
+  s.detector_runs = ps.detector_runs;
+  s.detections_reused = ps.detections_reused;
+  if (ps.detection_age_count > 0)
+    s.mean_detection_age_frames =
+        static_cast<double>(ps.detection_age_sum) / ps.detection_age_count;
   const SynchronizerStats ss = group->sync().stats();
   s.sync_incomplete = ss.incomplete;
   s.sync_dropped = ss.dropped_overload;
@@ -364,8 +372,12 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
   *previous = s.cameras;
   const PipelineStats ps = pipeline->stats();
   if (ps.detector_runs + ps.detections_reused > 0)
-    cams += fmt::format("; detector runs {}, reused {} (budget {:.1f} ms/view)", ps.detector_runs,
-                        ps.detections_reused, config.pipeline.detection_budget_ms);
+    cams +=
+        fmt::format("; detector runs {}, reused {} (budget {:.1f} ms/view, mean age {:.1f} frames)",
+                    ps.detector_runs, ps.detections_reused, config.pipeline.detection_budget_ms,
+                    ps.detection_age_count > 0
+                        ? static_cast<double>(ps.detection_age_sum) / ps.detection_age_count
+                        : 0.0);
   // Per-stage budgets of SPEC.md's real-time budget at this frame rate:
   // segmentation 5 ms and image SoG 1 ms per view and round (summed over the
   // views, one round), the optimisation 8 ms, the tracker node one frame

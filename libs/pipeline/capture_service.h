@@ -49,6 +49,10 @@ struct ServiceStatus {
   LatencySummary latency;  // capture -> publish, all messages so far
   double mean_tracker_ms = 0, mean_detection_ms = 0, mean_segmentation_ms = 0,
          mean_image_sog_ms = 0, mean_optimisation_ms = 0;
+  // In-process detectors: runs over all views, view-frames that took an older
+  // detection, and the mean age (frames) of the detections the tracker got.
+  std::int64_t detector_runs = 0, detections_reused = 0;
+  double mean_detection_age_frames = 0;
   bool recording = false;
   std::string recording_dir;
   double cpu_s = 0;  // process user + system CPU time

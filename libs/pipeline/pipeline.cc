@@ -64,6 +64,7 @@ struct CapturePipeline::Job {
   SyncedFrameset frameset;
   std::vector<ViewDetections> detections;
   std::vector<double> detection_ms;
+  std::vector<int> detection_age;  // PipelineViewOutput::detection_age
   std::atomic<int> pending{0};
   PipelineOutput out;
 };
@@ -188,6 +189,7 @@ bool CapturePipeline::Submit(SyncedFrameset frameset, std::int64_t frame) {
   const int nv = static_cast<int>(cameras_.size());
   job->detections.resize(nv);
   job->detection_ms.assign(nv, 0);
+  job->detection_age.assign(nv, -1);
   job->pending.store(nv);
   job->frameset = std::move(frameset);
   bool accepted = graph_->limiter.try_put(job);
@@ -219,6 +221,8 @@ PipelineStats CapturePipeline::stats() const {
   s.detector_errors = detector_errors_.load();
   s.detector_runs = detector_runs_.load();
   s.detections_reused = detections_reused_.load();
+  s.detection_age_sum = detection_age_sum_.load();
+  s.detection_age_count = detection_age_count_.load();
   return s;
 }
 
@@ -234,6 +238,9 @@ void CapturePipeline::DetectView(Job& job, int v) {
     job.detections[v] = sched->last;
     for (double& c : job.detections[v].confidence) c *= scale;
     ++detections_reused_;
+    detection_age_sum_ += sched->schedule.Age(job.frame);
+    ++detection_age_count_;
+    job.detection_age[v] = static_cast<int>(sched->schedule.Age(job.frame));
     return;
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -245,14 +252,20 @@ void CapturePipeline::DetectView(Job& job, int v) {
     std::lock_guard<std::mutex> lock(last_pose_->mutex);
     if (last_pose_->valid) req.roi = blazepose::RoiFromWorldJoints(cameras_[v], last_pose_->joints);
   }
+  bool detected = true;
   try {
     job.detections[v] = ToViewDetections(detector->Detect(req));
   } catch (const std::exception& e) {
+    detected = false;
     ++detector_errors_;
     Log()->warn("camera {} frame {}: detector failed: {}", cameras_[v].name, job.frame, e.what());
   }
   job.detection_ms[v] = MsSince(t0);
   ++detector_runs_;
+  if (detected) {
+    ++detection_age_count_;  // a fresh detection: age 0
+    job.detection_age[v] = 0;
+  }
   if (sched) {
     sched->schedule.Report(job.frame, job.detection_ms[v]);
     sched->last = job.detections[v];
@@ -273,6 +286,7 @@ void CapturePipeline::TrackJob(Job& job) {
     if (job.frameset.views[v]) in.images[v] = job.frameset.views[v]->image;
     for (int k = 0; k < kNumCanonicalJoints; ++k)
       out.views[v].detected_joints += job.detections[v].confidence[k] > 0;
+    out.views[v].detection_age = job.detection_age[v];
     out.detection_ms = std::max(out.detection_ms, job.detection_ms[v]);
   }
   if (reset_.exchange(false)) {

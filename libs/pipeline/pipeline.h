@@ -81,6 +81,9 @@ struct PipelineViewOutput {
   ActorVisibility actor = ActorVisibility::kNoImage;  // the tracker's view of the actor
   double w_s = 0, w_d = 0, reliability = 0, prior_iou = 0, area_change = 0;
   int detected_joints = 0;
+  // Frames between the detection the tracker got and this frameset (0: its
+  // own frame; > 0: a reused detection), -1 when there was none.
+  int detection_age = -1;
 };
 
 struct PipelineOutput {
@@ -107,6 +110,8 @@ struct PipelineStats {
   std::int64_t detector_errors = 0;
   std::int64_t detector_runs = 0;      // over all views
   std::int64_t detections_reused = 0;  // view-frames that reused an older detection
+  std::int64_t detection_age_sum = 0;  // frames, over the view-frames that had a detection
+  std::int64_t detection_age_count = 0;
 };
 
 class CapturePipeline {
@@ -157,7 +162,8 @@ class CapturePipeline {
   struct LastPose;
   std::unique_ptr<LastPose> last_pose_;
   std::atomic<std::int64_t> submitted_{0}, accepted_{0}, dropped_{0}, completed_{0}, searching_{0},
-      detector_errors_{0}, detector_runs_{0}, detections_reused_{0};
+      detector_errors_{0}, detector_runs_{0}, detections_reused_{0}, detection_age_sum_{0},
+      detection_age_count_{0};
 };
 
 }  // namespace stagecap

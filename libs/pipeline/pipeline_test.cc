@@ -211,6 +211,7 @@ TEST_CASE("a slow detector is scheduled every k-th frame and its result reused",
   o.when_behind = WhenBehind::kWait;
   o.detection_budget_ms = 10;  // a third of what the detector takes
   std::vector<PipelineOutput> outputs;
+  std::int64_t reused = 0;
   std::mutex mutex;
   {
     CapturePipeline pipeline(
@@ -233,12 +234,22 @@ TEST_CASE("a slow detector is scheduled every k-th frame and its result reused",
     CHECK(s.detector_runs + s.detections_reused == 18 * views);
     CHECK(s.detector_runs < 18 * views / 2);  // stride ~3 after the first runs
     CHECK(s.detections_reused > 0);
+    reused = s.detections_reused;
   }
   REQUIRE(outputs.size() == 18);
+  int reused_views = 0;
   for (const PipelineOutput& out : outputs) {
     CHECK(out.state != TrackState::kSearching);  // every frame has (possibly reused) detections
-    for (const PipelineViewOutput& v : out.views) CHECK(v.detected_joints > 0);
+    for (const PipelineViewOutput& v : out.views) {
+      CHECK(v.detected_joints > 0);
+      // 0: detected on this frame; a reused one is at most max_stride old.
+      CHECK(v.detection_age >= 0);
+      CHECK(v.detection_age < o.detection_max_stride);
+      reused_views += v.detection_age > 0;
+    }
   }
+  CHECK(outputs[0].views[0].detection_age == 0);
+  CHECK(reused_views == reused);  // the outputs report what the pipeline counted
 }
 
 }  // namespace

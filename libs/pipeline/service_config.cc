@@ -120,6 +120,9 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
   const bool budget_given = p.Has("detection_budget_ms");
   c.pipeline.detection_budget_ms = p.Get("detection_budget_ms", 0.0);
   if (c.pipeline.detection_budget_ms < 0) p.Fail("detection_budget_ms", "must be >= 0");
+  c.pipeline.stale_confidence = p.Get("stale_confidence", c.pipeline.stale_confidence);
+  if (!(c.pipeline.stale_confidence > 0 && c.pipeline.stale_confidence <= 1))
+    p.Fail("stale_confidence", "must be in (0, 1]");
   c.pipeline.max_in_flight = p.Get("max_in_flight", c.pipeline.max_in_flight);
   if (c.pipeline.max_in_flight < 1) p.Fail("max_in_flight", "must be >= 1");
   const std::string behind = p.Get<std::string>("when_behind", "drop");

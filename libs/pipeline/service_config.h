@@ -15,7 +15,8 @@
 //              model: full, model_dir: DIR, external_endpoint: tcp://127.0.0.1:5557,
 //              max_in_flight: 2, when_behind: drop|wait, rounds: 2, iterations: 25,
 //              detection_offsets: ../config/detection/blazepose_full_offsets.yaml,
-//              detection_budget_ms: <1 frame period for blazepose, else 0 = every frame>}
+//              detection_budget_ms: <1 frame period for blazepose, else 0 = every frame>,
+//              stale_confidence: 0.7}    # per frame of a reused detection's age
 //   publish:  {endpoint: tcp://127.0.0.1:5555, topic: <actor name>, send_hwm: 100,
 //              header_interval_s: 1, curve_secret_key: Z85}
 //   control:  {endpoint: tcp://127.0.0.1:5556}     # "" disables

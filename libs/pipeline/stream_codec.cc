@@ -127,6 +127,7 @@ pb::SkeletonFrame MakeSkeletonFrame(const Skeleton& skeleton, const PipelineOutp
     vs->set_area_change(static_cast<float>(v.area_change));
     vs->set_detected_joints(v.detected_joints);
     vs->set_actor(ToProto(v.actor));
+    vs->set_detection_age(v.detection_age);
   }
   pb::StageTimes* t = f.mutable_times();
   t->set_detection_ms(static_cast<float>(out.detection_ms));

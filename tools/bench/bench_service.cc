@@ -60,6 +60,11 @@ int main(int argc, char** argv) {
   app.add_option("--detection-budget", detection_budget_ms,
                  "ms per view and frame the in-process detector may take before the schedule "
                  "thins it (default: one frame)");
+  double stale_confidence = PipelineOptions{}.stale_confidence;
+  app.add_option("--stale-confidence", stale_confidence,
+                 "confidence factor per frame of age of a reused detection")
+      ->capture_default_str()
+      ->check(CLI::Range(0.01, 1.0));
   app.add_flag("--decode", decode,
                "Decode the session's video while replaying (default: decoded into memory first, "
                "as live cameras deliver finished frames)");
@@ -99,6 +104,7 @@ int main(int argc, char** argv) {
         c.blazepose_model = detections;
         c.pipeline.detection_budget_ms =
             detection_budget_ms >= 0 ? detection_budget_ms : 1000.0 / session_fps;
+        c.pipeline.stale_confidence = stale_confidence;
       }
       c.pipeline.max_in_flight = max_in_flight;
       c.publish.endpoint = fmt::format("tcp://127.0.0.1:{}", port++);
@@ -142,11 +148,15 @@ int main(int argc, char** argv) {
       fmt::print(
           "{:<7} {:<7} {:>8} {:>8} {:>9.2f} {:>8.1f} {:>10.1f} {:>10.1f} {:>6.2f}  {:.0f} / {:.0f} "
           "/ "
-          "{:.1f} / {:.0f} / {:.0f}  (subscriber got {}; sync: {} incomplete, {} late)\n",
+          "{:.1f} / {:.0f} / {:.0f}  (subscriber got {}; sync: {} incomplete, {} late){}\n",
           method, pacing, s.published, s.dropped + s.sync_dropped, s.published / streaming_wall,
           streaming_wall, s.latency.p50_ms, s.latency.p99_ms, streaming_cpu / streaming_wall,
           s.mean_detection_ms, s.mean_segmentation_ms, s.mean_image_sog_ms, s.mean_optimisation_ms,
-          s.mean_tracker_ms, received, s.sync_incomplete, s.sync_late);
+          s.mean_tracker_ms, received, s.sync_incomplete, s.sync_late,
+          s.detector_runs > 0
+              ? fmt::format("; detector runs {}, reused {}, mean age {:.1f} frames",
+                            s.detector_runs, s.detections_reused, s.mean_detection_age_frames)
+              : "");
       std::fflush(stdout);
     }
   }
