@@ -70,7 +70,8 @@ cv::Scalar FrameMean(const cv::Mat& image) {
     // compiler vectorises), scaled as cv::mean scales (the same doubles):
     // 0.07 ms per VGA frame here against cv::mean's 0.17.
     const int n = image.cols * 3;
-    std::vector<std::uint32_t> column(n, 0);
+    thread_local std::vector<std::uint32_t> column;  // kept between frames: no allocation
+    column.assign(n, 0);
     for (int y = 0; y < image.rows; ++y) {
       const std::uint8_t* row = image.ptr<std::uint8_t>(y);
       for (int i = 0; i < n; ++i) column[i] += row[i];
