@@ -19,6 +19,7 @@ bool PosePriorOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(resolution_scale, 0.0);
   STAGECAP_CHECK_OPTION_LE(resolution_scale, 1.0);
   STAGECAP_CHECK_OPTION_GE(max_render_pixels, 0);
+  STAGECAP_CHECK_OPTION_GE(smoothing_px, 0.0);
   return true;
 }
 
@@ -76,6 +77,10 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
   std::vector<Eigen::VectorXd> draws(o.samples, predicted);
   for (int s = 0; s < o.samples; ++s) {
     Eigen::VectorXd& q = draws[s];
+    if (o.antithetic && s % 2 == 1) {  // the mirror of the previous draw
+      q = 2 * predicted - draws[s - 1];
+      continue;
+    }
     for (int d = 0; d < sk.num_dofs(); ++d) {
       const bool rot = sk.dofs()[d].type == DofType::kRotation;
       const double base = rot ? o.rotation_sigma_deg * M_PI / 180 : o.translation_sigma_m;
@@ -89,8 +94,10 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
   const bool mesh = o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0;
   if (mesh) out.meshes.resize(o.samples);
   const SkeletonState rest = sk.ForwardKinematics(sk.RestPose());
+  out.poses.resize(o.samples);
   tbb::parallel_for(0, o.samples, [&](int s) {
-    out.states[s] = sk.ForwardKinematics(sk.ClampToLimits(draws[s]));
+    out.poses[s] = sk.ClampToLimits(draws[s]);
+    out.states[s] = sk.ForwardKinematics(out.poses[s]);
     // Labels need no normals: vertices only.
     if (mesh)
       SkinMesh(actor.low_res_mesh, actor.low_res_weights, rest, out.states[s],
@@ -202,6 +209,9 @@ PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const
   std::vector<cv::Mat> shares(num_labels);
   for (int l = 1; l < num_labels; ++l) {
     counts[l].convertTo(shares[l], CV_32F, 1.0 / S);
+    if (o.smoothing_px > 0)  // zero beyond the box, as the shares are
+      cv::GaussianBlur(shares[l], shares[l], cv::Size(0, 0), o.smoothing_px, o.smoothing_px,
+                       cv::BORDER_CONSTANT);
     background -= shares[l];
   }
   shares[0] = cv::max(background, 0.0f);

@@ -27,7 +27,15 @@ enum class PriorRenderer { kSogSplat, kMesh };
 
 struct PosePriorOptions {
   PriorRenderer renderer = PriorRenderer::kMesh;
-  int samples = 50;  // > 0
+  // > 0. 16 in antithetic pairs tracked as well as 50 independent draws
+  // (harsh with BlazePose, all joints: 3.71 cm either way; 3.76 at 8) at a
+  // third of the rasterisation (docs/tracking.md).
+  int samples = 16;
+  // Antithetic pairs: every second pose mirrors the previous one's offsets
+  // about the predicted pose (q' = 2 q_pred - q), so each pair is centred
+  // on the prediction and its label boundaries move symmetrically: the same
+  // expected shares with less sampling noise per pose.
+  bool antithetic = true;
   // Per rotation DOF, >= 0. Narrow: every DOF of a chain adds spread, and a
   // wide prior blurs hands and shoes below the background's share (segment
   // on harsh, 1 deg pose noise: material IoU +3-6 points from 2 to 1 deg).
@@ -42,12 +50,17 @@ struct PosePriorOptions {
   // resolution_scale for large sensors: 1080p renders at 0.11, as many
   // pixels as VGA at 0.25; 0 = no limit).
   int max_render_pixels = 160 * 120;
+  // Gaussian smoothing of the shares, sigma in pixels of the rendered
+  // (reduced) image, >= 0 (0 = none): a kernel estimate over the samples
+  // instead of their raw histogram.
+  double smoothing_px = 0;
   std::uint64_t seed = 1;
   bool Check() const;
 };
 
 // The N sampled poses of one frame and round, posed once for every view.
 struct PriorSamples {
+  std::vector<Eigen::VectorXd> poses;  // the drawn DOF vectors, clamped to the joint limits
   std::vector<SkeletonState> states;
   std::vector<PosedMesh> meshes;  // the reduced mesh per sample (mesh renderer), else empty
 };

@@ -263,7 +263,7 @@ TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
     // Without spread the most likely labels are the rendered label map.
     CHECK(cv::countNonZero(MostLikelyLabels(prior) != labels) == 0);
   }
-  PosePriorOptions spread;  // defaults: 50 samples, 2 deg
+  PosePriorOptions spread;  // defaults: 16 samples in antithetic pairs, 2 deg
   const auto prior = ComputePosePrior(actor, q, Eigen::VectorXd(), cam, L, spread);
   cv::Mat sum = cv::Mat::zeros(cam.height, cam.width, CV_32F);
   for (const cv::Mat& h : prior) {
@@ -284,6 +284,52 @@ TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
       for (int l = 0; l < L; ++l) REQUIRE(prior[m].at<float>(y, x) >= prior[l].at<float>(y, x));
     }
   }
+}
+
+TEST_CASE("pose prior: antithetic samples mirror each other about the prediction") {
+  const Actor actor = BuildDefaultActor();
+  const Skeleton& sk = actor.skeleton;
+  Eigen::VectorXd q = sk.RestPose();
+  q(sk.joint(sk.JointIndex("l_elbow")).dofs[0]) = 0.6;
+  q(sk.joint(sk.JointIndex("r_knee")).dofs[0]) = 0.5;
+  q = sk.ClampToLimits(q);
+  Eigen::VectorXd velocity = Eigen::VectorXd::Zero(q.size());
+  velocity(sk.joint(sk.JointIndex("l_elbow")).dofs[0]) = 0.05;  // rad per frame: a wider sigma
+  PosePriorOptions o;
+  o.samples = 16;
+  o.antithetic = true;
+  const PriorSamples s = SamplePriorPoses(actor, q, velocity, o, 7);
+  REQUIRE(s.poses.size() == 16);
+  REQUIRE(s.states.size() == 16);
+  int mirrored = 0, clamped = 0;  // DOFs of the pairs
+  for (int k = 0; k + 1 < 16; k += 2) {
+    const Eigen::VectorXd& a = s.poses[k];
+    const Eigen::VectorXd& b = s.poses[k + 1];
+    CHECK((a - q).norm() > 1e-3);  // a real draw, not the prediction
+    for (int d = 0; d < q.size(); ++d) {
+      // Equal offsets of opposite sign, except where a joint limit clamped one.
+      if (std::abs((a(d) - q(d)) + (b(d) - q(d))) < 1e-12) {
+        ++mirrored;
+      } else {
+        ++clamped;
+        const Dof& dof = sk.dofs()[d];
+        const auto at_limit = [&](double x) { return x == dof.min || x == dof.max; };
+        CHECK((at_limit(a(d)) || at_limit(b(d))));
+      }
+    }
+  }
+  CHECK(mirrored > 8 * q.size() * 3 / 4);
+  CHECK(mirrored + clamped == 8 * q.size());
+  // Independent draws are not mirrored.
+  o.antithetic = false;
+  const PriorSamples iid = SamplePriorPoses(actor, q, velocity, o, 7);
+  int iid_mirrored = 0;
+  for (int d = 0; d < q.size(); ++d)
+    iid_mirrored += std::abs((iid.poses[0](d) - q(d)) + (iid.poses[1](d) - q(d))) < 1e-12;
+  CHECK(iid_mirrored < q.size() / 4);
+  // The same poses for the same seeds (every view draws the same samples).
+  const PriorSamples again = SamplePriorPoses(actor, q, velocity, o, 7);
+  for (int k = 0; k < 16; ++k) CHECK(again.poses[k] == iid.poses[k]);
 }
 
 }  // namespace

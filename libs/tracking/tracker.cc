@@ -219,6 +219,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
   STAGECAP_CHECK_OPTION(prior.Check());
+  STAGECAP_CHECK_OPTION_GE(prior_samples_without_detections, 0);
   STAGECAP_CHECK_OPTION_GT(refined_prior_sigma_deg, 0.0);
   STAGECAP_CHECK_OPTION(adaptive.Check());
   STAGECAP_CHECK_OPTION(triangulation.Check());
@@ -323,8 +324,11 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   result.labels.resize(V);
   result.visibility.assign(V, ActorVisibility::kNoImage);
   const int rounds = full ? o.rounds : 1;
-  const bool any_detection = std::any_of(detections.begin(), detections.end(),
-                                         [](const ViewDetections& d) { return !d.empty(); });
+  const int views_with_detections =
+      use_det ? static_cast<int>(std::count_if(detections.begin(), detections.end(),
+                                               [](const ViewDetections& d) { return !d.empty(); }))
+              : 0;
+  const bool any_detection = views_with_detections > 0;
   if (full && use_det && o.detection_guided_prior && any_detection) {
     // Move the prediction onto this frame's detections before the first
     // segmentation, so its prior follows the detected limbs rather than
@@ -341,6 +345,11 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     std::vector<std::array<double, 3>> solved(V, {0, 0, 0});  // roi, open, cut pixels
     // The prior's poses, drawn and skinned once for every view.
     PosePriorOptions po = o.prior;
+    if (full && views_with_detections < 2 && o.prior_samples_without_detections > 0) {
+      po.samples = o.prior_samples_without_detections;
+      po.antithetic = false;
+    }
+    if (full && round == 0) result.prior_samples = po.samples;
     if (round > 0) {
       po.rotation_sigma_deg = o.refined_prior_sigma_deg;
       po.motion_gain = 0;

@@ -127,6 +127,13 @@ struct TrackerOptions {
   SogEnergyOptions sog;
   SegmenterOptions segmenter;
   PosePriorOptions prior;                // round 1 (around the prediction)
+  // The prior in a frame with detections in fewer than 2 views (nothing to
+  // triangulate: the labels alone carry the pose): this many independent
+  // draws, as SPEC.md's method has it. Without any detections full drifted
+  // on stage_lights to 10.3 cm over all joints with 16 antithetic samples,
+  // 6.7 with 32 and 4.9-5.0 with 50, while with detections 16 tracked as
+  // well as 50 (docs/tracking.md). 0 = `prior` in every frame.
+  int prior_samples_without_detections = 50;
   double refined_prior_sigma_deg = 1.0;  // rounds 2.. (around the refined pose)
   AdaptiveWeightOptions adaptive;
   RobustTriangulationOptions triangulation;
@@ -162,6 +169,7 @@ struct TrackerResult {
   std::vector<cv::Mat> labels;               // per view, last round (full)
   std::vector<ActorVisibility> visibility;   // per view, last round
   int rounds = 0;                            // segment-fit rounds run
+  int prior_samples = 0;  // poses drawn for round 1's prior (full; 0 otherwise)
   double ms_segmentation = 0, ms_image_sog = 0, ms_optimisation = 0;
   // Pixels the segmentation solved, summed over views and rounds (full): its
   // regions of interest (image pixels), their open spans and what was left

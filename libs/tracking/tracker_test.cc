@@ -256,6 +256,23 @@ TEST_CASE("full tracking with the actor leaving one view's image: clipped, and t
   const double error = MeanJointError(sk, r.dofs, truth);
   INFO("mean joint error " << error << " m");
   CHECK(error < 0.03);
+  // No detections: the prior falls back to its independent draws.
+  CHECK(r.prior_samples == o.prior_samples_without_detections);
+  // Exact detections in every view: the prior's own (fewer) samples.
+  in.detections.resize(cams.size());
+  const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(truth));
+  for (size_t v = 0; v < cams.size(); ++v) {
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      const auto uv = cams[v].Project(joints[k]);
+      if (!uv) continue;
+      in.detections[v].uv[k] = *uv;
+      in.detections[v].confidence[k] = 1;
+    }
+  }
+  r = tracker.Track(in);
+  CHECK(r.prior_samples == o.prior.samples);
+  CHECK(o.prior.samples < o.prior_samples_without_detections);
+  CHECK(MeanJointError(sk, r.dofs, truth) < 0.03);
 }
 
 // The actor absent from every image (the track is where it was) and one

@@ -38,6 +38,13 @@ int main(int argc, char** argv) {
   app.add_option("--repeat", repeat, "segment each view this many times, count the fastest")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  PosePriorOptions po;
+  app.add_option("--prior-samples", po.samples, "poses drawn for the prior")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--prior-antithetic", po.antithetic,
+                 "the prior's poses in mirrored pairs (true/false)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     cv::setNumThreads(1);
@@ -48,7 +55,6 @@ int main(int argc, char** argv) {
     const int L = actor.MaxLabel() + 1;
     const int nc = static_cast<int>(sim.cameras().size());
     std::vector<MaterialSegmenter> segmenters(nc, MaterialSegmenter(L));
-    PosePriorOptions po;
     double prior = 0, feat = 0, app_ms = 0, cut = 0, grab = 0;
     double grab_fg_iou = 0, our_fg_iou = 0;
     double roi_px = 0, open_px = 0, free_px = 0;

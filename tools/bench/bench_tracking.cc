@@ -61,6 +61,19 @@ int main(int argc, char** argv) {
                  "full: resolution of the prior's label maps, fraction of the image's")
       ->capture_default_str()
       ->check(CLI::Range(0.05, 1.0));
+  int prior_samples = TrackerOptions{}.prior.samples;
+  app.add_option("--prior-samples", prior_samples, "full: poses drawn for the prior")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  bool prior_antithetic = TrackerOptions{}.prior.antithetic;
+  app.add_option("--prior-antithetic", prior_antithetic,
+                 "full: the prior's poses in mirrored pairs (true/false)")
+      ->capture_default_str();
+  double prior_motion_gain = TrackerOptions{}.prior.motion_gain;
+  app.add_option("--prior-motion-gain", prior_motion_gain,
+                 "full: the prior's spread per unit of predicted change")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
@@ -113,6 +126,9 @@ int main(int argc, char** argv) {
       }
       TrackerOptions o;
       o.prior.resolution_scale = prior_scale;
+      o.prior.samples = prior_samples;
+      o.prior.antithetic = prior_antithetic;
+      o.prior.motion_gain = prior_motion_gain;
       o.method = ParseTrackingMethod(name);
       o.refine_sog = false;  // refined above
       PoseTracker tracker(actor, cams, o);

@@ -36,6 +36,7 @@ struct SegmentArgs {
   double prior_scale = PosePriorOptions{}.resolution_scale;
   bool prior_scale_given = false;
   int prior_samples = PosePriorOptions{}.samples;
+  bool prior_antithetic = PosePriorOptions{}.antithetic;
   int cut_sweeps = GraphCutOptions{}.max_cycles;
   bool fixed_models = false;
   std::uint64_t seed = 1;
@@ -134,6 +135,7 @@ void RunSegment(const SegmentArgs& a) {
   if (a.prior_sigma_deg > 0) po.rotation_sigma_deg = a.prior_sigma_deg;
   po.resolution_scale = a.prior_scale;
   po.samples = a.prior_samples;
+  po.antithetic = a.prior_antithetic;
   if (a.prior_scale_given) po.max_render_pixels = 0;  // the scale asked for, whatever the size
   if (a.prior_renderer == "mesh") {
     po.renderer = PriorRenderer::kMesh;
@@ -411,6 +413,9 @@ void RegisterSegmentCommands(CLI::App& app) {
   seg->add_option("--prior-samples", s->prior_samples, "poses drawn for the prior's label maps")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  seg->add_option("--prior-antithetic", s->prior_antithetic,
+                  "the prior's poses in mirrored pairs about the predicted pose (true/false)")
+      ->capture_default_str();
   seg->add_option("--cut-sweeps", s->cut_sweeps, "alpha-expansion sweeps of the graph cut")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

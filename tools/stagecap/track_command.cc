@@ -78,6 +78,9 @@ struct TrackArgs {
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
   double prior_scale = TrackerOptions{}.prior.resolution_scale;
   int prior_samples = TrackerOptions{}.prior.samples;
+  bool prior_antithetic = TrackerOptions{}.prior.antithetic;
+  double prior_motion_gain = TrackerOptions{}.prior.motion_gain;
+  double prior_smoothing_px = TrackerOptions{}.prior.smoothing_px;
   int working_pixels = TrackerOptions{}.segmenter.working_pixels;
   bool albedo_colors = false;
   bool prediction_prior = false;
@@ -173,6 +176,9 @@ void RunTrack(const TrackArgs& a) {
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
   o.prior.resolution_scale = a.prior_scale;
   o.prior.samples = a.prior_samples;
+  o.prior.antithetic = a.prior_antithetic;
+  o.prior.motion_gain = a.prior_motion_gain;
+  o.prior.smoothing_px = a.prior_smoothing_px;
   o.segmenter.working_pixels = a.working_pixels;
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
@@ -576,6 +582,23 @@ void RegisterTrackCommands(CLI::App& app) {
                    "segmentation prior: poses drawn for its label maps")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  track
+      ->add_option("--prior-antithetic", t->prior_antithetic,
+                   "segmentation prior: its poses in mirrored pairs about the predicted pose "
+                   "(true/false)")
+      ->capture_default_str();
+  track
+      ->add_option("--prior-motion-gain", t->prior_motion_gain,
+                   "segmentation prior: per-DOF spread added per unit of the predicted per-frame "
+                   "change (full)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--prior-smoothing", t->prior_smoothing_px,
+                   "segmentation prior: Gaussian smoothing of its shares, sigma in pixels of its "
+                   "reduced label maps (full)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track
       ->add_option("--prior-scale", t->prior_scale,
                    "segmentation prior: resolution of its label maps, fraction of the image's (at "
