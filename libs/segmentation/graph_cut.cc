@@ -34,6 +34,16 @@ double GridEnergy::Evaluate(const std::vector<std::uint8_t>& l) const {
 
 namespace {
 
+// Row y's pixels that may take a label other than 0: [begin, end) of
+// GridEnergy's spans, the whole row without them.
+struct RowSpan {
+  int begin, end;
+};
+RowSpan SpanOf(const GridEnergy& E, int y) {
+  if (E.span_begin.empty()) return {0, E.width};
+  return {E.span_begin[y], E.span_end[y]};
+}
+
 // The grid's edge weights in a layout indexed by pixel: right[p] between p
 // and p + 1 (0 at the end of a row), down[p] between p and p + W (0 on the
 // last row). A pixel's neighbours then need no division: the left one is
@@ -50,14 +60,17 @@ struct PaddedWeights {
       for (int x = 0; x + 1 < W; ++x) right[y * W + x] = E.horizontal[y * (W - 1) + x];
     }
     std::copy(E.vertical.begin(), E.vertical.end(), down.begin());
-    total.resize(size);
-    for (int p = 0; p < size; ++p) {
-      float t = 0;  // summed in ForEachNeighbour's order
-      ForEachNeighbour(p, [&](int, float w) { t += w; });
-      total[p] = t;
+    total.assign(size, 0.0f);
+    for (int y = 0; y < H; ++y) {
+      const RowSpan r = SpanOf(E, y);
+      for (int p = y * W + r.begin; p < y * W + r.end; ++p) {
+        float t = 0;  // summed in ForEachNeighbour's order
+        ForEachNeighbour(p, [&](int, float w) { t += w; });
+        total[p] = t;
+      }
     }
   }
-  // The sum of p's edge weights.
+  // The sum of p's edge weights (0 outside the spans: never asked there).
   std::vector<float> total;
   // f(q, w) for the neighbours q of p joined by a positive weight w.
   template <typename F>
@@ -163,16 +176,54 @@ int Expand(const GridEnergy& E, const PaddedWeights& pw, int alpha, bool binary,
 // Per pixel its cheapest label (the lowest on ties).
 std::vector<std::uint8_t> CheapestLabels(const GridEnergy& E) {
   const int N = E.width * E.height, L = E.num_labels;
-  std::vector<std::uint8_t> best(N, 0);
-  for (int p = 0; p < N; ++p) {
-    const float* d = &E.data[static_cast<size_t>(p) * L];
-    int b = 0;
-    for (int l = 1; l < L; ++l) {
-      if (d[l] < d[b]) b = l;
+  std::vector<std::uint8_t> best(N, 0);  // outside the spans: 0
+  for (int y = 0; y < E.height; ++y) {
+    const RowSpan r = SpanOf(E, y);
+    for (int p = y * E.width + r.begin; p < y * E.width + r.end; ++p) {
+      const float* d = &E.data[static_cast<size_t>(p) * L];
+      int b = 0;
+      for (int l = 1; l < L; ++l) {
+        if (d[l] < d[b]) b = l;
+      }
+      best[p] = static_cast<std::uint8_t>(b);
     }
-    best[p] = static_cast<std::uint8_t>(b);
   }
   return best;
+}
+
+// E.Evaluate(labels) for labels that are 0 outside the spans (their data
+// and their edges to each other add nothing): the same sums in the same
+// order, over the spans and their borders only.
+double SpanEnergy(const GridEnergy& E, const std::vector<std::uint8_t>& l) {
+  if (E.span_begin.empty()) return E.Evaluate(l);
+  const int W = E.width, H = E.height;
+  double e = 0;
+  for (int y = 0; y < H; ++y) {
+    const RowSpan r = SpanOf(E, y);
+    for (int p = y * W + r.begin; p < y * W + r.end; ++p) e += E.Data(p, l[p]);
+  }
+  for (int y = 0; y < H; ++y) {
+    const RowSpan r = SpanOf(E, y);
+    if (r.begin >= r.end) continue;
+    for (int x = std::max(0, r.begin - 1); x < std::min(r.end, W - 1); ++x) {
+      const int p = y * W + x;
+      if (l[p] != l[p + 1]) e += E.horizontal[y * (W - 1) + x];
+    }
+  }
+  for (int y = 0; y + 1 < H; ++y) {
+    const RowSpan a = SpanOf(E, y), b = SpanOf(E, y + 1);
+    int x0 = W, x1 = 0;  // the union of the two rows' spans
+    for (const RowSpan& r : {a, b}) {
+      if (r.begin >= r.end) continue;
+      x0 = std::min(x0, r.begin);
+      x1 = std::max(x1, r.end);
+    }
+    for (int x = x0; x < x1; ++x) {
+      const int p = y * W + x;
+      if (l[p] != l[p + W]) e += E.vertical[p];
+    }
+  }
+  return e;
 }
 
 // best: CheapestLabels(E).
@@ -205,18 +256,26 @@ std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw
   std::vector<std::uint8_t> out(N, kFreePixel), queued(N, 0);
   std::vector<int> work;
   work.reserve(N);
-  for (int p = N - 1; p >= 0; --p) {
-    const float* d = &E.data[static_cast<size_t>(p) * L];
-    const int b = best[p];
-    float margin = std::numeric_limits<float>::infinity();
-    for (int l = 0; l < L; ++l) {
-      if (l != b) margin = std::min(margin, d[l] - d[b]);
-    }
-    if (margin >= pw.total[p]) {
-      out[p] = static_cast<std::uint8_t>(b);
-    } else {
-      work.push_back(p);  // examined from p = 0 up
-      queued[p] = 1;
+  for (int y = E.height - 1; y >= 0; --y) {
+    const RowSpan span = SpanOf(E, y);
+    for (int x = E.width - 1; x >= 0; --x) {
+      const int p = y * E.width + x;
+      if (x < span.begin || x >= span.end) {  // background only: fixed (the rest is forbidden)
+        out[p] = 0;
+        continue;
+      }
+      const float* d = &E.data[static_cast<size_t>(p) * L];
+      const int b = best[p];
+      float margin = std::numeric_limits<float>::infinity();
+      for (int l = 0; l < L; ++l) {
+        if (l != b) margin = std::min(margin, d[l] - d[b]);
+      }
+      if (margin >= pw.total[p]) {
+        out[p] = static_cast<std::uint8_t>(b);
+      } else {
+        work.push_back(p);  // examined from p = 0 up
+        queued[p] = 1;
+      }
     }
   }
   std::vector<float> at_label(L);
@@ -259,6 +318,8 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
   ThrowIfInvalid(o, "GraphCutOptions");
   STAGECAP_CHECK(E.num_labels >= 1 && E.num_labels <= 255);
   STAGECAP_CHECK(static_cast<int>(E.data.size()) == E.width * E.height * E.num_labels);
+  STAGECAP_CHECK(E.span_begin.size() == E.span_end.size() &&
+                 (E.span_begin.empty() || static_cast<int>(E.span_begin.size()) == E.height));
   GraphCutResult r;
   const int N = E.width * E.height;
   r.labels = CheapestLabels(E);
@@ -280,7 +341,7 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
   std::vector<int> node(N, -1);
   if (E.num_labels == 2) {
     Expand(E, pw, 1, /*binary=*/true, band, &node, &r.labels);
-    r.energy = E.Evaluate(r.labels);
+    r.energy = SpanEnergy(E, r.labels);
     r.cycles = 1;
     return r;
   }
@@ -301,7 +362,7 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
     }
     if (!improved) break;
   }
-  r.energy = E.Evaluate(r.labels);
+  r.energy = SpanEnergy(E, r.labels);
   return r;
 }
 

@@ -33,6 +33,12 @@ struct GridEnergy {
   std::vector<float> data;        // (y * width + x) * num_labels + l
   std::vector<float> horizontal;  // weight between (x, y) and (x + 1, y): y * (width - 1) + x
   std::vector<float> vertical;    // weight between (x, y) and (x, y + 1): y * width + x
+  // Optional, one entry per row (empty: no such knowledge): the pixels of row
+  // y outside [span_begin[y], span_end[y]) can only be background, i.e. their
+  // data say D(0) = 0 and every other label kForbiddenCost. The solver then
+  // fixes them without reading their data (the segmenter's ROI is about a
+  // third such pixels); the result is the same.
+  std::vector<int> span_begin, span_end;
   float Data(int p, int l) const { return data[static_cast<size_t>(p) * num_labels + l]; }
   double Evaluate(const std::vector<std::uint8_t>& labels) const;
 };

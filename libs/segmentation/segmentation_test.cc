@@ -192,6 +192,44 @@ TEST_CASE("graph cuts: the dominance reduction keeps an optimum") {
   }
 }
 
+// Row spans (pixels outside them background only) change nothing: the same
+// labels, energy and free pixels as the energy without them.
+TEST_CASE("graph cuts: row spans give the result of the whole grid") {
+  std::mt19937_64 rng(23);
+  for (int trial = 0; trial < 8; ++trial) {
+    const int W = 50, H = 40, L = 2 + trial % 4;
+    GridEnergy e = RandomEnergy(rng, W, H, L);
+    std::vector<int> begin(H), end(H);
+    for (int y = 0; y < H; ++y) {
+      // An ellipse-like region, some rows empty.
+      const double r = 1 - std::pow((y - H / 2.0) / (H / 2.5), 2);
+      const int half = r > 0 ? static_cast<int>(W / 2.2 * std::sqrt(r)) : 0;
+      begin[y] = half > 0 ? W / 2 - half + static_cast<int>(rng() % 3) : 0;
+      end[y] = half > 0 ? W / 2 + half : 0;
+      for (int x = 0; x < W; ++x) {
+        if (x >= begin[y] && x < end[y]) continue;
+        float* d = &e.data[static_cast<size_t>(y * W + x) * L];
+        d[0] = 0;
+        for (int l = 1; l < L; ++l) d[l] = kForbiddenCost;
+      }
+    }
+    const GraphCutResult whole = MinimizeGridEnergy(e);
+    e.span_begin = begin;
+    e.span_end = end;
+    const GraphCutResult spans = MinimizeGridEnergy(e);
+    CHECK(spans.labels == whole.labels);
+    CHECK(spans.energy == whole.energy);  // the same sums in the same order
+    CHECK(spans.free_pixels == whole.free_pixels);
+    CHECK(spans.energy == Approx(e.Evaluate(spans.labels)).epsilon(1e-12));
+    CHECK(DominatedPixels(e) == DominatedPixels([&] {
+            GridEnergy plain = e;
+            plain.span_begin.clear();
+            plain.span_end.clear();
+            return plain;
+          }()));
+  }
+}
+
 TEST_CASE("features are invariant to brightness (scaling the image by 0.5)") {
   cv::Mat img(64, 64, CV_8UC3);
   cv::RNG rng(2);

@@ -605,6 +605,9 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
       }
     }
   }
+  // Outside the open spans only the background: the cut need not read them.
+  E.span_begin = span_begin;
+  E.span_end = span_end;
   // Contrast: squared colour differences of the 8-bit neighbours (exact
   // integers), sigma^2 their mean.
   E.horizontal.resize(static_cast<size_t>(H) * std::max(0, W - 1));
