@@ -220,6 +220,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION(segmenter.Check());
   STAGECAP_CHECK_OPTION(prior.Check());
   STAGECAP_CHECK_OPTION_GE(prior_samples_without_detections, 0);
+  STAGECAP_CHECK_OPTION_GE(guided_motion_gain, 0.0);
   STAGECAP_CHECK_OPTION_GT(refined_prior_sigma_deg, 0.0);
   STAGECAP_CHECK_OPTION(adaptive.Check());
   STAGECAP_CHECK_OPTION(triangulation.Check());
@@ -329,6 +330,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
                                                [](const ViewDetections& d) { return !d.empty(); }))
               : 0;
   const bool any_detection = views_with_detections > 0;
+  // The prediction is fitted to detections that can place it in 3D.
+  const bool guided = full && use_det && o.detection_guided_prior && views_with_detections >= 2;
   if (full && use_det && o.detection_guided_prior && any_detection) {
     // Move the prediction onto this frame's detections before the first
     // segmentation, so its prior follows the detected limbs rather than
@@ -349,6 +352,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       po.samples = o.prior_samples_without_detections;
       po.antithetic = false;
     }
+    if (full && round == 0 && guided) po.motion_gain = o.guided_motion_gain;
     if (full && round == 0) result.prior_samples = po.samples;
     if (round > 0) {
       po.rotation_sigma_deg = o.refined_prior_sigma_deg;

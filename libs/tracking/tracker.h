@@ -150,6 +150,13 @@ struct TrackerOptions {
   // full: fit the prediction to the frame's detections alone before the
   // first segmentation, and centre its prior on that pose.
   bool detection_guided_prior = true;
+  // The prior's motion gain (PosePriorOptions::motion_gain) in a frame whose
+  // prediction was fitted to detections in at least 2 views: the fit has
+  // already taken up most of the extrapolation error the gain covers, so the
+  // extra spread only blurs the prior. At 0 instead of 0.5: stage_lights /
+  // harsh simulated 1.45 / 2.79 cm (1.49 / 2.84), BlazePose 2.91 / 3.76
+  // (2.94 / 3.71), with 16% fewer pixels to solve (docs/tracking.md).
+  double guided_motion_gain = 0.0;
   SogColorOptions colors;
   bool Check() const;
 };

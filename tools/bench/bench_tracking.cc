@@ -74,6 +74,11 @@ int main(int argc, char** argv) {
                  "full: the prior's spread per unit of predicted change")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  double guided_motion_gain = TrackerOptions{}.guided_motion_gain;
+  app.add_option("--guided-motion-gain", guided_motion_gain,
+                 "full: the same where the prediction is fitted to detections")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
@@ -129,6 +134,7 @@ int main(int argc, char** argv) {
       o.prior.samples = prior_samples;
       o.prior.antithetic = prior_antithetic;
       o.prior.motion_gain = prior_motion_gain;
+      o.guided_motion_gain = guided_motion_gain;
       o.method = ParseTrackingMethod(name);
       o.refine_sog = false;  // refined above
       PoseTracker tracker(actor, cams, o);

@@ -80,6 +80,7 @@ struct TrackArgs {
   int prior_samples = TrackerOptions{}.prior.samples;
   bool prior_antithetic = TrackerOptions{}.prior.antithetic;
   double prior_motion_gain = TrackerOptions{}.prior.motion_gain;
+  double guided_motion_gain = TrackerOptions{}.guided_motion_gain;
   double prior_smoothing_px = TrackerOptions{}.prior.smoothing_px;
   int working_pixels = TrackerOptions{}.segmenter.working_pixels;
   bool albedo_colors = false;
@@ -178,6 +179,7 @@ void RunTrack(const TrackArgs& a) {
   o.prior.samples = a.prior_samples;
   o.prior.antithetic = a.prior_antithetic;
   o.prior.motion_gain = a.prior_motion_gain;
+  o.guided_motion_gain = a.guided_motion_gain;
   o.prior.smoothing_px = a.prior_smoothing_px;
   o.segmenter.working_pixels = a.working_pixels;
   o.learn_colors = !a.albedo_colors;
@@ -590,7 +592,13 @@ void RegisterTrackCommands(CLI::App& app) {
   track
       ->add_option("--prior-motion-gain", t->prior_motion_gain,
                    "segmentation prior: per-DOF spread added per unit of the predicted per-frame "
-                   "change (full)")
+                   "change (full; frames whose prediction is not fitted to detections)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--guided-motion-gain", t->guided_motion_gain,
+                   "segmentation prior: the same in frames whose prediction is fitted to "
+                   "detections in at least 2 views (full)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   track
