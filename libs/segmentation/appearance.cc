@@ -69,7 +69,9 @@ AppearanceModel FitAppearance(const Eigen::MatrixXd& samples, double regularizat
   const int d = static_cast<int>(samples.cols());
   m.support = static_cast<int>(samples.rows());
   if (m.support == 0) return m;
-  m.mean = median ? WeiszfeldMedian(samples, 30, 1e-6, centre_start)
+  // Steps below 1e-4 (features span about [-1, 1]; the covariances'
+  // regularisation alone is 0.03 sigma) move no distance that matters.
+  m.mean = median ? WeiszfeldMedian(samples, 30, 1e-4, centre_start)
                   : Eigen::VectorXd(samples.colwise().mean().transpose());
   const Eigen::MatrixXd centered = samples.rowwise() - samples.colwise().mean();
   m.cov = (centered.transpose() * centered) / std::max(1, m.support - 1);

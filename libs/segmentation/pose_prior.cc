@@ -230,6 +230,10 @@ PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const
 
 std::vector<cv::Mat> PosePrior::MapsOver(const cv::Rect& rect) const {
   std::vector<cv::Mat> out(h.size());
+  if (rect.area() > 0 && (rect & roi) == rect) {  // views, no copy
+    for (size_t l = 0; l < h.size(); ++l) out[l] = h[l](rect - roi.tl());
+    return out;
+  }
   const cv::Rect inside = rect & roi;
   for (size_t l = 0; l < h.size(); ++l) {
     out[l] = cv::Mat(rect.size(), CV_32F, cv::Scalar(l == 0 ? 1.0f : 0.0f));

@@ -74,6 +74,8 @@ struct PosePrior {
   std::vector<cv::Mat> h;
   int num_labels() const { return static_cast<int>(h.size()); }
   // The maps over `rect` (image pixels; H_0 = 1 outside the prior's box).
+  // Where `rect` lies inside the box they are views of `h` (no copy: they
+  // share its data, so write to them only if `h` may change too).
   std::vector<cv::Mat> MapsOver(const cv::Rect& rect) const;
   // The maps at the image's full size.
   std::vector<cv::Mat> FullMaps() const;

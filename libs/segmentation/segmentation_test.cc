@@ -312,6 +312,23 @@ TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
     sum += h;
   }
   CHECK(cv::norm(sum, cv::Mat::ones(sum.size(), CV_32F), cv::NORM_INF) < 1e-5);
+  // MapsOver: views of the maps inside the prior's box, H_0 = 1 padding beyond it.
+  {
+    const PosePrior pp = PosePrior::FromFullMaps(prior);
+    REQUIRE(pp.roi.area() > 0);
+    const cv::Rect inside(pp.roi.x + 2, pp.roi.y + 3, pp.roi.width / 2, pp.roi.height / 2);
+    const std::vector<cv::Mat> views = pp.MapsOver(inside);
+    const cv::Rect beyond(pp.roi.x - 5, pp.roi.y - 4, pp.roi.width + 10, pp.roi.height + 8);
+    const std::vector<cv::Mat> padded = pp.MapsOver(beyond);
+    const cv::Rect image(0, 0, cam.width, cam.height);
+    for (int l = 0; l < L; ++l) {
+      CHECK(views[l].datastart == pp.h[l].datastart);  // no copy
+      CHECK(cv::norm(views[l], prior[l](inside), cv::NORM_INF) == 0);
+      REQUIRE(padded[l].size() == beyond.size());
+      const cv::Rect in_image = beyond & image;
+      CHECK(cv::norm(padded[l](in_image - beyond.tl()), prior[l](in_image), cv::NORM_INF) == 0);
+    }
+  }
   // Spread makes the boundary uncertain: some pixels are neither 0 nor 1.
   CHECK(cv::countNonZero((prior[3] > 0.05f) & (prior[3] < 0.95f)) > 100);
   // The most likely label has the largest share at every pixel.

@@ -311,6 +311,26 @@ std::vector<float> UpperFactor(const Eigen::MatrixXd& inv_cov) {
 
 constexpr int kChunk = 512;  // pixels per block of the distance loops (stays in L1)
 
+// cv::boundingRect(map > 0) of a CV_32F map without building the mask: the
+// box of its positive pixels (empty: none).
+cv::Rect PositiveBox(const cv::Mat& map) {
+  int x0 = map.cols, x1 = -1, y0 = -1, y1 = -1;
+  for (int y = 0; y < map.rows; ++y) {
+    const float* row = map.ptr<float>(y);
+    int first = 0;
+    while (first < map.cols && !(row[first] > 0.0f)) ++first;
+    if (first == map.cols) continue;
+    int last = map.cols - 1;
+    while (!(row[last] > 0.0f)) --last;
+    if (y0 < 0) y0 = y;
+    y1 = y;
+    x0 = std::min(x0, first);
+    x1 = std::max(x1, last);
+  }
+  if (y0 < 0) return {};
+  return cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+}
+
 }  // namespace
 
 SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& image,
@@ -385,7 +405,8 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
 
   // Appearance models of the materials from the confident prior.
   t0 = std::chrono::steady_clock::now();
-  const std::vector<cv::Mat> h = prior.MapsOver(roi);  // H_0 = 1 where the prior's box ends
+  // H_0 = 1 where the prior's box ends; views of the prior's maps (read only) inside it.
+  const std::vector<cv::Mat> h = prior.MapsOver(roi);
   // Materials are impossible far from where the prior puts them (support
   // dilated by the ROI margin). A pixel outside every material's support is
   // background whatever its appearance: the distances, the data costs and
@@ -398,7 +419,7 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   // none), ROI pixels: the per-label passes run only there (a hand's box is
   // a few percent of the ROI).
   std::vector<cv::Rect> label_box(L), support_box(L, cv::Rect(0, 0, W, H));
-  for (int l = 1; l < L; ++l) label_box[l] = cv::boundingRect(h[l] > 0.0f);
+  for (int l = 1; l < L; ++l) label_box[l] = PositiveBox(h[l]);
   if (o.use_prior) {
     const int r = o.roi_margin_px;
     const cv::Mat kernel =
