@@ -221,6 +221,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION(prior.Check());
   STAGECAP_CHECK_OPTION_GE(prior_samples_without_detections, 0);
   STAGECAP_CHECK_OPTION_GE(guided_motion_gain, 0.0);
+  STAGECAP_CHECK_OPTION_GE(guide_iterations, 0);
   STAGECAP_CHECK_OPTION_GT(refined_prior_sigma_deg, 0.0);
   STAGECAP_CHECK_OPTION(adaptive.Check());
   STAGECAP_CHECK_OPTION(triangulation.Check());
@@ -339,8 +340,10 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     const auto t_guide = std::chrono::steady_clock::now();
     const std::vector<std::vector<ImageGaussian>> no_sog(V);
     const std::vector<double> no_w_s(V, 0.0), w_d0(V, o.detection_weight);
-    current = FitPoseToViews(actor_, cameras_, o, current, predicted, no_sog, SogSimilarity::kLabel,
-                             detections, no_w_s, w_d0);
+    TrackerOptions guide = o;
+    if (o.guide_iterations > 0) guide.iterations = o.guide_iterations;
+    current = FitPoseToViews(actor_, cameras_, guide, current, predicted, no_sog,
+                             SogSimilarity::kLabel, detections, no_w_s, w_d0);
     result.ms_optimisation += MsSince(t_guide);
   }
   for (int round = 0; round < rounds; ++round) {

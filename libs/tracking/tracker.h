@@ -111,6 +111,9 @@ struct TrackerOptions {
   // L-BFGS iterations per fit. full on harsh: 2.83 cm over all joints at 25,
   // 2.87 at 15, in 0.7 x the time.
   int iterations = 15;
+  // L-BFGS iterations of the detection-guided fit that centres the first
+  // prior (detections only; 0 = `iterations`).
+  int guide_iterations = 0;
   // Global w_s. The SoG energy is normalised per view, so one limb moves it
   // far less than its detections move theirs; full on the first 100 frames
   // of stage_lights / 150 of harsh, mean error over all joints: 1.54 / 3.06

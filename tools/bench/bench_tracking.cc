@@ -79,6 +79,11 @@ int main(int argc, char** argv) {
                  "full: the same where the prediction is fitted to detections")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  int guide_iterations = TrackerOptions{}.guide_iterations;
+  app.add_option("--guide-iterations", guide_iterations,
+                 "full: iterations of the detection-guided fit (0 = the fit's)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     Scenario sc = bench::LoadScenarioAtSize(scenario_name, size);
@@ -135,6 +140,7 @@ int main(int argc, char** argv) {
       o.prior.antithetic = prior_antithetic;
       o.prior.motion_gain = prior_motion_gain;
       o.guided_motion_gain = guided_motion_gain;
+      o.guide_iterations = guide_iterations;
       o.method = ParseTrackingMethod(name);
       o.refine_sog = false;  // refined above
       PoseTracker tracker(actor, cams, o);

@@ -81,6 +81,7 @@ struct TrackArgs {
   bool prior_antithetic = TrackerOptions{}.prior.antithetic;
   double prior_motion_gain = TrackerOptions{}.prior.motion_gain;
   double guided_motion_gain = TrackerOptions{}.guided_motion_gain;
+  int guide_iterations = TrackerOptions{}.guide_iterations;
   double prior_smoothing_px = TrackerOptions{}.prior.smoothing_px;
   int working_pixels = TrackerOptions{}.segmenter.working_pixels;
   bool albedo_colors = false;
@@ -180,6 +181,7 @@ void RunTrack(const TrackArgs& a) {
   o.prior.antithetic = a.prior_antithetic;
   o.prior.motion_gain = a.prior_motion_gain;
   o.guided_motion_gain = a.guided_motion_gain;
+  o.guide_iterations = a.guide_iterations;
   o.prior.smoothing_px = a.prior_smoothing_px;
   o.segmenter.working_pixels = a.working_pixels;
   o.learn_colors = !a.albedo_colors;
@@ -593,6 +595,12 @@ void RegisterTrackCommands(CLI::App& app) {
       ->add_option("--prior-motion-gain", t->prior_motion_gain,
                    "segmentation prior: per-DOF spread added per unit of the predicted per-frame "
                    "change (full; frames whose prediction is not fitted to detections)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--guide-iterations", t->guide_iterations,
+                   "L-BFGS iterations of the detection-guided fit before the first segmentation "
+                   "(0 = --iterations; full)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   track
