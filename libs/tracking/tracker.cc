@@ -355,7 +355,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       po.samples = o.prior_samples_without_detections;
       po.antithetic = false;
     }
-    if (full && round == 0 && guided) po.motion_gain = o.guided_motion_gain;
+    if (round == 0 && guided) po.motion_gain = o.guided_motion_gain;  // guided implies full
     if (full && round == 0) result.prior_samples = po.samples;
     if (round > 0) {
       po.rotation_sigma_deg = o.refined_prior_sigma_deg;
