@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <limits>
 
+#include <opencv2/imgproc.hpp>
+
 #include "core/check.h"
 #include "core/options.h"
 #include "segmentation/max_flow.h"
@@ -11,6 +13,8 @@ namespace stagecap {
 
 bool GraphCutOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(max_cycles, 1);
+  STAGECAP_CHECK_OPTION_GE(coarse_levels, 0);
+  STAGECAP_CHECK_OPTION_GE(band_px, 1);
   return true;
 }
 
@@ -314,12 +318,170 @@ std::vector<std::uint8_t> Dominated(const GridEnergy& E, const PaddedWeights& pw
 
 }  // namespace
 
+GridEnergy CoarsenGridEnergy(const GridEnergy& E) {
+  const int W = E.width, H = E.height, L = E.num_labels;
+  GridEnergy C;
+  C.width = (W + 1) / 2;
+  C.height = (H + 1) / 2;
+  C.num_labels = L;
+  const int CW = C.width, CH = C.height;
+  C.data.assign(static_cast<size_t>(CW) * CH * L, 0.0f);
+  const bool spans = !E.span_begin.empty();
+  // Blocks holding a pixel outside the spans: only the background there.
+  std::vector<std::uint8_t> outside(spans ? static_cast<size_t>(CW) * CH : 0, 0);
+  for (int y = 0; y < H; ++y) {
+    const RowSpan r = SpanOf(E, y);
+    float* row = &C.data[static_cast<size_t>(y / 2) * CW * L];
+    for (int x = r.begin; x < r.end; ++x) {
+      const float* d = &E.data[(static_cast<size_t>(y) * W + x) * L];
+      float* c = row + static_cast<size_t>(x / 2) * L;
+      for (int l = 0; l < L; ++l) c[l] += d[l];
+    }
+    if (!spans) continue;
+    // Pixels outside [begin, end) touch the blocks outside [begin / 2, (end + 1) / 2)
+    // and, when begin / end is odd, the block they share with a span pixel.
+    const int b = r.begin < r.end ? r.begin : W, e = r.begin < r.end ? r.end : W;
+    std::uint8_t* o = &outside[static_cast<size_t>(y / 2) * CW];
+    for (int X = 0; X < (b + 1) / 2; ++X) o[X] = 1;
+    for (int X = e / 2; X < CW; ++X) o[X] = 1;
+  }
+  for (size_t i = 0; i < outside.size(); ++i) {
+    if (!outside[i]) continue;
+    for (int l = 1; l < L; ++l) C.data[i * L + l] = kForbiddenCost;
+  }
+  for (float& d : C.data) d = std::min(d, kForbiddenCost);
+  C.horizontal.assign(static_cast<size_t>(CH) * std::max(0, CW - 1), 0.0f);
+  C.vertical.assign(static_cast<size_t>(std::max(0, CH - 1)) * CW, 0.0f);
+  // The weight a coarse boundary pays per fine row (column): the cheapest
+  // fine edge within a pixel of it, (2X, 2X + 1) to (2X + 2, 2X + 3). The
+  // exact sum would charge the block boundary's own edges, but an image edge
+  // that falls inside a block is where the fine cut will run (the band finds
+  // it), and charging the smooth-region weights beside it (lambda each) made
+  // the coarse cut drop thin parts whose edges miss the block grid.
+  for (int y = 0; y < H; ++y) {
+    const float* h = &E.horizontal[static_cast<size_t>(y) * (W - 1)];
+    for (int X = 0; X + 1 < CW; ++X) {
+      const int x = 2 * X + 1;  // the edge (x, x + 1) between the blocks
+      float w = h[x];
+      if (x - 1 >= 0) w = std::min(w, h[x - 1]);
+      if (x + 1 < W - 1) w = std::min(w, h[x + 1]);
+      C.horizontal[(y / 2) * (CW - 1) + X] += w;
+    }
+  }
+  for (int Y = 0; Y + 1 < CH; ++Y) {
+    const int y = 2 * Y + 1;  // the edges (x, y) - (x, y + 1) between the block rows
+    for (int x = 0; x < W; ++x) {
+      float w = E.vertical[static_cast<size_t>(y) * W + x];
+      if (y - 1 >= 0) w = std::min(w, E.vertical[static_cast<size_t>(y - 1) * W + x]);
+      if (y + 1 < H - 1) w = std::min(w, E.vertical[static_cast<size_t>(y + 1) * W + x]);
+      C.vertical[Y * CW + x / 2] += w;
+    }
+  }
+  if (spans) {
+    C.span_begin.assign(CH, 0);
+    C.span_end.assign(CH, 0);
+    for (int Y = 0; Y < CH; ++Y) {
+      int b = CW, e = 0;
+      for (int y = 2 * Y; y < std::min(H, 2 * Y + 2); ++y) {
+        const RowSpan r = SpanOf(E, y);
+        if (r.begin >= r.end) continue;
+        b = std::min(b, r.begin / 2);
+        e = std::max(e, (r.end + 1) / 2);
+      }
+      if (b < e) {
+        C.span_begin[Y] = b;
+        C.span_end[Y] = e;
+      }
+    }
+  }
+  return C;
+}
+
+namespace {
+
+// One level of the multilevel banded cut (GraphCutOptions::coarse_levels).
+GraphCutResult CoarseToFine(const GridEnergy& E, const GraphCutOptions& o) {
+  const int W = E.width, H = E.height, N = W * H, L = E.num_labels;
+  GraphCutOptions coarse_options = o;
+  coarse_options.coarse_levels = o.coarse_levels - 1;
+  const GraphCutResult coarse = MinimizeGridEnergy(CoarsenGridEnergy(E), coarse_options);
+  const int CW = (W + 1) / 2;
+  GraphCutResult r;
+  r.labels.resize(N);
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* c = &coarse.labels[static_cast<size_t>(y / 2) * CW];
+    std::uint8_t* f = &r.labels[static_cast<size_t>(y) * W];
+    for (int x = 0; x < W; ++x) f[x] = c[x / 2];
+  }
+  // The band: pixels within band_px (Chebyshev) of a pixel whose 4-neighbour
+  // has another label, inside the spans.
+  cv::Mat boundary = cv::Mat::zeros(H, W, CV_8U);
+  for (int y = 0; y < H; ++y) {
+    const std::uint8_t* l = &r.labels[static_cast<size_t>(y) * W];
+    std::uint8_t* b = boundary.ptr<std::uint8_t>(y);
+    for (int x = 0; x + 1 < W; ++x) {
+      if (l[x] != l[x + 1]) b[x] = b[x + 1] = 1;
+    }
+    if (y + 1 < H) {
+      std::uint8_t* b1 = boundary.ptr<std::uint8_t>(y + 1);
+      for (int x = 0; x < W; ++x) {
+        if (l[x] != l[x + W]) b[x] = b1[x] = 1;
+      }
+    }
+  }
+  const int k = 2 * o.band_px + 1;
+  cv::dilate(boundary, boundary, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)),
+             cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  std::vector<int> band;
+  std::vector<std::vector<int>> allowed(L);
+  for (int y = 0; y < H; ++y) {
+    const RowSpan span = SpanOf(E, y);
+    const std::uint8_t* b = boundary.ptr<std::uint8_t>(y);
+    for (int x = span.begin; x < span.end; ++x) {
+      if (!b[x]) continue;
+      const int p = y * W + x;
+      band.push_back(p);
+      const float* d = &E.data[static_cast<size_t>(p) * L];
+      for (int l = 0; l < L; ++l) {
+        if (d[l] < kForbiddenCost) allowed[l].push_back(p);
+      }
+    }
+  }
+  r.band_pixels = static_cast<int>(band.size());
+  r.free_pixels = r.band_pixels + coarse.free_pixels;
+  if (!band.empty()) {
+    const PaddedWeights pw(E);
+    std::vector<int> node(N, -1);
+    if (L == 2) {
+      Expand(E, pw, 1, /*binary=*/true, band, &node, &r.labels);
+      r.cycles = 1;
+    } else {
+      for (r.cycles = 0; r.cycles < o.max_cycles;) {
+        ++r.cycles;
+        bool improved = false;
+        for (int alpha = 0; alpha < L; ++alpha) {
+          if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
+          improved |= Expand(E, pw, alpha, false, allowed[alpha], &node, &r.labels) > 0;
+        }
+        if (!improved) break;
+      }
+    }
+  }
+  r.energy = SpanEnergy(E, r.labels);
+  return r;
+}
+
+}  // namespace
+
 GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o) {
   ThrowIfInvalid(o, "GraphCutOptions");
   STAGECAP_CHECK(E.num_labels >= 1 && E.num_labels <= 255);
   STAGECAP_CHECK(static_cast<int>(E.data.size()) == E.width * E.height * E.num_labels);
   STAGECAP_CHECK(E.span_begin.size() == E.span_end.size() &&
                  (E.span_begin.empty() || static_cast<int>(E.span_begin.size()) == E.height));
+  // Below 8 x 8 pixels a coarse level would hold too few blocks to say anything.
+  if (o.coarse_levels > 0 && E.num_labels > 1 && E.width >= 8 && E.height >= 8)
+    return CoarseToFine(E, o);
   GraphCutResult r;
   const int N = E.width * E.height;
   r.labels = CheapestLabels(E);

@@ -51,6 +51,14 @@ struct GraphCutOptions {
   // Labels never expanded (e.g. materials without an appearance model); empty = none.
   std::vector<bool> skip_label;
   bool fix_dominated = true;  // the exact dominance reduction above (false: solve every pixel)
+  // Multilevel banded cut (Lombaert et al., ICCV 2005), 0 = off (the exact
+  // methods above only). Each level halves the grid into 2 x 2 blocks
+  // (CoarsenGridEnergy), solved first; the fine grid then solves only the
+  // band within band_px of the coarse labels' boundaries, starting from
+  // them, every other pixel fixed at its block's label. Not exact: a
+  // structure narrower than a block can be lost.
+  int coarse_levels = 0;
+  int band_px = 2;  // half-width of the fine band around the coarse boundaries (px), >= 1
   bool Check() const;
 };
 
@@ -59,7 +67,19 @@ struct GraphCutResult {
   double energy = 0;
   int cycles = 0;
   int free_pixels = 0;  // pixels left to the cuts after the dominance reduction
+  // With coarse_levels: the fine band's pixels (free_pixels counts them plus
+  // the coarse levels' free blocks).
+  int band_pixels = 0;
 };
+
+// The grid of 2 x 2 blocks of `energy` (the last column / row of an odd size
+// holds 1 pixel per block): block data are the sums of their pixels' (at
+// most kForbiddenCost); a boundary between blocks pays, per fine row or
+// column it crosses, the cheapest fine edge within a pixel of it (where the
+// fine cut can run); spans are the blocks that hold a span pixel. A
+// labelling constant on the blocks costs at most its fine energy there
+// (exactly that where the fine weights are uniform).
+GridEnergy CoarsenGridEnergy(const GridEnergy& energy);
 
 // The dominance reduction alone: per pixel the label it is fixed at, or
 // kFreePixel. Some optimal labelling of E agrees with every fixed pixel.

@@ -230,6 +230,122 @@ TEST_CASE("graph cuts: row spans give the result of the whole grid") {
   }
 }
 
+// Spans like the segmenter's: an ellipse-like region per row, some rows
+// empty; outside them only the background (D(0) = 0, the rest forbidden).
+void AddEllipseSpans(std::mt19937_64& rng, GridEnergy* e) {
+  const int W = e->width, H = e->height, L = e->num_labels;
+  e->span_begin.assign(H, 0);
+  e->span_end.assign(H, 0);
+  for (int y = 0; y < H; ++y) {
+    const double r = 1 - std::pow((y - H / 2.0) / (H / 2.5), 2);
+    const int half = r > 0 ? static_cast<int>(W / 2.2 * std::sqrt(r)) : 0;
+    e->span_begin[y] = half > 0 ? W / 2 - half + static_cast<int>(rng() % 3) : 0;
+    e->span_end[y] = half > 0 ? W / 2 + half : 0;
+    for (int x = 0; x < W; ++x) {
+      if (x >= e->span_begin[y] && x < e->span_end[y]) continue;
+      float* d = &e->data[static_cast<size_t>(y * W + x) * L];
+      d[0] = 0;
+      for (int l = 1; l < L; ++l) d[l] = kForbiddenCost;
+    }
+  }
+}
+
+// The coarse grid: its data are the blocks' sums and each boundary pays the
+// cheapest fine edge within a pixel of it, so a blockwise labelling costs no
+// more on the coarse grid than on the fine one, and exactly as much where
+// the fine weights are uniform (odd sizes, spans and forbidden labels too).
+TEST_CASE("graph cuts: the coarse grid bounds the fine energy of blockwise labels") {
+  std::mt19937_64 rng(29);
+  for (int trial = 0; trial < 12; ++trial) {
+    const int W = 9 + trial % 4, H = 8 + trial % 3, L = 2 + trial % 3;
+    GridEnergy e = RandomEnergy(rng, W, H, L);
+    for (int p = 0; p < W * H; ++p) {
+      if (rng() % 5 == 0) e.data[static_cast<size_t>(p) * L + 1 + rng() % (L - 1)] = kForbiddenCost;
+    }
+    if (trial % 2 == 1) AddEllipseSpans(rng, &e);
+    GridEnergy uniform = e;
+    std::fill(uniform.horizontal.begin(), uniform.horizontal.end(), 0.7f);
+    std::fill(uniform.vertical.begin(), uniform.vertical.end(), 0.7f);
+    const GridEnergy c = CoarsenGridEnergy(e), cu = CoarsenGridEnergy(uniform);
+    REQUIRE(c.width == (W + 1) / 2);
+    REQUIRE(c.height == (H + 1) / 2);
+    for (int k = 0; k < 20; ++k) {
+      // A random blockwise labelling among each block's allowed labels.
+      std::vector<std::uint8_t> coarse(c.width * c.height), fine(W * H);
+      for (int b = 0; b < c.width * c.height; ++b) {
+        std::vector<int> ok;
+        for (int l = 0; l < L; ++l) {
+          if (c.Data(b, l) < kForbiddenCost) ok.push_back(l);
+        }
+        REQUIRE(!ok.empty());  // the background is never forbidden here
+        coarse[b] = static_cast<std::uint8_t>(ok[rng() % ok.size()]);
+      }
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) fine[y * W + x] = coarse[(y / 2) * c.width + x / 2];
+      CHECK(c.Evaluate(coarse) <= e.Evaluate(fine) + 1e-4);
+      CHECK(cu.Evaluate(coarse) == Approx(uniform.Evaluate(fine)).epsilon(1e-5));
+    }
+  }
+}
+
+// A contrast-sensitive energy like the segmenter's: shapes whose edges miss
+// the 2 x 2 block grid (odd offsets, a bar 3 px wide), noisy data, weights
+// lambda in smooth regions and near 0 across the shapes' edges. The banded
+// coarse-to-fine cut finds what the full-resolution cut finds.
+TEST_CASE("graph cuts: the banded coarse-to-fine cut matches the full-resolution cut") {
+  std::mt19937_64 rng(31);
+  std::normal_distribution<float> noise(0, 0.6f);
+  const int W = 96, H = 72, L = 4;
+  std::vector<std::uint8_t> truth(W * H, 0);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      std::uint8_t& t = truth[y * W + x];
+      if (x >= 11 && x < 40 && y >= 9 && y < 50) t = 1;  // a torso
+      if (x >= 45 && x < 48 && y >= 5 && y < 61) t = 2;  // a thin bar at an odd offset
+      if ((x - 70) * (x - 70) + (y - 30) * (y - 30) < 49) t = 3;  // a hand
+    }
+  }
+  for (int trial = 0; trial < 3; ++trial) {
+    GridEnergy e;
+    e.width = W;
+    e.height = H;
+    e.num_labels = L;
+    e.data.resize(static_cast<size_t>(W) * H * L);
+    for (int p = 0; p < W * H; ++p) {
+      for (int l = 0; l < L; ++l)
+        e.data[static_cast<size_t>(p) * L + l] =
+            std::max(0.0f, (l == truth[p] ? 0.5f : 2.0f) + noise(rng));
+    }
+    const float lambda = 3;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x + 1 < W; ++x)
+        e.horizontal.push_back(truth[y * W + x] != truth[y * W + x + 1] ? 0.05f : lambda);
+    for (int y = 0; y + 1 < H; ++y)
+      for (int x = 0; x < W; ++x)
+        e.vertical.push_back(truth[y * W + x] != truth[(y + 1) * W + x] ? 0.05f : lambda);
+    if (trial == 2) AddEllipseSpans(rng, &e);  // clips the shapes: the truth no longer applies
+    GraphCutOptions banded;
+    banded.coarse_levels = 1 + trial % 2;
+    const GraphCutResult fine = MinimizeGridEnergy(e), ctf = MinimizeGridEnergy(e, banded);
+    CHECK(ctf.band_pixels > 0);
+    CHECK(ctf.band_pixels < W * H / 2);  // the band, not the grid
+    CHECK(ctf.energy == Approx(e.Evaluate(ctf.labels)).epsilon(1e-9));
+    CHECK(ctf.energy <= fine.energy * 1.01);
+    int agree = 0, correct = 0;
+    for (int p = 0; p < W * H; ++p) {
+      agree += ctf.labels[p] == fine.labels[p];
+      correct += ctf.labels[p] == truth[p];
+    }
+    CHECK(agree >= W * H * 99 / 100);
+    if (trial < 2) {
+      CHECK(correct >= W * H * 99 / 100);
+      int bar = 0;  // the thin bar survives the coarse level
+      for (int p = 0; p < W * H; ++p) bar += truth[p] == 2 && ctf.labels[p] == 2;
+      CHECK(bar >= 3 * 56 * 9 / 10);
+    }
+  }
+}
+
 TEST_CASE("features are invariant to brightness (scaling the image by 0.5)") {
   cv::Mat img(64, 64, CV_8UC3);
   cv::RNG rng(2);

@@ -31,7 +31,14 @@ namespace stagecap {
 
 struct SegmenterOptions {
   FeatureOptions features;
-  GraphCutOptions graph_cut;
+  // One coarse level of graph_cut.h's banded cut: a third less cut time,
+  // material IoU per phase within 0.005 of the full-resolution cut (more
+  // levels were no faster; docs/segmentation.md).
+  GraphCutOptions graph_cut = [] {
+    GraphCutOptions g;
+    g.coarse_levels = 1;
+    return g;
+  }();
   double confident_prior = 0.8;  // X_l = {x : H_l(x) > t}, t lowered to 0.7 x peak for small parts
   // Samples per material model (subsampled). 1000 scored as 3000 on
   // stage_lights and harsh (within 0.002 per phase).

@@ -45,6 +45,14 @@ int main(int argc, char** argv) {
   app.add_option("--prior-antithetic", po.antithetic,
                  "the prior's poses in mirrored pairs (true/false)")
       ->capture_default_str();
+  SegmenterOptions so;
+  app.add_option("--cut-levels", so.graph_cut.coarse_levels, "coarse levels of the graph cut")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--cut-band", so.graph_cut.band_px,
+                 "half-width of the graph cut's full-resolution band (px)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   try {
     cv::setNumThreads(1);
@@ -54,7 +62,7 @@ int main(int argc, char** argv) {
     const Actor& actor = sim.actor();
     const int L = actor.MaxLabel() + 1;
     const int nc = static_cast<int>(sim.cameras().size());
-    std::vector<MaterialSegmenter> segmenters(nc, MaterialSegmenter(L));
+    std::vector<MaterialSegmenter> segmenters(nc, MaterialSegmenter(L, so));
     double prior = 0, feat = 0, app_ms = 0, cut = 0, grab = 0;
     double grab_fg_iou = 0, our_fg_iou = 0;
     double roi_px = 0, open_px = 0, free_px = 0;

@@ -65,6 +65,15 @@ int main(int argc, char** argv) {
   app.add_option("--prior-samples", prior_samples, "full: poses drawn for the prior")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  int cut_levels = TrackerOptions{}.segmenter.graph_cut.coarse_levels;
+  app.add_option("--cut-levels", cut_levels, "full: coarse levels of the graph cut")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  int cut_band_px = TrackerOptions{}.segmenter.graph_cut.band_px;
+  app.add_option("--cut-band", cut_band_px,
+                 "full: half-width of the graph cut's full-resolution band (px)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   bool prior_antithetic = TrackerOptions{}.prior.antithetic;
   app.add_option("--prior-antithetic", prior_antithetic,
                  "full: the prior's poses in mirrored pairs (true/false)")
@@ -138,6 +147,8 @@ int main(int argc, char** argv) {
       o.prior.resolution_scale = prior_scale;
       o.prior.samples = prior_samples;
       o.prior.antithetic = prior_antithetic;
+      o.segmenter.graph_cut.coarse_levels = cut_levels;
+      o.segmenter.graph_cut.band_px = cut_band_px;
       o.prior.motion_gain = prior_motion_gain;
       o.guided_motion_gain = guided_motion_gain;
       o.guide_iterations = guide_iterations;

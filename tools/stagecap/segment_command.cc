@@ -38,6 +38,8 @@ struct SegmentArgs {
   int prior_samples = PosePriorOptions{}.samples;
   bool prior_antithetic = PosePriorOptions{}.antithetic;
   int cut_sweeps = GraphCutOptions{}.max_cycles;
+  int cut_levels = SegmenterOptions{}.graph_cut.coarse_levels;
+  int cut_band_px = SegmenterOptions{}.graph_cut.band_px;
   bool fixed_models = false;
   std::uint64_t seed = 1;
   int overlays = 3;
@@ -110,6 +112,8 @@ void RunSegment(const SegmentArgs& a) {
   so.refit_models = a.method != "noprior" && !a.fixed_models;
   if (a.smoothness >= 0) so.smoothness = a.smoothness;
   so.graph_cut.max_cycles = a.cut_sweeps;
+  so.graph_cut.coarse_levels = a.cut_levels;
+  so.graph_cut.band_px = a.cut_band_px;
   so.background_components = a.background_components;
   so.solve_scale = a.solve_scale;
   so.working_pixels = a.working_pixels;
@@ -417,6 +421,15 @@ void RegisterSegmentCommands(CLI::App& app) {
                   "the prior's poses in mirrored pairs about the predicted pose (true/false)")
       ->capture_default_str();
   seg->add_option("--cut-sweeps", s->cut_sweeps, "alpha-expansion sweeps of the graph cut")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  seg->add_option("--cut-levels", s->cut_levels,
+                  "coarse levels of the graph cut (0 = solve every pixel at full resolution)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  seg->add_option("--cut-band", s->cut_band_px,
+                  "graph cut with coarse levels: half-width of the band solved at full "
+                  "resolution around the coarse boundaries (px)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   seg->add_option("--prior-renderer", s->prior_renderer,

@@ -84,6 +84,8 @@ struct TrackArgs {
   int guide_iterations = TrackerOptions{}.guide_iterations;
   double prior_smoothing_px = TrackerOptions{}.prior.smoothing_px;
   int working_pixels = TrackerOptions{}.segmenter.working_pixels;
+  int cut_levels = TrackerOptions{}.segmenter.graph_cut.coarse_levels;
+  int cut_band_px = TrackerOptions{}.segmenter.graph_cut.band_px;
   bool albedo_colors = false;
   bool prediction_prior = false;
   int recovery_min_views = TrackerOptions{}.recovery.min_views;
@@ -184,6 +186,8 @@ void RunTrack(const TrackArgs& a) {
   o.guide_iterations = a.guide_iterations;
   o.prior.smoothing_px = a.prior_smoothing_px;
   o.segmenter.working_pixels = a.working_pixels;
+  o.segmenter.graph_cut.coarse_levels = a.cut_levels;
+  o.segmenter.graph_cut.band_px = a.cut_band_px;
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
   o.recovery.min_views = a.recovery_min_views;
@@ -584,6 +588,18 @@ void RegisterTrackCommands(CLI::App& app) {
   track
       ->add_option("--prior-samples", t->prior_samples,
                    "segmentation prior: poses drawn for its label maps")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  track
+      ->add_option("--cut-levels", t->cut_levels,
+                   "segmentation: coarse levels of the graph cut (0 = every pixel at full "
+                   "resolution)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--cut-band", t->cut_band_px,
+                   "segmentation: half-width of the graph cut's full-resolution band around "
+                   "the coarse boundaries (px)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   track
