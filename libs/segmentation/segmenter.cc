@@ -283,6 +283,46 @@ STAGECAP_SIMD_CLONES void WhitenedNorm2(const float* d, int stride, int D, const
   }
 }
 
+// out[t] = sqrt(|U (f_t - mu)|^2) over a chunk of n pixels of D feature
+// planes (plane c at f + c * stride): centring, WhitenedNorm2 and the root
+// in one cloned function (the centring and the roots are vectorised too).
+// scratch: D * kChunk + 2 * kChunk floats.
+STAGECAP_SIMD_CLONES void WhitenedDistance(const float* f, int stride, int D, const float* mu,
+                                           const float* U, int n, float* out, float* scratch,
+                                           int chunk) {
+  float* centred = scratch;
+  float* q = scratch + static_cast<size_t>(D) * chunk;
+  float* row = q + chunk;
+  for (int c = 0; c < D; ++c) {
+    const float* fc = f + static_cast<size_t>(c) * stride;
+    float* d = centred + static_cast<size_t>(c) * chunk;
+    const float m = mu[c];
+    for (int t = 0; t < n; ++t) d[t] = fc[t] - m;
+  }
+  WhitenedNorm2(centred, chunk, D, U, n, q, row);
+  for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, q[t]));
+}
+
+// The smallest of K whitened squared distances (best[t]), same layout.
+STAGECAP_SIMD_CLONES void SmallestWhitenedNorm2(const float* f, int stride, int D, int K,
+                                                const float* means, const float* const* factors,
+                                                int n, float* best, float* scratch, int chunk) {
+  float* centred = scratch;
+  float* q = scratch + static_cast<size_t>(D) * chunk;
+  float* row = q + chunk;
+  for (int t = 0; t < n; ++t) best[t] = std::numeric_limits<float>::infinity();
+  for (int k = 0; k < K; ++k) {
+    for (int c = 0; c < D; ++c) {
+      const float* fc = f + static_cast<size_t>(c) * stride;
+      float* d = centred + static_cast<size_t>(c) * chunk;
+      const float m = means[k * D + c];
+      for (int t = 0; t < n; ++t) d[t] = fc[t] - m;
+    }
+    WhitenedNorm2(centred, chunk, D, factors[k], n, q, row);
+    for (int t = 0; t < n; ++t) best[t] = std::min(best[t], q[t]);
+  }
+}
+
 // The upper Cholesky factor of a model's inverse covariance (float, row-major).
 std::vector<float> UpperFactor(const Eigen::MatrixXd& inv_cov) {
   const int D = static_cast<int>(inv_cov.rows());
@@ -471,23 +511,29 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     double peak = 0;
     if (box.area() > 0) cv::minMaxLoc(h[l](box), nullptr, &peak);
     const float t = static_cast<float>(std::min(o.confident_prior, 0.7 * peak));
-    std::vector<int>& pix = sample_pixels_;
-    pix.clear();
     if (peak <= 0.05) return Eigen::MatrixXd(0, dims);
+    // Every step-th pixel of X_l in raster order: counted first (a loop
+    // the compiler vectorises; the background's X is most of the ROI),
+    // then taken.
+    size_t count = 0;
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      const float* hp = h[l].ptr<float>(y);
+      for (int x = box.x; x < box.x + box.width; ++x) count += hp[x] > t;
+    }
+    const int max_samples = l == 0 ? o.max_background_samples : o.max_samples;
+    const size_t step = std::max<size_t>(1, count / max_samples);
+    Eigen::MatrixXd samples((count + step - 1) / step, dims);
+    int r = 0;
+    size_t seen = 0;
+    Eigen::RowVectorXd row(dims);
     for (int y = box.y; y < box.y + box.height; ++y) {
       const float* hp = h[l].ptr<float>(y);
       for (int x = box.x; x < box.x + box.width; ++x) {
-        if (hp[x] > t) pix.push_back(y * W + x);
+        if (!(hp[x] > t)) continue;
+        if (seen++ % step != 0) continue;
+        fill(y * W + x, row);
+        samples.row(r++) = row;
       }
-    }
-    const int max_samples = l == 0 ? o.max_background_samples : o.max_samples;
-    const size_t step = std::max<size_t>(1, pix.size() / max_samples);
-    Eigen::MatrixXd samples((pix.size() + step - 1) / step, dims);
-    int r = 0;
-    Eigen::RowVectorXd row(dims);
-    for (size_t i = 0; i < pix.size(); i += step) {
-      fill(pix[i], row);
-      samples.row(r++) = row;
     }
     return Eigen::MatrixXd(samples.topRows(r));
   };
@@ -506,7 +552,7 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   // pixels: d = Phi - mu, q = d^T C^-1 d = |U d|^2, Ea = sqrt(q).
   std::vector<float>& dist = distances_;
   dist.assign(static_cast<size_t>(L) * N, static_cast<float>(o.appearance_cap));
-  std::vector<float> centred(static_cast<size_t>(kChunk) * 9), q(kChunk), row(kChunk);
+  std::vector<float> scratch(static_cast<size_t>(kChunk) * (4 + L + 2));
   std::vector<std::vector<float>> factor(L);  // U of each material model
   for (int l = 1; l < L; ++l) {
     if (!models_[l].valid()) continue;
@@ -514,14 +560,8 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     float mu[4];
     for (int i = 0; i < 4; ++i) mu[i] = static_cast<float>(models_[l].mean(i));
     for_each_run([&](int p0, int n) {
-      for (int c = 0; c < 4; ++c) {
-        const float* f = &fp[static_cast<size_t>(c) * N + p0];
-        float* d = &centred[static_cast<size_t>(c) * kChunk];
-        for (int t = 0; t < n; ++t) d[t] = f[t] - mu[c];
-      }
-      WhitenedNorm2(centred.data(), kChunk, 4, factor[l].data(), n, q.data(), row.data());
-      float* out = &dist[static_cast<size_t>(l) * N + p0];
-      for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, q[t]));
+      WhitenedDistance(&fp[p0], N, 4, mu, factor[l].data(), n,
+                       &dist[static_cast<size_t>(l) * N + p0], scratch.data(), kChunk);
     });
   }
   // Material distance at one pixel outside the open spans (the background's
@@ -562,12 +602,14 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   if (!background_.empty()) {
     // Ea_0 = min_k sqrt((phi_bg - mean_k)^T C_k^-1 (phi_bg - mean_k)).
     const int K = static_cast<int>(background_.size()), D = bg_dims;
-    centred.resize(static_cast<size_t>(kChunk) * D);
+    scratch.resize(static_cast<size_t>(kChunk) * (D + 2));
     std::vector<float> best(kChunk), phi(static_cast<size_t>(kChunk) * D);
     std::vector<std::vector<float>> bg_factor(K);
+    std::vector<const float*> bg_factors(K);
     std::vector<float> means(static_cast<size_t>(K) * D);
     for (int k = 0; k < K; ++k) {
       bg_factor[k] = UpperFactor(background_[k].inv_cov);
+      bg_factors[k] = bg_factor[k].data();
       for (int i = 0; i < D; ++i) means[k * D + i] = static_cast<float>(background_[k].mean(i));
     }
     for_each_run([&](int p0, int n) {
@@ -578,17 +620,8 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
         float* out = &phi[static_cast<size_t>(3 + l) * kChunk];
         for (int t = 0; t < n; ++t) out[t] = std::min(dl[t], cap) / cap;
       }
-      std::fill(best.begin(), best.begin() + n, std::numeric_limits<float>::infinity());
-      for (int k = 0; k < K; ++k) {
-        for (int i = 0; i < D; ++i) {
-          const float m = means[k * D + i];
-          const float* f = &phi[static_cast<size_t>(i) * kChunk];
-          float* d = &centred[static_cast<size_t>(i) * kChunk];
-          for (int t = 0; t < n; ++t) d[t] = f[t] - m;
-        }
-        WhitenedNorm2(centred.data(), kChunk, D, bg_factor[k].data(), n, q.data(), row.data());
-        for (int t = 0; t < n; ++t) best[t] = std::min(best[t], q[t]);
-      }
+      SmallestWhitenedNorm2(phi.data(), kChunk, D, K, means.data(), bg_factors.data(), n,
+                            best.data(), scratch.data(), kChunk);
       float* out = &dist[p0];
       for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, best[t]));
     });
