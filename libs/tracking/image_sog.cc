@@ -26,8 +26,9 @@ double BoxSum(const cv::Mat& integral, int x0, int y0, int x1, int y1) {
          integral.at<T>(y1, x0) + integral.at<T>(y0, x0);
 }
 
-// Depth-first quad-tree over the root blocks of `roi`; `leaf(x0, y0, x1, y1)`
-// returns true when the block is a leaf (and emits it).
+// Depth-first quad-tree over the root blocks of `roi`; `leaf(x0, y0, x1, y1,
+// forced, side)` returns true when the block is a leaf (and emits it); side:
+// the block's unclipped side (max_size_px halved per level).
 template <typename LeafFn>
 void QuadTree(const cv::Rect& roi, const ImageSogOptions& o, LeafFn&& leaf) {
   struct Block {
@@ -44,7 +45,7 @@ void QuadTree(const cv::Rect& roi, const ImageSogOptions& o, LeafFn&& leaf) {
     const int x1 = std::min(b.x0 + b.size, roi.x + roi.width);
     const int y1 = std::min(b.y0 + b.size, roi.y + roi.height);
     if (x1 <= b.x0 || y1 <= b.y0) continue;
-    if (leaf(b.x0, b.y0, x1, y1, /*forced=*/b.size <= o.min_size_px)) continue;
+    if (leaf(b.x0, b.y0, x1, y1, /*forced=*/b.size <= o.min_size_px, b.size)) continue;
     const int h = b.size / 2;
     stack.push_back({b.x0, b.y0, h});
     stack.push_back({b.x0 + h, b.y0, h});
@@ -70,29 +71,81 @@ std::vector<ImageGaussian> BuildLabelSog(const cv::Mat& labels, const cv::Rect& 
   const cv::Rect roi = roi_in & cv::Rect(0, 0, labels.cols, labels.rows);
   std::vector<ImageGaussian> out;
   if (roi.area() == 0) return out;
+  // The smallest blocks the quad-tree visits (sides max, max / 2, ...; a
+  // block at or below min_size_px is a forced leaf): cells of that side on
+  // the grid from the ROI's corner (the last row / column clipped).
+  int cell = o.max_size_px;
+  while (cell > o.min_size_px) cell /= 2;
+  cell = std::max(cell, 1);
+  const int CW = (roi.width + cell - 1) / cell, CH = (roi.height + cell - 1) / cell;
+  // Per cell its majority label (the lowest on ties) and whether it is
+  // uniform, from one pass over the pixels; per level above (side cell x
+  // 2^k) whether the block is uniform and its label, from its children.
+  // kMixed marks a non-uniform block. Replaces one integral image per
+  // label: the same leaves in the same order.
+  constexpr int kMixed = -1;
   double max_label = 0;
   cv::minMaxLoc(labels(roi), nullptr, &max_label);
   const int L = static_cast<int>(max_label) + 1;
-  // One integral image per label over the ROI (coordinates relative to it).
-  std::vector<cv::Mat> integral(L);
-  for (int l = 0; l < L; ++l) cv::integral(labels(roi) == l, integral[l], CV_32S);
-  // cv::integral of a 0/255 mask sums 255 per pixel.
-  QuadTree(roi, o, [&](int x0, int y0, int x1, int y1, bool forced) {
-    const int rx0 = x0 - roi.x, ry0 = y0 - roi.y, rx1 = x1 - roi.x, ry1 = y1 - roi.y;
-    const double area = 255.0 * (x1 - x0) * (y1 - y0);
-    int best = 0;
-    double best_count = -1;
-    for (int l = 0; l < L; ++l) {
-      const double c = BoxSum<int>(integral[l], rx0, ry0, rx1, ry1);
-      if (c > best_count) {
-        best_count = c;
-        best = l;
+  std::vector<std::vector<int>> level(1, std::vector<int>(static_cast<size_t>(CW) * CH));
+  std::vector<std::uint8_t> majority(static_cast<size_t>(CW) * CH, 0);
+  {
+    std::vector<int> counts(static_cast<size_t>(CW) * L);
+    for (int cy = 0; cy < CH; ++cy) {
+      const int y0 = roi.y + cy * cell, y1 = std::min(y0 + cell, roi.y + roi.height);
+      std::fill(counts.begin(), counts.end(), 0);
+      for (int y = y0; y < y1; ++y) {
+        const std::uint8_t* row = labels.ptr<std::uint8_t>(y) + roi.x;
+        for (int cx = 0; cx < CW; ++cx) {
+          int* c = &counts[static_cast<size_t>(cx) * L];
+          for (int x = cx * cell; x < std::min((cx + 1) * cell, roi.width); ++x) ++c[row[x]];
+        }
+      }
+      for (int cx = 0; cx < CW; ++cx) {
+        const int* c = &counts[static_cast<size_t>(cx) * L];
+        const int area = (std::min((cx + 1) * cell, roi.width) - cx * cell) * (y1 - y0);
+        int best = 0;
+        for (int l = 1; l < L; ++l) {
+          if (c[l] > c[best]) best = l;
+        }
+        majority[cy * CW + cx] = static_cast<std::uint8_t>(best);
+        level[0][cy * CW + cx] = c[best] == area ? best : kMixed;
       }
     }
-    if (best_count < area && !forced) return false;  // mixed: split
-    if (best != 0) {
+  }
+  std::vector<int> level_w(1, CW), level_h(1, CH);
+  for (int side = cell * 2; side <= o.max_size_px; side *= 2) {
+    const std::vector<int>& below = level.back();
+    const int bw = level_w.back(), bh = level_h.back();
+    const int w = (bw + 1) / 2, h = (bh + 1) / 2;
+    std::vector<int> up(static_cast<size_t>(w) * h);
+    for (int by = 0; by < h; ++by) {
+      for (int bx = 0; bx < w; ++bx) {
+        int label = below[(2 * by) * bw + 2 * bx];
+        for (int k = 1; k < 4 && label != kMixed; ++k) {
+          const int x = 2 * bx + (k & 1), y = 2 * by + (k >> 1);
+          if (x >= bw || y >= bh) continue;  // clipped by the ROI: no such child
+          if (below[y * bw + x] != label) label = kMixed;
+        }
+        up[by * w + bx] = label;
+      }
+    }
+    level.push_back(std::move(up));
+    level_w.push_back(w);
+    level_h.push_back(h);
+  }
+  QuadTree(roi, o, [&](int x0, int y0, int x1, int y1, bool forced, int side) {
+    int k = 0;
+    for (int s = cell; s < side; s *= 2) ++k;
+    const int bx = (x0 - roi.x) / side, by = (y0 - roi.y) / side;
+    int label = level[k][by * level_w[k] + bx];
+    if (label == kMixed) {
+      if (!forced) return false;  // mixed: split
+      label = majority[by * level_w[0] + bx];
+    }
+    if (label != 0) {
       ImageGaussian g = LeafGaussian(x0, y0, x1, y1, o.sigma_scale);
-      g.label = static_cast<std::uint8_t>(best);
+      g.label = static_cast<std::uint8_t>(label);
       out.push_back(g);
     }
     return true;
@@ -132,7 +185,7 @@ std::vector<ImageGaussian> BuildColorSog(const cv::Mat& image, const cv::Rect& r
     return m.at<cv::Vec3d>(y1, x1) - m.at<cv::Vec3d>(y0, x1) - m.at<cv::Vec3d>(y1, x0) +
            m.at<cv::Vec3d>(y0, x0);
   };
-  QuadTree(roi, o, [&](int x0, int y0, int x1, int y1, bool forced) {
+  QuadTree(roi, o, [&](int x0, int y0, int x1, int y1, bool forced, int /*side*/) {
     const int rx0 = x0 - roi.x, ry0 = y0 - roi.y, rx1 = x1 - roi.x, ry1 = y1 - roi.y;
     const double n = static_cast<double>((x1 - x0) * (y1 - y0));
     const cv::Vec3d s1 = box3(sum, rx0, ry0, rx1, ry1), s2 = box3(sqsum, rx0, ry0, rx1, ry1);
