@@ -413,37 +413,45 @@ GraphCutResult CoarseToFine(const GridEnergy& E, const GraphCutOptions& o) {
     std::uint8_t* f = &r.labels[static_cast<size_t>(y) * W];
     for (int x = 0; x < W; ++x) f[x] = c[x / 2];
   }
-  // The band: pixels within band_px (Chebyshev) of a pixel whose 4-neighbour
-  // has another label, inside the spans.
-  cv::Mat boundary = cv::Mat::zeros(H, W, CV_8U);
-  for (int y = 0; y < H; ++y) {
-    const std::uint8_t* l = &r.labels[static_cast<size_t>(y) * W];
-    std::uint8_t* b = boundary.ptr<std::uint8_t>(y);
-    for (int x = 0; x + 1 < W; ++x) {
-      if (l[x] != l[x + 1]) b[x] = b[x + 1] = 1;
-    }
-    if (y + 1 < H) {
-      std::uint8_t* b1 = boundary.ptr<std::uint8_t>(y + 1);
-      for (int x = 0; x < W; ++x) {
-        if (l[x] != l[x + W]) b[x] = b1[x] = 1;
-      }
+  // The band: the pixels whose window of radius band_px + 1 holds more than
+  // one coarse label (within band_px of a pixel pair across a coarse
+  // boundary), inside the spans. The expansion of alpha takes only the band
+  // pixels whose window holds alpha: labels move by a few pixels from the
+  // coarse solution, not across a region of a third label.
+  const int rad = o.band_px + 1;
+  // The window's labels as bits (above 32 labels, modulo 32: every label
+  // may then expand over the whole band).
+  const bool label_sets = L <= 32;
+  std::vector<std::uint32_t> bits(N), rows(N, 0);
+  for (int p = 0; p < N; ++p) bits[p] = 1u << (r.labels[p] % 32);
+  for (int y = 0; y < H; ++y) {  // OR over each row's window
+    const std::uint32_t* b = &bits[static_cast<size_t>(y) * W];
+    std::uint32_t* t = &rows[static_cast<size_t>(y) * W];
+    for (int k = -rad; k <= rad; ++k) {
+      const int x0 = std::max(0, -k), x1 = std::min(W, W - k);
+      for (int x = x0; x < x1; ++x) t[x] |= b[x + k];
     }
   }
-  const int k = 2 * o.band_px + 1;
-  cv::dilate(boundary, boundary, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)),
-             cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  std::fill(bits.begin(), bits.end(), 0u);
+  for (int y = 0; y < H; ++y) {  // then over each column's
+    std::uint32_t* b = &bits[static_cast<size_t>(y) * W];
+    for (int yy = std::max(0, y - rad); yy <= std::min(H - 1, y + rad); ++yy) {
+      const std::uint32_t* t = &rows[static_cast<size_t>(yy) * W];
+      for (int x = 0; x < W; ++x) b[x] |= t[x];
+    }
+  }
   std::vector<int> band;
   std::vector<std::vector<int>> allowed(L);
   for (int y = 0; y < H; ++y) {
     const RowSpan span = SpanOf(E, y);
-    const std::uint8_t* b = boundary.ptr<std::uint8_t>(y);
     for (int x = span.begin; x < span.end; ++x) {
-      if (!b[x]) continue;
       const int p = y * W + x;
+      const std::uint32_t m = bits[p];
+      if ((m & (m - 1)) == 0) continue;  // one label in the window
       band.push_back(p);
       const float* d = &E.data[static_cast<size_t>(p) * L];
       for (int l = 0; l < L; ++l) {
-        if (d[l] < kForbiddenCost) allowed[l].push_back(p);
+        if ((!label_sets || (m >> l) & 1u) && d[l] < kForbiddenCost) allowed[l].push_back(p);
       }
     }
   }

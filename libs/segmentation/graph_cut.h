@@ -55,8 +55,9 @@ struct GraphCutOptions {
   // methods above only). Each level halves the grid into 2 x 2 blocks
   // (CoarsenGridEnergy), solved first; the fine grid then solves only the
   // band within band_px of the coarse labels' boundaries, starting from
-  // them, every other pixel fixed at its block's label. Not exact: a
-  // structure narrower than a block can be lost.
+  // them, every other pixel fixed at its block's label, and the expansion
+  // of a label only over the band pixels within band_px + 1 of it. Not
+  // exact: a structure narrower than a block can be lost.
   int coarse_levels = 0;
   int band_px = 2;  // half-width of the fine band around the coarse boundaries (px), >= 1
   bool Check() const;
