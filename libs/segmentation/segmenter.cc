@@ -503,15 +503,18 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
         f(y * W + x, std::min(kChunk, span_end[y] - x));
     }
   };
-  auto collect = [&](int l, int dims, const std::function<void(int, Eigen::RowVectorXd&)>& fill) {
+  // The pixels (ROI indices) whose features sample label l's model.
+  auto collect = [&](int l) -> const std::vector<int>& {
     // X_l = {x : H_l(x) > t}; small parts (hands, head) rarely reach t with a
     // noisy prior, so t drops to 70% of the label's peak probability there.
     // Where H_l > 0 (a material's box; the background's is the ROI).
+    std::vector<int>& pix = sample_pixels_;
+    pix.clear();
     const cv::Rect box = l == 0 ? cv::Rect(0, 0, W, H) : label_box[l];
     double peak = 0;
     if (box.area() > 0) cv::minMaxLoc(h[l](box), nullptr, &peak);
     const float t = static_cast<float>(std::min(o.confident_prior, 0.7 * peak));
-    if (peak <= 0.05) return Eigen::MatrixXd(0, dims);
+    if (peak <= 0.05) return pix;
     // Every step-th pixel of X_l in raster order: counted first (a loop
     // the compiler vectorises; the background's X is most of the ROI),
     // then taken.
@@ -522,26 +525,23 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     }
     const int max_samples = l == 0 ? o.max_background_samples : o.max_samples;
     const size_t step = std::max<size_t>(1, count / max_samples);
-    Eigen::MatrixXd samples((count + step - 1) / step, dims);
-    int r = 0;
     size_t seen = 0;
-    Eigen::RowVectorXd row(dims);
     for (int y = box.y; y < box.y + box.height; ++y) {
       const float* hp = h[l].ptr<float>(y);
       for (int x = box.x; x < box.x + box.width; ++x) {
         if (!(hp[x] > t)) continue;
-        if (seen++ % step != 0) continue;
-        fill(y * W + x, row);
-        samples.row(r++) = row;
+        if (seen++ % step == 0) pix.push_back(y * W + x);
       }
     }
-    return Eigen::MatrixXd(samples.topRows(r));
+    return pix;
   };
   for (int l = 1; l < L; ++l) {
     if (!o.refit_models && models_[l].valid()) continue;
-    const Eigen::MatrixXd s = collect(l, 4, [&](int p, Eigen::RowVectorXd& row) {
-      row << fp[p], fp[N + p], fp[2 * N + p], fp[3 * N + p];
-    });
+    const std::vector<int>& pix = collect(l);
+    Eigen::MatrixXd s(pix.size(), 4);
+    for (size_t i = 0; i < pix.size(); ++i) {
+      for (int c = 0; c < 4; ++c) s(i, c) = fp[static_cast<size_t>(c) * N + pix[i]];
+    }
     if (s.rows() >= 12) {
       const Eigen::VectorXd* start = models_[l].valid() ? &models_[l].mean : nullptr;
       models_[l] = BlendAppearance(models_[l], FitAppearance(s, o.regularization, start), o.forget,
@@ -564,31 +564,42 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
                        &dist[static_cast<size_t>(l) * N + p0], scratch.data(), kChunk);
     });
   }
-  // Material distance at one pixel outside the open spans (the background's
-  // samples reach there): the loop above at a single pixel.
-  auto material_distance = [&](int l, int p) {
-    if (!models_[l].valid()) return static_cast<float>(o.appearance_cap);
-    float d[4], r1 = 0, qp = 0;
-    for (int i = 0; i < 4; ++i)
-      d[i] = fp[static_cast<size_t>(i) * N + p] - static_cast<float>(models_[l].mean(i));
-    WhitenedNorm2(d, 1, 4, factor[l].data(), 1, &qp, &r1);
-    return std::sqrt(std::max(0.0f, qp));
-  };
   const int bg_dims = 4 + (L - 1);
   const float cap = static_cast<float>(o.appearance_cap);
-  // The augmented feature Phi_BG at pixel p into out[0 .. bg_dims).
-  auto augmented = [&](int p, double* out) {
-    for (int i = 0; i < 4; ++i) out[i] = fp[static_cast<size_t>(i) * N + p];
-    const int x = p % W, y = p / W;
-    const bool in_span = x >= span_begin[y] && x < span_end[y];
-    for (int l = 1; l < L; ++l) {
-      const float d = in_span ? dist[static_cast<size_t>(l) * N + p] : material_distance(l, p);
-      out[3 + l] = std::min(d, cap) / cap;
-    }
-  };
   if (o.refit_models || background_.empty()) {
-    const Eigen::MatrixXd s =
-        collect(0, bg_dims, [&](int p, Eigen::RowVectorXd& row) { augmented(p, row.data()); });
+    // The augmented features Phi_BG of the samples: Phi and each material's
+    // capped distance, normalised (dist where the pixel is on the open
+    // spans, computed here for the rest, a chunk of samples at a time).
+    const std::vector<int>& pix = collect(0);
+    const int n_bg = static_cast<int>(pix.size());
+    Eigen::MatrixXd s(n_bg, bg_dims);
+    std::vector<float> gathered(static_cast<size_t>(4) * kChunk), d_out(kChunk);
+    for (int i0 = 0; i0 < n_bg; i0 += kChunk) {
+      const int n = std::min(kChunk, n_bg - i0);
+      for (int c = 0; c < 4; ++c) {
+        for (int t = 0; t < n; ++t) {
+          const float f = fp[static_cast<size_t>(c) * N + pix[i0 + t]];
+          gathered[static_cast<size_t>(c) * kChunk + t] = f;
+          s(i0 + t, c) = f;
+        }
+      }
+      for (int l = 1; l < L; ++l) {
+        if (models_[l].valid()) {
+          float mu[4];
+          for (int i = 0; i < 4; ++i) mu[i] = static_cast<float>(models_[l].mean(i));
+          WhitenedDistance(gathered.data(), kChunk, 4, mu, factor[l].data(), n, d_out.data(),
+                           scratch.data(), kChunk);
+        }
+        for (int t = 0; t < n; ++t) {
+          const int p = pix[i0 + t], x = p % W, y = p / W;
+          const bool in_span = x >= span_begin[y] && x < span_end[y];
+          const float d = in_span ? dist[static_cast<size_t>(l) * N + p]
+                          : models_[l].valid() ? d_out[t]
+                                               : cap;
+          s(i0 + t, 3 + l) = std::min(d, cap) / cap;
+        }
+      }
+    }
     if (s.rows() >= 12) {
       const double r = o.background_regularization;
       // The single model is a summary (its mean; the mixture's components

@@ -65,6 +65,10 @@ int main(int argc, char** argv) {
   app.add_option("--prior-samples", prior_samples, "full: poses drawn for the prior")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  int sog_leaf_px = TrackerOptions{}.image_sog.min_size_px;
+  app.add_option("--sog-leaf", sog_leaf_px, "smallest leaf of the image SoG (px)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   int cut_levels = TrackerOptions{}.segmenter.graph_cut.coarse_levels;
   app.add_option("--cut-levels", cut_levels, "full: coarse levels of the graph cut")
       ->capture_default_str()
@@ -148,6 +152,7 @@ int main(int argc, char** argv) {
       o.prior.samples = prior_samples;
       o.prior.antithetic = prior_antithetic;
       o.segmenter.graph_cut.coarse_levels = cut_levels;
+      o.image_sog.min_size_px = sog_leaf_px;
       o.segmenter.graph_cut.band_px = cut_band_px;
       o.prior.motion_gain = prior_motion_gain;
       o.guided_motion_gain = guided_motion_gain;

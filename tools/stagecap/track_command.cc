@@ -85,6 +85,7 @@ struct TrackArgs {
   double prior_smoothing_px = TrackerOptions{}.prior.smoothing_px;
   int working_pixels = TrackerOptions{}.segmenter.working_pixels;
   int cut_levels = TrackerOptions{}.segmenter.graph_cut.coarse_levels;
+  int sog_leaf_px = TrackerOptions{}.image_sog.min_size_px;
   int cut_band_px = TrackerOptions{}.segmenter.graph_cut.band_px;
   bool albedo_colors = false;
   bool prediction_prior = false;
@@ -187,6 +188,7 @@ void RunTrack(const TrackArgs& a) {
   o.prior.smoothing_px = a.prior_smoothing_px;
   o.segmenter.working_pixels = a.working_pixels;
   o.segmenter.graph_cut.coarse_levels = a.cut_levels;
+  o.image_sog.min_size_px = a.sog_leaf_px;
   o.segmenter.graph_cut.band_px = a.cut_band_px;
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
@@ -588,6 +590,11 @@ void RegisterTrackCommands(CLI::App& app) {
   track
       ->add_option("--prior-samples", t->prior_samples,
                    "segmentation prior: poses drawn for its label maps")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  track
+      ->add_option("--sog-leaf", t->sog_leaf_px,
+                   "smallest leaf of the image SoG's quad-tree (px)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   track
