@@ -357,6 +357,11 @@ cv::Rect PositiveBox(const cv::Mat& map) {
   int x0 = map.cols, x1 = -1, y0 = -1, y1 = -1;
   for (int y = 0; y < map.rows; ++y) {
     const float* row = map.ptr<float>(y);
+    // Most rows of a small part's map hold no positive value: one pass the
+    // compiler vectorises tells, before the scans from either end.
+    int any = 0;
+    for (int x = 0; x < map.cols; ++x) any |= row[x] > 0.0f;
+    if (!any) continue;
     int first = 0;
     while (first < map.cols && !(row[first] > 0.0f)) ++first;
     if (first == map.cols) continue;
