@@ -414,8 +414,13 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
                      [&](int a, int b) { return view_ms_[a] > view_ms_[b]; });
     std::atomic<int> next_view{0};
     const int workers = std::max(1, std::min(V, tbb::this_task_arena::max_concurrency()));
+    // Isolated: a worker waiting inside one view's nested parallel loops
+    // (OpenCV's, on TBB) must not pick up another whole view meanwhile, or
+    // the first view's result waits for the second one's.
     tbb::parallel_for(0, workers, [&](int) {
-      for (int i = next_view++; i < V; i = next_view++) segment_view(order[i]);
+      tbb::this_task_arena::isolate([&] {
+        for (int i = next_view++; i < V; i = next_view++) segment_view(order[i]);
+      });
     });
     for (int v = 0; v < V; ++v) view_ms_[v] = seg_ms[v] + sog_ms[v];
     result.ms_segmentation += ms_samples;
