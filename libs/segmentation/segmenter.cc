@@ -52,6 +52,11 @@ MaterialSegmenter::MaterialSegmenter(int num_labels, const SegmenterOptions& opt
   ThrowIfInvalid(options_, "SegmenterOptions");
 }
 
+void MaterialSegmenter::SetGraphCutOptions(const GraphCutOptions& options) {
+  ThrowIfInvalid(options, "GraphCutOptions");
+  options_.graph_cut = options;
+}
+
 SegmentationResult MaterialSegmenter::Segment(const cv::Mat& image,
                                               const std::vector<cv::Mat>& prior) {
   CV_Assert(static_cast<int>(prior.size()) == num_labels_);

@@ -174,6 +174,10 @@ class MaterialSegmenter {
   // models()[0] summarises the background (mean and covariance of all its
   // samples); background_mixture() holds the components its distance uses.
   const std::vector<AppearanceModel>& models() const { return models_; }
+  // The graph cut's options for the next calls (e.g. the tracker's exact
+  // cut in frames without detections); checked.
+  void SetGraphCutOptions(const GraphCutOptions& options);
+  const SegmenterOptions& options() const { return options_; }
   const std::vector<AppearanceModel>& background_mixture() const { return background_; }
 
  private:

@@ -349,6 +349,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   for (int round = 0; round < rounds; ++round) {
     std::vector<double> seg_ms(V, 0), sog_ms(V, 0);
     std::vector<std::array<double, 3>> solved(V, {0, 0, 0});  // roi, open, cut pixels
+    // Labels alone carry the pose: the exact cut (TrackerOptions).
+    const bool exact_cut = full && views_with_detections < 2 && o.exact_cut_without_detections;
     // The prior's poses, drawn and skinned once for every view.
     PosePriorOptions po = o.prior;
     if (full && views_with_detections < 2 && o.prior_samples_without_detections > 0) {
@@ -357,6 +359,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     }
     if (round == 0 && guided) po.motion_gain = o.guided_motion_gain;  // guided implies full
     if (full && round == 0) result.prior_samples = po.samples;
+    if (full && round == 0)
+      result.cut_levels = exact_cut ? 0 : o.segmenter.graph_cut.coarse_levels;
     if (round > 0) {
       po.rotation_sigma_deg = o.refined_prior_sigma_deg;
       po.motion_gain = 0;
@@ -384,6 +388,10 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
         // At the segmentation's working resolution (a sensor above VGA's pixels).
         const PosePrior prior =
             RenderPosePrior(actor_, samples, SegmentationCamera(cam, o.segmenter), num_labels_, po);
+        GraphCutOptions cut = o.segmenter.graph_cut;
+        if (exact_cut) cut.coarse_levels = 0;
+        if (segmenters_[v]->options().graph_cut.coarse_levels != cut.coarse_levels)
+          segmenters_[v]->SetGraphCutOptions(cut);
         const SegmentationResult seg = segmenters_[v]->Segment(in.images[v], prior);
         // The solved region is empty exactly when the prior has no foreground.
         if (seg.roi.area() == 0) {

@@ -137,6 +137,12 @@ struct TrackerOptions {
   // 6.7 with 32 and 4.9-5.0 with 50, while with detections 16 tracked as
   // well as 50 (docs/tracking.md). 0 = `prior` in every frame.
   int prior_samples_without_detections = 50;
+  // In such a frame the graph cut solves every pixel at full resolution
+  // (segmenter.graph_cut.coarse_levels 0). Without any detections full on
+  // stage_lights drifted to 5.9-8.9 cm over all joints with the banded cut
+  // (band 2-3 px), 4.63 with the full-resolution one; with detections the
+  // banded cut held the tables (docs/tracking.md).
+  bool exact_cut_without_detections = true;
   double refined_prior_sigma_deg = 1.0;  // rounds 2.. (around the refined pose)
   AdaptiveWeightOptions adaptive;
   RobustTriangulationOptions triangulation;
@@ -180,6 +186,9 @@ struct TrackerResult {
   std::vector<ActorVisibility> visibility;   // per view, last round
   int rounds = 0;                            // segment-fit rounds run
   int prior_samples = 0;  // poses drawn for round 1's prior (full; 0 otherwise)
+  // Coarse levels of round 1's graph cut (full: 0 when the frame took the
+  // exact cut; -1 otherwise).
+  int cut_levels = -1;
   double ms_segmentation = 0, ms_image_sog = 0, ms_optimisation = 0;
   // Pixels the segmentation solved, summed over views and rounds (full): its
   // regions of interest (image pixels), their open spans and what was left

@@ -258,6 +258,7 @@ TEST_CASE("full tracking with the actor leaving one view's image: clipped, and t
   CHECK(error < 0.03);
   // No detections: the prior falls back to its independent draws.
   CHECK(r.prior_samples == o.prior_samples_without_detections);
+  CHECK(r.cut_levels == 0);  // and the cut is the exact one
   // Exact detections in every view: the prior's own (fewer) samples.
   in.detections.resize(cams.size());
   const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(truth));
@@ -272,6 +273,8 @@ TEST_CASE("full tracking with the actor leaving one view's image: clipped, and t
   r = tracker.Track(in);
   CHECK(r.prior_samples == o.prior.samples);
   CHECK(o.prior.samples < o.prior_samples_without_detections);
+  CHECK(r.cut_levels == o.segmenter.graph_cut.coarse_levels);
+  CHECK(r.cut_levels > 0);  // the banded cut
   CHECK(MeanJointError(sk, r.dofs, truth) < 0.03);
 }
 
