@@ -358,7 +358,7 @@ GridEnergy CoarsenGridEnergy(const GridEnergy& E) {
   // that falls inside a block is where the fine cut will run (the band finds
   // it), and charging the smooth-region weights beside it (lambda each) made
   // the coarse cut drop thin parts whose edges miss the block grid.
-  for (int y = 0; y < H; ++y) {
+  for (int y = 0; y < H && CW > 1; ++y) {
     const float* h = &E.horizontal[static_cast<size_t>(y) * (W - 1)];
     for (int X = 0; X + 1 < CW; ++X) {
       const int x = 2 * X + 1;  // the edge (x, x + 1) between the blocks
