@@ -177,6 +177,25 @@ int Expand(const GridEnergy& E, const PaddedWeights& pw, int alpha, bool binary,
   return changed;
 }
 
+// Alpha-expansion sweeps over every label not skipped, label l moving only
+// the pixels allowed[l], until a sweep changes nothing or max_cycles;
+// returns the sweeps run.
+int ExpansionSweeps(const GridEnergy& E, const PaddedWeights& pw, const GraphCutOptions& o,
+                    const std::vector<std::vector<int>>& allowed, std::vector<int>* node,
+                    std::vector<std::uint8_t>* labels) {
+  int cycles = 0;
+  while (cycles < o.max_cycles) {
+    ++cycles;
+    bool improved = false;
+    for (int alpha = 0; alpha < E.num_labels; ++alpha) {
+      if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
+      improved |= Expand(E, pw, alpha, false, allowed[alpha], node, labels) > 0;
+    }
+    if (!improved) break;
+  }
+  return cycles;
+}
+
 // Per pixel its cheapest label (the lowest on ties).
 std::vector<std::uint8_t> CheapestLabels(const GridEnergy& E) {
   const int N = E.width * E.height, L = E.num_labels;
@@ -464,15 +483,7 @@ GraphCutResult CoarseToFine(const GridEnergy& E, const GraphCutOptions& o) {
       Expand(E, pw, 1, /*binary=*/true, band, &node, &r.labels);
       r.cycles = 1;
     } else {
-      for (r.cycles = 0; r.cycles < o.max_cycles;) {
-        ++r.cycles;
-        bool improved = false;
-        for (int alpha = 0; alpha < L; ++alpha) {
-          if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
-          improved |= Expand(E, pw, alpha, false, allowed[alpha], &node, &r.labels) > 0;
-        }
-        if (!improved) break;
-      }
+      r.cycles = ExpansionSweeps(E, pw, o, allowed, &node, &r.labels);
     }
   }
   r.energy = SpanEnergy(E, r.labels);
@@ -523,15 +534,7 @@ GraphCutResult MinimizeGridEnergy(const GridEnergy& E, const GraphCutOptions& o)
       if (d[l] < kForbiddenCost) allowed[l].push_back(p);
     }
   }
-  for (r.cycles = 0; r.cycles < o.max_cycles && !band.empty();) {
-    ++r.cycles;
-    bool improved = false;
-    for (int alpha = 0; alpha < E.num_labels; ++alpha) {
-      if (alpha < static_cast<int>(o.skip_label.size()) && o.skip_label[alpha]) continue;
-      improved |= Expand(E, pw, alpha, false, allowed[alpha], &node, &r.labels) > 0;
-    }
-    if (!improved) break;
-  }
+  r.cycles = band.empty() ? 0 : ExpansionSweeps(E, pw, o, allowed, &node, &r.labels);
   r.energy = SpanEnergy(E, r.labels);
   return r;
 }
