@@ -17,6 +17,10 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 
 option(STAGECAP_BUILD_TESTS "Build the Catch2 tests" ON)
+# The Debian package's version: <project version>-<revision>; `stagecap
+# version` prints it (cmake/stagecap_install.cmake builds the package).
+set(STAGECAP_DEB_RELEASE 1 CACHE STRING "Debian revision of the stagecap package")
+set(STAGECAP_PACKAGE_VERSION "${PROJECT_VERSION}-${STAGECAP_DEB_RELEASE}")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
@@ -57,3 +61,4 @@ add_subdirectory(services)
 if(STAGECAP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+include(cmake/stagecap_install.cmake)

@@ -6,7 +6,8 @@
 #   scripts/setup.sh --no-build install only
 #   scripts/setup.sh --no-install configure + build only
 #   scripts/setup.sh --with-test-tools  also what only the tests use (Blender,
-#                               to check that our BVH imports; large)
+#                               to check that our BVH imports, large; lintian,
+#                               to check the Debian package)
 #
 # Idempotent: packages already installed are skipped by apt; an existing
 # build tree is reused. Works as root and through sudo.
@@ -64,6 +65,7 @@ packages=(
 # Only the tests need these (scripts/test.sh passes --with-test-tools).
 if [[ $with_test_tools -eq 1 ]]; then
   packages+=(blender)  # headless BVH import check of `stagecap sub --bvh`
+  packages+=(lintian)  # the Debian package's check (tests/install_e2e.sh deb)
 fi
 # npm fetches the BlazePose model package (tools/models/fetch_models.sh);
 # Debian's npm only where the machine has none (e.g. from Node.js).

@@ -97,6 +97,24 @@ set_tests_properties("service: replay through stagecapd streams what offline tra
   PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session FIXTURES_SETUP service_stream
   PASS_REGULAR_EXPRESSION "service e2e: PASSED" TIMEOUT 600)
 
+# Installed stagecap (cmake/stagecap_install.cmake), run from a temporary
+# prefix and from the extracted Debian package with the build and source
+# trees hidden (a mount namespace): version, simulate + track + eval,
+# stagecapd on the shipped example config, the Python subscriber, BlazePose
+# from the installed models; the .deb's listing, control files and lintian.
+add_test(NAME "install: cmake --install into a temporary prefix runs without the build tree"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_e2e.sh prefix ${PROJECT_BINARY_DIR}
+    ${PROJECT_SOURCE_DIR} 26055)
+add_test(NAME "install: the Debian package (lintian, extracted) runs without the build tree"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_e2e.sh deb ${PROJECT_BINARY_DIR}
+    ${PROJECT_SOURCE_DIR} 26155)
+set_tests_properties("install: cmake --install into a temporary prefix runs without the build tree"
+  PROPERTIES LABELS e2e PASS_REGULAR_EXPRESSION "install e2e [(]prefix[)]: PASSED"
+  SKIP_REGULAR_EXPRESSION "SKIPPED:" TIMEOUT 600)
+set_tests_properties("install: the Debian package (lintian, extracted) runs without the build tree"
+  PROPERTIES LABELS e2e PASS_REGULAR_EXPRESSION "install e2e [(]deb[)]: PASSED"
+  SKIP_REGULAR_EXPRESSION "SKIPPED:" TIMEOUT 900)
+
 # The BVH that `stagecap sub --bvh` wrote, imported by Blender's own importer
 # (headless): one bone per joint, one frame per message.
 find_program(STAGECAP_BLENDER blender)

@@ -14,6 +14,7 @@ stagecap_add_library(NAME core
     camera_ring.cc
     camera_self_check.cc
     logging.cc
+    install_layout.cc
     options.cc
     rigid3.cc
     triangulation.cc
@@ -24,4 +25,4 @@ stagecap_add_library(NAME core
 stagecap_add_test(NAME core_camera SRCS camera_test.cc DEPS core LINK opencv_calib3d)
 stagecap_add_test(NAME core_calibration_io SRCS calibration_io_test.cc DEPS core)
 stagecap_add_test(NAME core_misc SRCS rigid3_test.cc options_test.cc triangulation_test.cc
-                  camera_self_check_test.cc DEPS core)
+                  camera_self_check_test.cc install_layout_test.cc DEPS core)

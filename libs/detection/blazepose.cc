@@ -13,6 +13,7 @@
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/install_layout.h"
 #include "core/logging.h"
 #include "core/options.h"
 
@@ -115,6 +116,11 @@ BlazePoseModel ParseBlazePoseModel(const std::string& name) {
 
 std::filesystem::path DefaultBlazePoseModelDir() {
   if (const char* env = std::getenv("STAGECAP_MODEL_DIR"); env && *env) return env;
+  if (const auto layout = InstalledLayout()) {
+    const std::filesystem::path installed = layout->data_dir / "models" / "mediapipe_pose";
+    std::error_code ec;
+    if (std::filesystem::is_directory(installed, ec)) return installed;
+  }
   return STAGECAP_DEFAULT_MODEL_DIR;
 }
 

@@ -53,8 +53,10 @@ struct BlazePoseOptions {
 enum class BlazePoseModel { kLite, kFull, kHeavy };
 BlazePoseModel ParseBlazePoseModel(const std::string& name);  // lite|full|heavy, throws
                                                               // std::invalid_argument
-// The converted models' folder: $STAGECAP_MODEL_DIR when set, else the build
-// tree's models/mediapipe_pose.
+// The converted models' folder: $STAGECAP_MODEL_DIR when set, else an
+// installed stagecap's <prefix>/share/stagecap/models/mediapipe_pose
+// (core/install_layout.h) when it exists, else the build tree's
+// models/mediapipe_pose.
 std::filesystem::path DefaultBlazePoseModelDir();
 // Options with both model paths set for `model` in `dir`.
 BlazePoseOptions BlazePoseOptionsFor(BlazePoseModel model,

@@ -24,6 +24,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "core/install_layout.h"
 #include "core/logging.h"
 #include "core/version.h"
 #include "pipeline/capture_service.h"
@@ -44,7 +45,9 @@ int main(int argc, char** argv) {
   CLI::App app{"stagecapd: real-time markerless motion capture daemon"};
   std::string config_path, replay, pacing, method, publish, control, log_level = "info";
   bool version = false;
-  app.add_option("--config", config_path, "Daemon config (YAML; see config/replay-demo.yaml)");
+  app.add_option("--config", config_path,
+                 "Daemon config (YAML; see config/replay-demo.yaml); a bare name is looked up "
+                 "in $STAGECAP_CONFIG_DIR, /etc/stagecap and the installed examples");
   app.add_option("--replay", replay, "Replay this session instead of the config's cameras");
   app.add_option("--pacing", pacing,
                  "Replay pacing: recorded (real time) | consumer (as fast as "
@@ -60,7 +63,8 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   if (version) {
-    std::cout << "stagecapd " << stagecap::kVersion << " (" << stagecap::kGitRevision << ")\n";
+    std::cout << "stagecapd " << stagecap::kVersion << " (package " << stagecap::kPackageVersion
+              << ", " << stagecap::kGitRevision << ")\n";
     return 0;
   }
   if (config_path.empty() && replay.empty()) {
@@ -80,7 +84,19 @@ int main(int argc, char** argv) {
     stagecap::ServiceConfig config;
     std::optional<std::filesystem::path> replay_session;
     if (!replay.empty()) replay_session = replay;
-    if (!config_path.empty()) config = stagecap::LoadServiceConfig(config_path, replay_session);
+    if (!config_path.empty()) {
+      // A bare name is looked up where an installed stagecap keeps its
+      // configs (/etc/stagecap, <prefix>/share/stagecap/config).
+      std::vector<std::filesystem::path> searched;
+      const std::filesystem::path found = stagecap::FindConfigFile(config_path, &searched);
+      if (!std::filesystem::exists(found)) {
+        std::string where;
+        for (const auto& d : searched) where += (where.empty() ? "" : ", ") + d.string();
+        throw std::runtime_error(config_path + ": no such config file" +
+                                 (where.empty() ? std::string() : " (also looked in " + where + ")"));
+      }
+      config = stagecap::LoadServiceConfig(found, replay_session);
+    }
     if ((!replay.empty() && config_path.empty()) || !pacing.empty()) {
       stagecap::ReplayOptions ro;
       if (!config.studio.cameras.empty() && config.studio.cameras[0].backend == "replay")

@@ -27,7 +27,12 @@ import time
 import zmq
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-DEFAULT_PROTO = os.path.join(HERE, "..", "..", "proto", "stagecap.proto")
+# Installed: <prefix>/share/stagecap/{python,proto}; source tree: tools/python, proto.
+DEFAULT_PROTO = next(
+    (p for p in (os.path.join(HERE, "..", "proto", "stagecap.proto"),
+                 os.path.join(HERE, "..", "..", "proto", "stagecap.proto"))
+     if os.path.isfile(p)),
+    os.path.join(HERE, "..", "..", "proto", "stagecap.proto"))
 
 
 def load_bindings(proto_path):

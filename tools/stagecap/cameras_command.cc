@@ -8,6 +8,7 @@
 #include "acquisition/aravis_camera.h"
 #include "acquisition/studio_config.h"
 #include "acquisition/v4l2_camera.h"
+#include "core/install_layout.h"
 #include "tools/stagecap/commands.h"
 
 namespace stagecap::cli {
@@ -30,7 +31,7 @@ void Run(const CamerasArgs& args) {
     fmt::print("(no cameras found{})\n", args.fake ? "" : "; --fake adds Aravis' Fake camera");
   if (args.config.empty()) return;
 
-  const StudioConfig config = LoadStudioConfig(args.config);
+  const StudioConfig config = LoadStudioConfig(FindConfigFile(args.config));
   fmt::print("\nstudio '{}' ({}):\n", config.name, args.config);
   int failed = 0;
   for (const CameraConfig& c : config.cameras) {

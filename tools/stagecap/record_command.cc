@@ -12,6 +12,7 @@
 
 #include "acquisition/recorder.h"
 #include "acquisition/studio_config.h"
+#include "core/install_layout.h"
 #include "core/logging.h"
 #include "tools/stagecap/commands.h"
 
@@ -27,7 +28,7 @@ struct RecordArgs {
 };
 
 void Run(const RecordArgs& args) {
-  const StudioConfig config = LoadStudioConfig(args.config);
+  const StudioConfig config = LoadStudioConfig(FindConfigFile(args.config));
   const std::vector<Camera> cameras = StudioCameras(config);
   SessionInfo info;
   info.name = args.name.empty() ? config.name : args.name;

@@ -9,7 +9,8 @@
 namespace stagecap::cli {
 
 void PrintVersion() {
-  fmt::print("stagecap {} ({}, {})\n", kVersion, kGitRevision, kBuildType);
+  fmt::print("stagecap {} (package {}, {}, {})\n", kVersion, kPackageVersion, kGitRevision,
+             kBuildType);
   fmt::print("  OpenCV {}, Eigen {}.{}.{}, spdlog {}.{}.{}\n", CV_VERSION, EIGEN_WORLD_VERSION,
              EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION, SPDLOG_VER_MAJOR, SPDLOG_VER_MINOR,
              SPDLOG_VER_PATCH);

@@ -1,0 +1,40 @@
+# Run by `cmake --install` (and CPack's staging install): the files whose
+# contents name installed paths, for this install's prefix. Set before:
+# STAGECAP_SOURCE_DIR, STAGECAP_STAGING_DIR, STAGECAP_BINDIR,
+# STAGECAP_DATADIR, STAGECAP_DOCDIR (relative to the prefix),
+# STAGECAP_PACKAGE_VERSION.
+#
+# GNUInstallDirs' rule for the prefix /usr: configuration in /etc, the unit
+# in /lib/systemd/system (Debian 12's systemdsystemunitdir); any other
+# prefix P keeps both under P.
+set(prefix "${CMAKE_INSTALL_PREFIX}")
+if(prefix STREQUAL "/usr")
+  set(etc_dir "/etc")
+  set(unit_dir "/lib/systemd/system")
+else()
+  set(etc_dir "${prefix}/etc")
+  set(unit_dir "${prefix}/lib/systemd/system")
+endif()
+set(BIN_DIR "${prefix}/${STAGECAP_BINDIR}")
+set(DATA_DIR "${prefix}/${STAGECAP_DATADIR}")
+set(DOC_DIR "${prefix}/${STAGECAP_DOCDIR}")
+set(CONFIG_FILE "${etc_dir}/stagecap/stagecapd.yaml")
+# One staging folder per destination: installs into different prefixes (a
+# test's and CPack's) may run at the same time.
+string(MD5 destination "$ENV{DESTDIR}|${prefix}")
+set(out "${STAGECAP_STAGING_DIR}/${destination}")
+configure_file("${STAGECAP_SOURCE_DIR}/deploy/stagecapd.service.in" "${out}/stagecapd.service" @ONLY)
+configure_file("${STAGECAP_SOURCE_DIR}/deploy/stagecapd.yaml.in" "${out}/stagecapd.yaml" @ONLY)
+# Debian's changelog and copyright (lintian: every package has both).
+string(TIMESTAMP date "%a, %d %b %Y %H:%M:%S +0000" UTC)
+# The package has a Debian revision (0.1.0-1): the changelog is changelog.Debian.
+configure_file("${STAGECAP_SOURCE_DIR}/deploy/debian/changelog.in" "${out}/changelog.Debian" @ONLY)
+file(REMOVE "${out}/changelog.Debian.gz")
+execute_process(COMMAND gzip -9n "${out}/changelog.Debian" RESULT_VARIABLE gz)
+if(NOT gz EQUAL 0)
+  message(FATAL_ERROR "gzip ${out}/changelog.Debian failed")
+endif()
+file(INSTALL "${out}/stagecapd.service" DESTINATION "${unit_dir}")
+file(INSTALL "${out}/stagecapd.yaml" DESTINATION "${etc_dir}/stagecap")
+file(INSTALL "${out}/changelog.Debian.gz" "${STAGECAP_SOURCE_DIR}/deploy/debian/copyright"
+  DESTINATION "${DOC_DIR}")

@@ -1,0 +1,54 @@
+#include "core/install_layout.h"
+
+#include <cstdlib>
+#include <system_error>
+
+namespace stagecap {
+
+namespace fs = std::filesystem;
+
+InstallLayout LayoutForExecutable(const fs::path& executable) {
+  InstallLayout layout;
+  layout.prefix = executable.lexically_normal().parent_path().parent_path();
+  layout.data_dir = layout.prefix / "share" / "stagecap";
+  // GNUInstallDirs: the prefix /usr keeps its config in /etc, any other in
+  // <prefix>/etc. An extracted package (<root>/usr) keeps it in <root>/etc.
+  const fs::path sysconf = layout.prefix.filename() == "usr" ? layout.prefix.parent_path() / "etc"
+                                                             : layout.prefix / "etc";
+  layout.config_dir = sysconf / "stagecap";
+  return layout;
+}
+
+fs::path RunningExecutable() {
+  std::error_code ec;
+  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? fs::path() : exe;
+}
+
+std::optional<InstallLayout> InstalledLayout() {
+  const fs::path exe = RunningExecutable();
+  if (exe.empty()) return std::nullopt;
+  InstallLayout layout = LayoutForExecutable(exe);
+  std::error_code ec;
+  if (!fs::is_directory(layout.data_dir, ec)) return std::nullopt;
+  return layout;
+}
+
+fs::path FindConfigFile(const fs::path& name, std::vector<fs::path>* searched) {
+  std::error_code ec;
+  if (name.empty() || fs::exists(name, ec) || name.is_absolute()) return name;
+  std::vector<fs::path> dirs;
+  if (const char* env = std::getenv("STAGECAP_CONFIG_DIR"); env && *env) dirs.emplace_back(env);
+  if (const auto layout = InstalledLayout()) {
+    dirs.push_back(layout->config_dir);
+    dirs.push_back(layout->data_dir / "config");
+  }
+  if (searched) *searched = dirs;
+  for (const fs::path& dir : dirs) {
+    const fs::path candidate = dir / name;
+    if (fs::is_regular_file(candidate, ec)) return candidate;
+  }
+  return name;
+}
+
+}  // namespace stagecap

@@ -1,0 +1,171 @@
+#!/usr/bin/env bash
+# Installed stagecap, run with the build and source trees out of the way.
+#
+#   install_e2e.sh prefix BUILD_DIR SOURCE_DIR [PORT]   cmake --install into a temporary prefix
+#   install_e2e.sh deb    BUILD_DIR SOURCE_DIR [PORT]   cpack -G DEB, check the .deb
+#                                                       (dpkg-deb -c / -I, lintian), dpkg-deb -x
+#
+# Then, in a mount namespace where BUILD_DIR and SOURCE_DIR are empty
+# (unshare -m: nothing outside the namespace changes), the installed
+# binaries: `stagecap version` (the package version), a short simulate +
+# track + eval, stagecapd replaying it with the shipped replay-demo.yaml
+# found by name while `stagecap sub` and the installed Python subscriber
+# receive every frame, BlazePose from the installed models (when the build
+# has them), and the installed /etc config refused for its missing
+# calibration (exit 1, naming the file). Everything lives in a temporary
+# folder under $TMPDIR, removed at the end.
+set -euo pipefail
+mode="$1"; build="$(cd "$2" && pwd)"; src="$(cd "$3" && pwd)"; port="${4:-26055}"
+work="$(mktemp -d "${TMPDIR:-/tmp}/stagecap_install_${mode}.XXXXXX")"
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+case "$mode" in
+  prefix)
+    cmake --install "$build" --prefix "$work/prefix" > "$work/install.log" ||
+      { cat "$work/install.log"; fail "cmake --install"; }
+    root="$work/prefix"; usr="$root"; etc="$root/etc/stagecap"
+    unit="$root/lib/systemd/system/stagecapd.service"
+    want_exec="ExecStart=$usr/bin/stagecapd --config $etc/stagecapd.yaml"
+    etc_error="$etc/studio.toml: cannot open calibration file"
+    ;;
+  deb)
+    cpack --config "$build/CPackConfig.cmake" -B "$work/pkg" > "$work/cpack.log" 2>&1 ||
+      { cat "$work/cpack.log"; fail "cpack"; }
+    deb="$(ls "$work"/pkg/stagecap_*.deb)"
+    echo "package: $(basename "$deb") ($(du -h "$deb" | cut -f1))"
+    dpkg-deb -c "$deb" | awk '{print $6}' > "$work/contents"
+    for f in ./usr/bin/stagecap ./usr/bin/stagecapd ./etc/stagecap/stagecapd.yaml \
+             ./lib/systemd/system/stagecapd.service ./usr/share/stagecap/proto/stagecap.proto \
+             ./usr/share/stagecap/config/replay-demo.yaml ./usr/share/stagecap/python/stagecap_subscribe.py \
+             ./usr/share/doc/stagecap/copyright ./usr/share/doc/stagecap/changelog.Debian.gz; do
+      grep -qx "$f" "$work/contents" || fail "$f is not in the package"
+    done
+    version="$(dpkg-deb -f "$deb" Version)"
+    depends="$(dpkg-deb -f "$deb" Depends)"
+    echo "Version: $version"
+    echo "Depends: $depends"
+    for lib in libopencv-core libtbb libzmq5 libprotobuf libaravis adduser; do
+      [[ "$depends" == *"$lib"* ]] || fail "Depends lacks $lib (shlibdeps)"
+    done
+    dpkg-deb -e "$deb" "$work/control"
+    grep -qx /etc/stagecap/stagecapd.yaml "$work/control/conffiles" || fail "conffiles"
+    for s in postinst prerm postrm; do
+      sh -n "$work/control/$s" || fail "$s: shell syntax"
+      [[ "$(stat -c %a "$work/control/$s")" == 755 ]] || fail "$s is not 0755"
+    done
+    if command -v lintian >/dev/null; then
+      lintian "$deb" > "$work/lintian.txt" 2>&1 || true
+      echo "lintian: $(grep -c '^E:' "$work/lintian.txt" || true) errors," \
+           "$(grep -c '^W:' "$work/lintian.txt" || true) warnings"
+      sed 's/^/  /' "$work/lintian.txt" | grep -v "root privileges" || true
+      ! grep -q '^E:' "$work/lintian.txt" || fail "lintian reports errors"
+    else
+      echo "NOTE: lintian is not installed (scripts/setup.sh --with-test-tools); not run"
+    fi
+    dpkg-deb -x "$deb" "$work/root"
+    root="$work/root"; usr="$root/usr"; etc="$root/etc/stagecap"
+    unit="$root/lib/systemd/system/stagecapd.service"
+    want_exec="ExecStart=/usr/bin/stagecapd --config /etc/stagecap/stagecapd.yaml"
+    # The extracted /etc config names the package's /usr paths, which this
+    # machine does not have: its first error is the offsets file, which the
+    # package does contain.
+    grep -qx ./usr/share/stagecap/config/detection/blazepose_full_offsets.yaml "$work/contents" ||
+      fail "the offsets file the config names is not in the package"
+    etc_error="detection_offsets: /usr/share/stagecap/config/detection/blazepose_full_offsets.yaml: cannot open"
+    "$usr/bin/stagecap" version | head -1 | grep -qF "(package $version," ||
+      fail "stagecap version does not report the package version $version"
+    ;;
+  *) echo "usage: install_e2e.sh prefix|deb BUILD_DIR SOURCE_DIR [PORT]" >&2; exit 2 ;;
+esac
+
+for f in "$usr/bin/stagecap" "$usr/bin/stagecapd" "$etc/stagecapd.yaml" "$unit" \
+         "$usr/share/stagecap/proto/stagecap.proto" "$usr/share/doc/stagecap/README.md"; do
+  [[ -e "$f" ]] || fail "$f was not installed"
+done
+grep -qxF "$want_exec" "$unit" || { grep ExecStart "$unit"; fail "unit: expected $want_exec"; }
+grep -q "^User=stagecap" "$unit" && grep -q "^ProtectSystem=strict" "$unit" || fail "unit not hardened"
+if [[ "$mode" == prefix ]] && command -v systemd-analyze >/dev/null; then
+  systemd-analyze verify "$unit" || fail "systemd-analyze verify $unit"
+  systemd-analyze security --offline=yes "$unit" 2>/dev/null | tail -1 || true
+fi
+models=0
+[[ -f "$usr/share/stagecap/models/mediapipe_pose/pose_landmark_lite.onnx" ]] && models=1
+
+# The run, from a copy of this script's second half outside the source tree.
+cat > "$work/run.sh" <<'RUN'
+set -euo pipefail
+usr="$1"; etc="$2"; work="$3"; port="$4"; models="$5"; build="$6"; src="$7"; hide="$8"
+etc_error="$9"
+fail() { echo "FAIL: $*"; exit 1; }
+if [[ "$hide" == 1 ]]; then
+  mount -t tmpfs stagecap_hidden "$build"
+  mount -t tmpfs stagecap_hidden "$src"
+  # (A build tree inside the source tree is gone with it.)
+  [[ -z "$(ls -A "$src")" ]] && { [[ ! -e "$build" ]] || [[ -z "$(ls -A "$build")" ]]; } ||
+    fail "the trees are not hidden"
+  echo "build tree and source tree hidden: $build, $src are empty here"
+fi
+bin="$usr/bin"
+cd "$work"
+"$bin/stagecap" version | head -1
+"$bin/stagecapd" --version
+if [[ ! -f /usr/share/assimp/models/BVH/01_01.bvh ]]; then
+  echo "SKIPPED: the run needs Debian's assimp-testmodels (the demo's clip)"; exit 0
+fi
+"$bin/stagecap" simulate --scenario stage_lights --frames 8 --out session > simulate.log 2>&1 ||
+  { cat simulate.log; fail "installed stagecap simulate"; }
+"$bin/stagecap" track --session session --method full --out track.jsonl > track.log 2>&1 ||
+  { cat track.log; fail "installed stagecap track"; }
+"$bin/stagecap" eval --session session --poses track.jsonl > eval.log 2>&1 ||
+  { cat eval.log; fail "installed stagecap eval"; }
+grep -E "^ *ALL" eval.log | head -1
+# stagecapd with the shipped example, found by name (share/stagecap/config).
+"$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --idle-timeout 8 \
+  --quiet > sub.log 2>&1 &
+sub_pid=$!
+py_pid=
+if /usr/bin/python3 -c "import zmq, google.protobuf" 2>/dev/null && command -v protoc >/dev/null; then
+  /usr/bin/python3 "$usr/share/stagecap/python/stagecap_subscribe.py" \
+    --endpoint "tcp://127.0.0.1:$port" --idle-timeout 8 --json py.json > py.log 2>&1 &
+  py_pid=$!
+fi
+sleep 1
+"$bin/stagecapd" --config replay-demo.yaml --replay session --publish "tcp://127.0.0.1:$port" \
+  --control "" > daemon.log 2>&1 || { cat daemon.log; fail "installed stagecapd"; }
+wait $sub_pid || { cat sub.log; fail "stagecap sub"; }
+grep -q "published 8, dropped 0" daemon.log || { cat daemon.log; fail "daemon accounting"; }
+[[ "$(wc -l < streamed.jsonl)" -eq 8 ]] || fail "$(wc -l < streamed.jsonl) frames streamed, expected 8"
+echo "stagecapd --config replay-demo.yaml: published 8, dropped 0; stagecap sub got 8"
+if [[ -n "$py_pid" ]]; then
+  wait $py_pid || { cat py.log; fail "installed Python subscriber"; }
+  /usr/bin/python3 -c "import json, sys; n = json.load(open('py.json'))['frames']
+print('python subscriber (installed proto):', n, 'frames'); sys.exit(0 if n == 8 else 1)" ||
+    fail "python subscriber frames"
+fi
+if [[ "$models" == 1 ]]; then
+  "$bin/stagecap" detect --session session --out det --model lite --frames 2 > detect.log 2>&1 ||
+    { cat detect.log; fail "installed stagecap detect (installed models)"; }
+  grep -m1 "person found" detect.log
+fi
+# The installed daemon config: parsed, refused for the first file the studio
+# provides (the calibration), or in an extracted package for the /usr path.
+set +e
+"$bin/stagecapd" --config "$etc/stagecapd.yaml" > etc.log 2>&1
+code=$?
+set -e
+[[ $code -eq 1 ]] && grep -qF "$etc_error" etc.log ||
+  { cat etc.log; fail "the /etc config: expected exit 1 and '$etc_error', got $code"; }
+echo "stagecapd --config $etc/stagecapd.yaml: exit 1, $(tail -1 etc.log)"
+RUN
+hide=1
+if ! unshare --mount --map-root-user true 2>/dev/null; then
+  hide=0
+  echo "NOTE: unshare --mount is not permitted here: the trees stay visible (the installed"
+  echo "      lookups still come first: libs/core/install_layout.h)"
+fi
+runner=(bash)
+[[ $hide == 1 ]] && runner=(unshare --mount --map-root-user --propagation private bash)
+"${runner[@]}" "$work/run.sh" "$usr" "$etc" "$work" "$port" "$models" "$build" "$src" "$hide" \
+  "$etc_error"
+echo "install e2e ($mode): PASSED"
