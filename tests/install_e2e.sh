@@ -64,6 +64,11 @@ case "$mode" in
       echo "NOTE: lintian is not installed (scripts/setup.sh --with-test-tools); not run"
     fi
     dpkg-deb -x "$deb" "$work/root"
+    bash "$src/tests/deb_maintainer_scripts.sh" "$work/control" \
+      "$work/root/lib/systemd/system/stagecapd.service" "$work/maintainer" > "$work/mst.log" 2>&1 ||
+      { cat "$work/mst.log"; fail "maintainer scripts"; }
+    # (Their SKIPPED is a note here: the rest of this test still runs.)
+    sed 's/^SKIPPED:/NOTE: maintainer scripts not run:/' "$work/mst.log"
     root="$work/root"; usr="$root/usr"; etc="$root/etc/stagecap"
     unit="$root/lib/systemd/system/stagecapd.service"
     want_exec="ExecStart=/usr/bin/stagecapd --config /etc/stagecap/stagecapd.yaml"

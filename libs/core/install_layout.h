@@ -18,8 +18,8 @@
 namespace stagecap {
 
 struct InstallLayout {
-  std::filesystem::path prefix;    // <prefix>
-  std::filesystem::path data_dir;  // <prefix>/share/stagecap
+  std::filesystem::path prefix;      // <prefix>
+  std::filesystem::path data_dir;    // <prefix>/share/stagecap
   std::filesystem::path config_dir;  // <sysconf>/stagecap
 };
 

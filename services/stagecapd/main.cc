@@ -92,8 +92,9 @@ int main(int argc, char** argv) {
       if (!std::filesystem::exists(found)) {
         std::string where;
         for (const auto& d : searched) where += (where.empty() ? "" : ", ") + d.string();
-        throw std::runtime_error(config_path + ": no such config file" +
-                                 (where.empty() ? std::string() : " (also looked in " + where + ")"));
+        throw std::runtime_error(
+            config_path + ": no such config file" +
+            (where.empty() ? std::string() : " (also looked in " + where + ")"));
       }
       config = stagecap::LoadServiceConfig(found, replay_session);
     }
