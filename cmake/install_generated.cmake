@@ -1,7 +1,7 @@
 # Run by `cmake --install` (and CPack's staging install): the files whose
 # contents name installed paths, for this install's prefix. Set before:
 # STAGECAP_SOURCE_DIR, STAGECAP_STAGING_DIR, STAGECAP_BINDIR,
-# STAGECAP_DATADIR, STAGECAP_DOCDIR (relative to the prefix),
+# STAGECAP_DATADIR, STAGECAP_DOCDIR, STAGECAP_MANDIR (relative to the prefix),
 # STAGECAP_PACKAGE_VERSION.
 #
 # GNUInstallDirs' rule for the prefix /usr: configuration in /etc, the unit
@@ -34,6 +34,17 @@ execute_process(COMMAND gzip -9n "${out}/changelog.Debian" RESULT_VARIABLE gz)
 if(NOT gz EQUAL 0)
   message(FATAL_ERROR "gzip ${out}/changelog.Debian failed")
 endif()
+# Manual pages, compressed as Debian ships them.
+foreach(page stagecap.1 stagecapd.8)
+  file(COPY "${STAGECAP_SOURCE_DIR}/deploy/man/${page}" DESTINATION "${out}")
+  file(REMOVE "${out}/${page}.gz")
+  execute_process(COMMAND gzip -9n "${out}/${page}" RESULT_VARIABLE gz)
+  if(NOT gz EQUAL 0)
+    message(FATAL_ERROR "gzip ${out}/${page} failed")
+  endif()
+endforeach()
+file(INSTALL "${out}/stagecap.1.gz" DESTINATION "${prefix}/${STAGECAP_MANDIR}/man1")
+file(INSTALL "${out}/stagecapd.8.gz" DESTINATION "${prefix}/${STAGECAP_MANDIR}/man8")
 file(INSTALL "${out}/stagecapd.service" DESTINATION "${unit_dir}")
 file(INSTALL "${out}/stagecapd.yaml" DESTINATION "${etc_dir}/stagecap")
 file(INSTALL "${out}/changelog.Debian.gz" "${STAGECAP_SOURCE_DIR}/deploy/debian/copyright"

@@ -2,7 +2,7 @@
 #
 #   cmake --install build --prefix P      P/bin/stagecap, P/bin/stagecapd,
 #                                         P/share/stagecap/{config,proto,python,models},
-#                                         P/share/doc/stagecap, P/etc/stagecap/stagecapd.yaml,
+#                                         P/share/doc/stagecap, P/share/man, P/etc/stagecap/stagecapd.yaml,
 #                                         P/lib/systemd/system/stagecapd.service
 #   scripts/package.sh                    the .deb (prefix /usr: /etc, /lib/systemd/system)
 #
@@ -33,8 +33,11 @@ install(CODE "
   set(STAGECAP_BINDIR \"${CMAKE_INSTALL_BINDIR}\")
   set(STAGECAP_DATADIR \"${STAGECAP_INSTALL_DATADIR}\")
   set(STAGECAP_DOCDIR \"${CMAKE_INSTALL_DOCDIR}\")
+  set(STAGECAP_MANDIR \"${CMAKE_INSTALL_MANDIR}\")
   set(STAGECAP_PACKAGE_VERSION \"${STAGECAP_PACKAGE_VERSION}\")")
 install(SCRIPT cmake/install_generated.cmake)
+install(FILES deploy/debian/lintian-overrides DESTINATION ${CMAKE_INSTALL_DATADIR}/lintian/overrides
+  RENAME stagecap)
 
 # --- The Debian package (scripts/package.sh: cpack -G DEB).
 set(CPACK_GENERATOR DEB)

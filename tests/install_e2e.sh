@@ -38,7 +38,8 @@ case "$mode" in
     for f in ./usr/bin/stagecap ./usr/bin/stagecapd ./etc/stagecap/stagecapd.yaml \
              ./lib/systemd/system/stagecapd.service ./usr/share/stagecap/proto/stagecap.proto \
              ./usr/share/stagecap/config/replay-demo.yaml ./usr/share/stagecap/python/stagecap_subscribe.py \
-             ./usr/share/doc/stagecap/copyright ./usr/share/doc/stagecap/changelog.Debian.gz; do
+             ./usr/share/doc/stagecap/copyright ./usr/share/doc/stagecap/changelog.Debian.gz \
+             ./usr/share/man/man1/stagecap.1.gz ./usr/share/man/man8/stagecapd.8.gz; do
       grep -qx "$f" "$work/contents" || fail "$f is not in the package"
     done
     version="$(dpkg-deb -f "$deb" Version)"

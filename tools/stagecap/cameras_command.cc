@@ -57,8 +57,10 @@ void RegisterCamerasCommand(CLI::App& app) {
   auto args = std::make_shared<CamerasArgs>();
   CLI::App* cmd = app.add_subcommand("cameras", "List connected cameras (Aravis, V4L2)");
   cmd->add_flag("--fake", args->fake, "Include Aravis' in-process Fake camera (Fake_1)");
-  cmd->add_option("--config", args->config, "Also check every camera of this studio config")
-      ->check(CLI::ExistingFile);
+  // Not CLI::ExistingFile: a bare name is looked up (core/install_layout.h).
+  cmd->add_option("--config", args->config,
+                  "Also check every camera of this studio config (a path, or a name looked up "
+                  "in $STAGECAP_CONFIG_DIR, /etc/stagecap and the installed examples)");
   cmd->callback([args] { Run(*args); });
 }
 

@@ -77,9 +77,11 @@ void Run(const RecordArgs& args) {
 void RegisterRecordCommand(CLI::App& app) {
   auto args = std::make_shared<RecordArgs>();
   CLI::App* cmd = app.add_subcommand("record", "Record a session from the studio's cameras");
-  cmd->add_option("--config", args->config, "Studio config (YAML)")
-      ->required()
-      ->check(CLI::ExistingFile);
+  // Not CLI::ExistingFile: a bare name is looked up (core/install_layout.h).
+  cmd->add_option("--config", args->config,
+                  "Studio config (YAML; a path, or a name looked up in $STAGECAP_CONFIG_DIR, "
+                  "/etc/stagecap and the installed examples)")
+      ->required();
   cmd->add_option("--out", args->out, "Session directory to create")->required();
   cmd->add_option("--duration", args->duration_s, "Seconds to record")
       ->capture_default_str()
