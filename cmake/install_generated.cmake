@@ -4,9 +4,10 @@
 # STAGECAP_DATADIR, STAGECAP_DOCDIR, STAGECAP_MANDIR (relative to the prefix),
 # STAGECAP_PACKAGE_VERSION.
 #
-# GNUInstallDirs' rule for the prefix /usr: configuration in /etc, the unit
-# in /lib/systemd/system (Debian 12's systemdsystemunitdir); any other
-# prefix P keeps both under P.
+# The prefix /usr (the package) keeps its configuration in /etc (as
+# GNUInstallDirs does) and its unit in /lib/systemd/system (Debian 12's
+# systemdsystemunitdir); any other prefix P keeps both under P, so that
+# removing P removes everything (libs/core/install_layout.cc agrees).
 set(prefix "${CMAKE_INSTALL_PREFIX}")
 if(prefix STREQUAL "/usr")
   set(etc_dir "/etc")
@@ -15,9 +16,17 @@ else()
   set(etc_dir "${prefix}/etc")
   set(unit_dir "${prefix}/lib/systemd/system")
 endif()
-set(BIN_DIR "${prefix}/${STAGECAP_BINDIR}")
-set(DATA_DIR "${prefix}/${STAGECAP_DATADIR}")
-set(DOC_DIR "${prefix}/${STAGECAP_DOCDIR}")
+# GNUInstallDirs' variables may be given absolute.
+foreach(v BINDIR DATADIR DOCDIR MANDIR)
+  if(IS_ABSOLUTE "${STAGECAP_${v}}")
+    set(${v}_FULL "${STAGECAP_${v}}")
+  else()
+    set(${v}_FULL "${prefix}/${STAGECAP_${v}}")
+  endif()
+endforeach()
+set(BIN_DIR "${BINDIR_FULL}")
+set(DATA_DIR "${DATADIR_FULL}")
+set(DOC_DIR "${DOCDIR_FULL}")
 set(CONFIG_FILE "${etc_dir}/stagecap/stagecapd.yaml")
 # One staging folder per destination: installs into different prefixes (a
 # test's and CPack's) may run at the same time.
@@ -43,9 +52,24 @@ foreach(page stagecap.1 stagecapd.8)
     message(FATAL_ERROR "gzip ${out}/${page} failed")
   endif()
 endforeach()
-file(INSTALL "${out}/stagecap.1.gz" DESTINATION "${prefix}/${STAGECAP_MANDIR}/man1")
-file(INSTALL "${out}/stagecapd.8.gz" DESTINATION "${prefix}/${STAGECAP_MANDIR}/man8")
+file(INSTALL "${out}/stagecap.1.gz" DESTINATION "${MANDIR_FULL}/man1")
+file(INSTALL "${out}/stagecapd.8.gz" DESTINATION "${MANDIR_FULL}/man8")
 file(INSTALL "${out}/stagecapd.service" DESTINATION "${unit_dir}")
-file(INSTALL "${out}/stagecapd.yaml" DESTINATION "${etc_dir}/stagecap")
+# The config is the administrator's once installed: an install over an
+# edited one leaves it and puts the new example beside it (dpkg does the
+# same for the package's conffile).
+set(config "$ENV{DESTDIR}${etc_dir}/stagecap/stagecapd.yaml")
+if(EXISTS "${config}")
+  file(READ "${config}" installed_text)
+  file(READ "${out}/stagecapd.yaml" new_text)
+endif()
+if(EXISTS "${config}" AND NOT installed_text STREQUAL new_text)
+  file(RENAME "${out}/stagecapd.yaml" "${out}/stagecapd.yaml.new")
+  file(INSTALL "${out}/stagecapd.yaml.new" DESTINATION "${etc_dir}/stagecap")
+  message(STATUS "Kept the edited ${etc_dir}/stagecap/stagecapd.yaml; the new example is stagecapd.yaml.new")
+else()
+  file(INSTALL "${out}/stagecapd.yaml" DESTINATION "${etc_dir}/stagecap")
+endif()
 file(INSTALL "${out}/changelog.Debian.gz" "${STAGECAP_SOURCE_DIR}/deploy/debian/copyright"
   DESTINATION "${DOC_DIR}")
+file(REMOVE_RECURSE "${out}")  # one staging folder per install, gone afterwards

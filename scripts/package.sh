@@ -18,7 +18,8 @@ cpack --config "$build_dir/CPackConfig.cmake" -B "$out"
 deb="$(ls "$out"/stagecap_*.deb)"
 echo
 dpkg-deb -I "$deb" | sed -n '/Package:/,$p'
-if ! dpkg-deb -c "$deb" | grep -q 'models/mediapipe_pose/.*\.onnx'; then
+contents="$(dpkg-deb -c "$deb")"
+if ! grep -q 'models/mediapipe_pose/.*\.onnx' <<< "$contents"; then
   echo "NOTE: the build has no BlazePose models (npm could not fetch them): the package"
   echo "      works with detections: session|external|none, not blazepose"
 fi

@@ -35,9 +35,17 @@ cat > "$work/inside.sh" <<'INSIDE'
 set -euo pipefail
 control="$1"; work="$2"
 fail() { echo "FAIL: $*"; exit 1; }
-for d in etc var_lib run; do mkdir -p "$work/$d.up" "$work/$d.work"; done
-mount -t overlay overlay -o "lowerdir=/etc,upperdir=$work/etc.up,workdir=$work/etc.work" /etc
-mount -t overlay overlay -o "lowerdir=/var/lib,upperdir=$work/var_lib.up,workdir=$work/var_lib.work" /var/lib
+# Upper layers on a tmpfs of this namespace (an overlay upper dir cannot be
+# on overlayfs, e.g. a container's /tmp); /var/log too (lastlog, faillog),
+# and no syslog socket, so adduser's log lines go nowhere.
+mkdir -p "$work/layers"
+mount -t tmpfs stagecap_layers "$work/layers"
+for d in etc var_lib var_log; do mkdir -p "$work/layers/$d.up" "$work/layers/$d.work"; done
+ovl() { mount -t overlay overlay -o "lowerdir=$1,upperdir=$work/layers/$2.up,workdir=$work/layers/$2.work" "$1"; }
+ovl /etc etc
+ovl /var/lib var_lib
+ovl /var/log var_log
+if [[ -e /dev/log ]]; then mount --bind /dev/null /dev/log; fi
 mount -t overlay overlay -o "lowerdir=$work/units:/usr/lib/systemd/system" /usr/lib/systemd/system
 mount -t tmpfs stagecap_run /run
 mkdir -p /run/systemd/system   # "systemd is running": the scripts talk to it

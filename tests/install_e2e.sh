@@ -22,7 +22,7 @@ fail() { echo "FAIL: $*"; exit 1; }
 
 case "$mode" in
   prefix)
-    cmake --install "$build" --prefix "$work/prefix" > "$work/install.log" ||
+    env -u DESTDIR cmake --install "$build" --prefix "$work/prefix" > "$work/install.log" ||
       { cat "$work/install.log"; fail "cmake --install"; }
     root="$work/prefix"; usr="$root"; etc="$root/etc/stagecap"
     unit="$root/lib/systemd/system/stagecapd.service"
@@ -30,7 +30,7 @@ case "$mode" in
     etc_error="$etc/studio.toml: cannot open calibration file"
     ;;
   deb)
-    cpack --config "$build/CPackConfig.cmake" -B "$work/pkg" > "$work/cpack.log" 2>&1 ||
+    env -u DESTDIR cpack --config "$build/CPackConfig.cmake" -B "$work/pkg" > "$work/cpack.log" 2>&1 ||
       { cat "$work/cpack.log"; fail "cpack"; }
     deb="$(ls "$work"/pkg/stagecap_*.deb)"
     echo "package: $(basename "$deb") ($(du -h "$deb" | cut -f1))"
@@ -89,14 +89,28 @@ for f in "$usr/bin/stagecap" "$usr/bin/stagecapd" "$etc/stagecapd.yaml" "$unit" 
          "$usr/share/stagecap/proto/stagecap.proto" "$usr/share/doc/stagecap/README.md"; do
   [[ -e "$f" ]] || fail "$f was not installed"
 done
-grep -qxF "$want_exec" "$unit" || { grep ExecStart "$unit"; fail "unit: expected $want_exec"; }
+grep -qxF "$want_exec" "$unit" || { grep ExecStart "$unit" || true; fail "unit: expected $want_exec"; }
 grep -q "^User=stagecap" "$unit" && grep -q "^ProtectSystem=strict" "$unit" || fail "unit not hardened"
 if [[ "$mode" == prefix ]] && command -v systemd-analyze >/dev/null; then
   systemd-analyze verify "$unit" || fail "systemd-analyze verify $unit"
   systemd-analyze security --offline=yes "$unit" 2>/dev/null | tail -1 || true
 fi
+# The build's models must be installed; without them the BlazePose step is skipped.
+if [[ "$mode" == prefix ]]; then
+  # An install over an edited config keeps it and puts the new one beside it.
+  echo "# edited by the studio" >> "$etc/stagecapd.yaml"
+  env -u DESTDIR cmake --install "$build" --prefix "$work/prefix" > "$work/install2.log" ||
+    { cat "$work/install2.log"; fail "second cmake --install"; }
+  tail -1 "$etc/stagecapd.yaml" | grep -qx "# edited by the studio" || fail "re-install overwrote the config"
+  [[ -f "$etc/stagecapd.yaml.new" ]] || fail "re-install did not leave stagecapd.yaml.new"
+  echo "re-install: the edited stagecapd.yaml kept, the new example in stagecapd.yaml.new"
+fi
 models=0
-[[ -f "$usr/share/stagecap/models/mediapipe_pose/pose_landmark_lite.onnx" ]] && models=1
+if [[ -f "$build/models/mediapipe_pose/pose_landmark_lite.onnx" ]]; then
+  [[ -f "$usr/share/stagecap/models/mediapipe_pose/pose_landmark_lite.onnx" ]] ||
+    fail "the build has BlazePose models, the install has none"
+  models=1
+fi
 
 # The run, from a copy of this script's second half outside the source tree.
 cat > "$work/run.sh" <<'RUN'
@@ -104,6 +118,10 @@ set -euo pipefail
 usr="$1"; etc="$2"; work="$3"; port="$4"; models="$5"; build="$6"; src="$7"; hide="$8"
 etc_error="$9"
 fail() { echo "FAIL: $*"; exit 1; }
+# Only the installed lookups: no override from the caller's environment.
+unset STAGECAP_MODEL_DIR STAGECAP_CONFIG_DIR
+pids=()
+trap 'kill "${pids[@]}" 2>/dev/null || true' EXIT   # subscribers left by a failure
 if [[ "$hide" == 1 ]]; then
   mount -t tmpfs stagecap_hidden "$build"
   mount -t tmpfs stagecap_hidden "$src"
@@ -125,16 +143,18 @@ fi
   { cat track.log; fail "installed stagecap track"; }
 "$bin/stagecap" eval --session session --poses track.jsonl > eval.log 2>&1 ||
   { cat eval.log; fail "installed stagecap eval"; }
-grep -E "^ *ALL" eval.log | head -1
+grep -m1 -E "^ *ALL" eval.log || { cat eval.log; fail "eval printed no ALL row"; }
 # stagecapd with the shipped example, found by name (share/stagecap/config).
 "$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --idle-timeout 8 \
   --quiet > sub.log 2>&1 &
 sub_pid=$!
+pids+=($sub_pid)
 py_pid=
 if /usr/bin/python3 -c "import zmq, google.protobuf" 2>/dev/null && command -v protoc >/dev/null; then
   /usr/bin/python3 "$usr/share/stagecap/python/stagecap_subscribe.py" \
     --endpoint "tcp://127.0.0.1:$port" --idle-timeout 8 --json py.json > py.log 2>&1 &
   py_pid=$!
+  pids+=($py_pid)
 fi
 sleep 1
 "$bin/stagecapd" --config replay-demo.yaml --replay session --publish "tcp://127.0.0.1:$port" \
@@ -152,7 +172,7 @@ fi
 if [[ "$models" == 1 ]]; then
   "$bin/stagecap" detect --session session --out det --model lite --frames 2 > detect.log 2>&1 ||
     { cat detect.log; fail "installed stagecap detect (installed models)"; }
-  grep -m1 "person found" detect.log
+  grep -m1 "person found" detect.log || { cat detect.log; fail "detect found no person"; }
 fi
 # The installed daemon config: parsed, refused for the first file the studio
 # provides (the calibration), or in an extracted package for the /usr path.
@@ -164,14 +184,12 @@ set -e
   { cat etc.log; fail "the /etc config: expected exit 1 and '$etc_error', got $code"; }
 echo "stagecapd --config $etc/stagecapd.yaml: exit 1, $(tail -1 etc.log)"
 RUN
-hide=1
 if ! unshare --mount --map-root-user true 2>/dev/null; then
-  hide=0
-  echo "NOTE: unshare --mount is not permitted here: the trees stay visible (the installed"
-  echo "      lookups still come first: libs/core/install_layout.h)"
+  # The point of the run is that the trees are gone: without a mount
+  # namespace it proves nothing (the layout checks above did pass).
+  echo "SKIPPED: unshare --mount is not permitted here: cannot hide the build tree"
+  exit 0
 fi
-runner=(bash)
-[[ $hide == 1 ]] && runner=(unshare --mount --map-root-user --propagation private bash)
-"${runner[@]}" "$work/run.sh" "$usr" "$etc" "$work" "$port" "$models" "$build" "$src" "$hide" \
-  "$etc_error"
+unshare --mount --map-root-user --propagation private bash "$work/run.sh" "$usr" "$etc" "$work" \
+  "$port" "$models" "$build" "$src" 1 "$etc_error"
 echo "install e2e ($mode): PASSED"

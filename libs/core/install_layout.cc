@@ -11,10 +11,9 @@ InstallLayout LayoutForExecutable(const fs::path& executable) {
   InstallLayout layout;
   layout.prefix = executable.lexically_normal().parent_path().parent_path();
   layout.data_dir = layout.prefix / "share" / "stagecap";
-  // GNUInstallDirs: the prefix /usr keeps its config in /etc, any other in
-  // <prefix>/etc. An extracted package (<root>/usr) keeps it in <root>/etc.
-  const fs::path sysconf = layout.prefix.filename() == "usr" ? layout.prefix.parent_path() / "etc"
-                                                             : layout.prefix / "etc";
+  // As cmake/install_generated.cmake installs: /etc for the prefix /usr,
+  // <prefix>/etc for any other.
+  const fs::path sysconf = layout.prefix == "/usr" ? fs::path("/etc") : layout.prefix / "etc";
   layout.config_dir = sysconf / "stagecap";
   return layout;
 }

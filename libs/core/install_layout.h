@@ -5,9 +5,10 @@
 //   <prefix>/bin/stagecap[d]          the executables
 //   <prefix>/share/stagecap/          config/, proto/, python/, models/
 //   <sysconf>/stagecap/               the daemon's config (stagecapd.yaml)
-// with <sysconf> = /etc for the prefix /usr (the package; generally
-// <prefix>/../etc for a prefix named usr) and <prefix>/etc otherwise
-// (GNUInstallDirs' rule). The build tree has no such layout: lookups fall
+// with <sysconf> = /etc for the prefix /usr (the package) and <prefix>/etc
+// for any other (cmake/install_generated.cmake installs it so; an extracted
+// package's <root>/usr looks in <root>/usr/etc, i.e. only its
+// share/stagecap/config). The build tree has no such layout: lookups fall
 // back to the build tree's own paths there, and environment variables
 // (STAGECAP_MODEL_DIR, STAGECAP_CONFIG_DIR) come before both.
 

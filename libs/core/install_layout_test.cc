@@ -23,7 +23,8 @@ TEST_CASE("install layout: the package, a temporary prefix, an extracted package
   CHECK(local.config_dir == "/opt/stagecap/etc/stagecap");
   const InstallLayout extracted = LayoutForExecutable("/tmp/root/usr/bin/../bin/stagecap");
   CHECK(extracted.prefix == "/tmp/root/usr");
-  CHECK(extracted.config_dir == "/tmp/root/etc/stagecap");
+  CHECK(extracted.data_dir == "/tmp/root/usr/share/stagecap");
+  CHECK(extracted.config_dir == "/tmp/root/usr/etc/stagecap");  // as `--prefix /tmp/root/usr` installs
 }
 
 TEST_CASE("install layout: the test binary runs from a build tree, not an install") {
@@ -39,6 +40,9 @@ TEST_CASE("install layout: config files by name from STAGECAP_CONFIG_DIR") {
   fs::create_directories(dir);
   std::ofstream(dir / "studio.yaml") << "studio: {name: x}\n";
   ::setenv("STAGECAP_CONFIG_DIR", dir.c_str(), 1);
+  struct Unset {
+    ~Unset() { ::unsetenv("STAGECAP_CONFIG_DIR"); }
+  } unset;  // also when a REQUIRE below fails
   std::vector<fs::path> searched;
   CHECK(FindConfigFile("studio.yaml", &searched) == dir / "studio.yaml");
   REQUIRE(!searched.empty());
@@ -49,7 +53,6 @@ TEST_CASE("install layout: config files by name from STAGECAP_CONFIG_DIR") {
   const fs::path here = dir / "studio.yaml";
   CHECK(FindConfigFile(here) == here);
   CHECK(FindConfigFile("/nonexistent/studio.yaml") == "/nonexistent/studio.yaml");
-  ::unsetenv("STAGECAP_CONFIG_DIR");
 }
 
 }  // namespace
