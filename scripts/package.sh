@@ -17,14 +17,14 @@ rm -f "$out"/stagecap_*.deb
 cpack --config "$build_dir/CPackConfig.cmake" -B "$out"
 deb="$(ls "$out"/stagecap_*.deb)"
 echo
-dpkg-deb -I "$deb" | sed -n '/Package:/,$p'
+dpkg-deb -f "$deb"
 contents="$(dpkg-deb -c "$deb")"
 if ! grep -q 'models/mediapipe_pose/.*\.onnx' <<< "$contents"; then
   echo "NOTE: the build has no BlazePose models (npm could not fetch them): the package"
   echo "      works with detections: session|external|none, not blazepose"
 fi
 if command -v lintian >/dev/null; then
-  echo "lintian:"
-  lintian "$deb" 2>&1 | grep -v "running with root privileges" | sed 's/^/  /' || true
+  verdict="$(lintian "$deb" 2>&1 | grep -v "running with root privileges" || true)"
+  echo "lintian: ${verdict:-no errors, no warnings}"
 fi
 echo "package: $deb"
