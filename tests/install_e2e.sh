@@ -7,8 +7,9 @@
 #
 # Then, in a mount namespace where BUILD_DIR and SOURCE_DIR are empty
 # (unshare -m: nothing outside the namespace changes), the installed
-# binaries: `stagecap version` (the package version), a short simulate +
-# track + eval, stagecapd replaying it with the shipped replay-demo.yaml
+# binaries: `stagecap version` (the package version), `stagecap demo` (the
+# camera self-check and a short simulated session) + track + eval,
+# stagecapd replaying it with the shipped replay-demo.yaml
 # found by name while `stagecap sub` and the installed Python subscriber
 # receive every frame, BlazePose from the installed models (when the build
 # has them), and the installed /etc config refused for its missing
@@ -137,8 +138,12 @@ cd "$work"
 if [[ ! -f /usr/share/assimp/models/BVH/01_01.bvh ]]; then
   echo "SKIPPED: the run needs Debian's assimp-testmodels (the demo's clip)"; exit 0
 fi
-"$bin/stagecap" simulate --scenario stage_lights --frames 8 --out session > simulate.log 2>&1 ||
-  { cat simulate.log; fail "installed stagecap simulate"; }
+# The README's demo from the install: self-check and a short simulated session.
+"$bin/stagecap" demo --frames 8 --out . > demo.log 2>&1 || { cat demo.log; fail "installed stagecap demo"; }
+grep -q "self-check: PASSED" demo.log && [[ -f stage_lights/preview.png ]] ||
+  { cat demo.log; fail "installed stagecap demo: no self-check or no session"; }
+echo "stagecap demo: self-check PASSED, $(grep -m1 'simulated session' demo.log | sed 's/^ *//')"
+mv stage_lights session
 "$bin/stagecap" track --session session --method full --out track.jsonl > track.log 2>&1 ||
   { cat track.log; fail "installed stagecap track"; }
 "$bin/stagecap" eval --session session --poses track.jsonl > eval.log 2>&1 ||
