@@ -1,6 +1,8 @@
 #include "core/install_layout.h"
 
 #include <cstdlib>
+#include <stdexcept>
+#include <string>
 #include <system_error>
 
 namespace stagecap {
@@ -48,6 +50,17 @@ fs::path FindConfigFile(const fs::path& name, std::vector<fs::path>* searched) {
     if (fs::is_regular_file(candidate, ec)) return candidate;
   }
   return name;
+}
+
+fs::path RequireConfigFile(const fs::path& name) {
+  std::vector<fs::path> searched;
+  const fs::path found = FindConfigFile(name, &searched);
+  std::error_code ec;
+  if (fs::exists(found, ec)) return found;
+  std::string where;
+  for (const fs::path& d : searched) where += (where.empty() ? "" : ", ") + d.string();
+  throw std::runtime_error(name.string() + ": no such config file" +
+                           (where.empty() ? std::string() : " (also looked in " + where + ")"));
 }
 
 }  // namespace stagecap

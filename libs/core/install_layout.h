@@ -44,4 +44,8 @@ std::optional<InstallLayout> InstalledLayout();
 std::filesystem::path FindConfigFile(const std::filesystem::path& name,
                                      std::vector<std::filesystem::path>* searched = nullptr);
 
+// FindConfigFile for a file that must exist: throws std::runtime_error
+// "<name>: no such config file (also looked in <folders>)" otherwise.
+std::filesystem::path RequireConfigFile(const std::filesystem::path& name);
+
 }  // namespace stagecap

@@ -24,7 +24,8 @@ TEST_CASE("install layout: the package, a temporary prefix, an extracted package
   const InstallLayout extracted = LayoutForExecutable("/tmp/root/usr/bin/../bin/stagecap");
   CHECK(extracted.prefix == "/tmp/root/usr");
   CHECK(extracted.data_dir == "/tmp/root/usr/share/stagecap");
-  CHECK(extracted.config_dir == "/tmp/root/usr/etc/stagecap");  // as `--prefix /tmp/root/usr` installs
+  CHECK(extracted.config_dir ==
+        "/tmp/root/usr/etc/stagecap");  // as `--prefix /tmp/root/usr` installs
 }
 
 TEST_CASE("install layout: the test binary runs from a build tree, not an install") {
@@ -49,6 +50,10 @@ TEST_CASE("install layout: config files by name from STAGECAP_CONFIG_DIR") {
   CHECK(searched[0] == dir);
   // Not there: returned unchanged, so the caller's error names what was asked for.
   CHECK(FindConfigFile("missing.yaml") == "missing.yaml");
+  CHECK(RequireConfigFile("studio.yaml") == dir / "studio.yaml");
+  CHECK_THROWS_WITH(
+      RequireConfigFile("missing.yaml"),
+      Catch::Contains("missing.yaml: no such config file (also looked in " + dir.string()));
   // An existing path and an absolute one are never looked up.
   const fs::path here = dir / "studio.yaml";
   CHECK(FindConfigFile(here) == here);

@@ -87,16 +87,8 @@ int main(int argc, char** argv) {
     if (!config_path.empty()) {
       // A bare name is looked up where an installed stagecap keeps its
       // configs (/etc/stagecap, <prefix>/share/stagecap/config).
-      std::vector<std::filesystem::path> searched;
-      const std::filesystem::path found = stagecap::FindConfigFile(config_path, &searched);
-      if (!std::filesystem::exists(found)) {
-        std::string where;
-        for (const auto& d : searched) where += (where.empty() ? "" : ", ") + d.string();
-        throw std::runtime_error(
-            config_path + ": no such config file" +
-            (where.empty() ? std::string() : " (also looked in " + where + ")"));
-      }
-      config = stagecap::LoadServiceConfig(found, replay_session);
+      config =
+          stagecap::LoadServiceConfig(stagecap::RequireConfigFile(config_path), replay_session);
     }
     if ((!replay.empty() && config_path.empty()) || !pacing.empty()) {
       stagecap::ReplayOptions ro;

@@ -31,7 +31,7 @@ void Run(const CamerasArgs& args) {
     fmt::print("(no cameras found{})\n", args.fake ? "" : "; --fake adds Aravis' Fake camera");
   if (args.config.empty()) return;
 
-  const StudioConfig config = LoadStudioConfig(FindConfigFile(args.config));
+  const StudioConfig config = LoadStudioConfig(RequireConfigFile(args.config));
   fmt::print("\nstudio '{}' ({}):\n", config.name, args.config);
   int failed = 0;
   for (const CameraConfig& c : config.cameras) {

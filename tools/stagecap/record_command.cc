@@ -28,7 +28,7 @@ struct RecordArgs {
 };
 
 void Run(const RecordArgs& args) {
-  const StudioConfig config = LoadStudioConfig(FindConfigFile(args.config));
+  const StudioConfig config = LoadStudioConfig(RequireConfigFile(args.config));
   const std::vector<Camera> cameras = StudioCameras(config);
   SessionInfo info;
   info.name = args.name.empty() ? config.name : args.name;
