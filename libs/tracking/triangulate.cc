@@ -93,27 +93,9 @@ bool JointFilterOptions::Check() const {
   return true;
 }
 
-JointFilter::JointFilter(const JointFilterOptions& options) : options_(options) {
-  ThrowIfInvalid(options_, "JointFilterOptions");
-}
-
-Eigen::Vector3d JointFilter::Filter(const Eigen::Vector3d& p, double dt_s) {
-  auto alpha = [&](double cutoff) {
-    const double tau = 1.0 / (2 * M_PI * cutoff);
-    return 1.0 / (1.0 + tau / dt_s);
-  };
-  if (!initialised_ || dt_s <= 0) {
-    initialised_ = true;
-    x_ = p;
-    dx_.setZero();
-    return x_;
-  }
-  const Eigen::Vector3d dx = (p - x_) / dt_s;
-  const double ad = alpha(options_.derivative_cutoff_hz);
-  dx_ = ad * dx + (1 - ad) * dx_;
-  const double a = alpha(options_.min_cutoff_hz + options_.beta * dx_.norm());
-  x_ = a * p + (1 - a) * x_;
-  return x_;
+JointFilter::JointFilter(const JointFilterOptions& options)
+    : filter_({options.min_cutoff_hz, options.beta, options.derivative_cutoff_hz}) {
+  ThrowIfInvalid(options, "JointFilterOptions");
 }
 
 CanonicalTargets TriangulatedTargets(

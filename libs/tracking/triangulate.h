@@ -19,6 +19,7 @@
 #include "core/camera.h"
 #include "core/joints.h"
 #include "tracking/energy.h"        // ViewDetections
+#include "tracking/pose_filter.h"   // OneEuroFilter
 #include "tracking/skeleton_fit.h"  // CanonicalTargets
 
 namespace stagecap {
@@ -60,17 +61,15 @@ struct JointFilterOptions {
   bool Check() const;
 };
 
-// 1 euro filter of one 3D point; Reset on a gap.
+// 1 euro filter (pose_filter.h) of one 3D point; Reset on a gap.
 class JointFilter {
  public:
   explicit JointFilter(const JointFilterOptions& options = {});
-  Eigen::Vector3d Filter(const Eigen::Vector3d& p, double dt_s);
-  void Reset() { initialised_ = false; }
+  Eigen::Vector3d Filter(const Eigen::Vector3d& p, double dt_s) { return filter_.Filter(p, dt_s); }
+  void Reset() { filter_.Reset(); }
 
  private:
-  JointFilterOptions options_;
-  bool initialised_ = false;
-  Eigen::Vector3d x_ = Eigen::Vector3d::Zero(), dx_ = Eigen::Vector3d::Zero();
+  OneEuroFilter filter_;
 };
 
 }  // namespace stagecap

@@ -2,6 +2,7 @@
 //                [--init auto|gt] [--frames N] [--weights FILE.csv]
 // stagecap eval --session DIR --poses FILE [--json FILE] [--plot pck.png]
 // stagecap eval --session DIR --compare A.jsonl B.jsonl ... [--plot pck.png]
+// stagecap smooth --dofs FILE --actor FILE --out poses.jsonl [--smoothing FILE.yaml]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,11 +16,14 @@
 
 #include "body/actor.h"
 #include "detection/blazepose.h"
+#include "core/yaml_map.h"
 #include "io/pose_jsonl.h"
+#include "io/pose_motion.h"
 #include "io/session.h"
 #include "sim/simulator.h"
 #include "tools/stagecap/commands.h"
 #include "tracking/detector_offsets.h"
+#include "tracking/pose_filter.h"
 #include "tracking/skeleton_fit.h"
 #include "tracking/tracker.h"
 #include "tracking/triangulate.h"
@@ -90,6 +94,83 @@ struct TrackArgs {
   bool albedo_colors = false;
   bool prediction_prior = false;
   int recovery_min_views = TrackerOptions{}.recovery.min_views;
+  bool smooth = false;
+  std::string smoothing, dofs_out;
+};
+
+// Output smoothing settings: the defaults, or those of a YAML file with the
+// keys of stagecapd's `smoothing:` section (root_position, torso, ..., feet,
+// max_gap_s; `enabled` is ignored).
+PoseFilterOptions LoadSmoothing(const std::string& path) {
+  PoseFilterOptions o;
+  if (path.empty()) return o;
+  YamlMap m = YamlMap::Load(path);
+  m.Get("enabled", true);
+  ReadPoseFilterOptions(m, &o);
+  m.Finish();
+  return o;
+}
+
+// One {"frame", "timestamp_ns", "dofs"} line, the layout of gt/dofs.jsonl.
+void WriteDofsLine(std::ostream& out, std::int64_t frame, TimestampNs t_ns,
+                   const Eigen::VectorXd& dofs) {
+  nlohmann::json j;
+  j["frame"] = frame;
+  j["timestamp_ns"] = t_ns;
+  j["dofs"] = std::vector<double>(dofs.data(), dofs.data() + dofs.size());
+  out << j.dump() << "\n";
+}
+
+// The canonical joints of a pose as a pose-file line.
+PoseFrame PoseOfDofs(const Skeleton& skeleton, std::int64_t frame, TimestampNs t_ns,
+                     const Eigen::VectorXd& dofs) {
+  PoseFrame p;
+  p.frame = frame;
+  p.timestamp_ns = t_ns;
+  const auto joints = skeleton.CanonicalPositions(skeleton.ForwardKinematics(dofs));
+  for (int k = 0; k < kNumCanonicalJoints; ++k)
+    p.joints[std::string(JointName(static_cast<CanonicalJoint>(k)))] = joints[k];
+  return p;
+}
+
+// Writes tracked poses (pose file, optional DOF file), through the output
+// filter when there is one: with its one frame of look-ahead, frame f is
+// written when f + 1 arrives, and the last at Finish (or a Restart).
+class PoseOutput {
+ public:
+  PoseOutput(const Skeleton& skeleton, const std::string& poses, const std::string& dofs,
+             std::optional<PoseFilterOptions> smoothing)
+      : skeleton_(skeleton), writer_(poses) {
+    if (smoothing) filter_.emplace(skeleton, *smoothing);
+    if (!dofs.empty()) {
+      dofs_.open(dofs, std::ios::trunc);
+      if (!dofs_) throw std::runtime_error(dofs + ": cannot write");
+    }
+  }
+  void Add(std::int64_t frame, TimestampNs t_ns, const Eigen::VectorXd& dofs) {
+    if (!filter_) return Write(frame, t_ns, dofs);
+    const std::optional<Eigen::VectorXd> out = filter_->Push(dofs, t_ns);
+    const auto [f_out, t_out] = filter_->lag_frames() == 0 ? std::pair{frame, t_ns} : held_;
+    if (out) Write(f_out, t_out, *out);
+    held_ = {frame, t_ns};
+  }
+  // The track restarts: what the filter holds is written, the past forgotten.
+  void Restart() {
+    if (!filter_) return;
+    if (const auto out = filter_->Flush()) Write(held_.first, held_.second, *out);
+  }
+  void Finish() { Restart(); }
+
+ private:
+  void Write(std::int64_t frame, TimestampNs t_ns, const Eigen::VectorXd& dofs) {
+    writer_.Write(PoseOfDofs(skeleton_, frame, t_ns, dofs));
+    if (dofs_.is_open()) WriteDofsLine(dofs_, frame, t_ns, dofs);
+  }
+  const Skeleton& skeleton_;
+  PoseFileWriter writer_;
+  std::ofstream dofs_;
+  std::optional<PoseFilter> filter_;
+  std::pair<std::int64_t, TimestampNs> held_{0, 0};  // frame and time of the pose held back
 };
 
 // The actor to track: --actor, else the session's actor/actor.yaml, else
@@ -139,10 +220,10 @@ void RunTrack(const TrackArgs& a) {
         a.model_dir.empty() ? DefaultBlazePoseModelDir() : fs::path(a.model_dir));
     for (int c = 0; c < nc; ++c) detectors.push_back(std::make_unique<BlazePoseDetector>(bo));
   }
-  PoseFileWriter writer(a.out);
   const double fps = session.info().fps;
   const auto t_start = std::chrono::steady_clock::now();
   if (a.method == "triangulate") {
+    PoseFileWriter writer(a.out);
     if (!session.info().has_detections)
       throw std::runtime_error(a.session + ": no detections/ to triangulate");
     std::array<JointFilter, kNumCanonicalJoints> filters;
@@ -209,6 +290,10 @@ void RunTrack(const TrackArgs& a) {
     weights.open(a.weights, std::ios::trunc);
     weights << "frame,camera,w_s,w_d,reliability,prior_iou,actor\n";
   }
+  PoseOutput output(actor.skeleton, a.out, a.dofs_out,
+                    a.smooth || !a.smoothing.empty()
+                        ? std::optional<PoseFilterOptions>(LoadSmoothing(a.smoothing))
+                        : std::nullopt);
   double seg = 0, sog = 0, opt = 0, det_ms = 0;
   int recoveries = 0;
   std::int64_t rounds_run = 0;
@@ -242,14 +327,8 @@ void RunTrack(const TrackArgs& a) {
     seg += r.ms_segmentation;
     sog += r.ms_image_sog;
     opt += r.ms_optimisation;
-    const SkeletonState st = actor.skeleton.ForwardKinematics(r.dofs);
-    PoseFrame p;
-    p.frame = f;
-    p.timestamp_ns = FrameTimestampNs(f, fps);
-    const auto joints = actor.skeleton.CanonicalPositions(st);
-    for (int k = 0; k < kNumCanonicalJoints; ++k)
-      p.joints[std::string(JointName(static_cast<CanonicalJoint>(k)))] = joints[k];
-    writer.Write(p);
+    if (r.initialised_now) output.Restart();
+    output.Add(f, FrameTimestampNs(f, fps), r.dofs);
     if (weights.is_open()) {
       for (int c = 0; c < nc; ++c) {
         weights << fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{}\n", f,
@@ -261,6 +340,7 @@ void RunTrack(const TrackArgs& a) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     fmt::print(stderr, "\r{}: frame {}/{} ({:.1f} fps)", a.method, f + 1, frames, (f + 1) / s);
   }
+  output.Finish();
   const double s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   fmt::print(stderr, "\n");
@@ -300,6 +380,49 @@ void RunDetectOffsets(const OffsetArgs& a) {
   }
   SaveDetectorOffsets(a.out, offsets, a.detector, a.session + " + " + a.detections);
   fmt::print("wrote {}\n", a.out);
+}
+
+// ---- smooth ----
+
+struct SmoothArgs {
+  std::string dofs, actor, session, out, smoothing, dofs_out;
+};
+
+// The service's output filter on a DOF file written by `track --dofs-out`:
+// what stagecapd would have published for that sequence (frames more than
+// max_gap_s apart restart the filter, as a restarted track does live).
+void RunSmooth(const SmoothArgs& a) {
+  if (a.actor.empty() && a.session.empty())
+    throw std::runtime_error("smooth: give --actor FILE or --session DIR (its actor/actor.yaml)");
+  const Actor actor =
+      LoadActor(a.actor.empty() ? fs::path(a.session) / "actor/actor.yaml" : fs::path(a.actor));
+  std::ifstream in(a.dofs);
+  if (!in) throw std::runtime_error(a.dofs + ": cannot read");
+  PoseOutput output(actor.skeleton, a.out, a.dofs_out, LoadSmoothing(a.smoothing));
+  std::string line;
+  int n = 0;
+  for (int line_number = 1; std::getline(in, line); ++line_number) {
+    if (line.empty()) continue;
+    std::int64_t frame = 0;
+    TimestampNs t_ns = 0;
+    Eigen::VectorXd dofs;
+    try {
+      const nlohmann::json j = nlohmann::json::parse(line);
+      frame = j.at("frame").get<std::int64_t>();
+      t_ns = j.value("timestamp_ns", static_cast<TimestampNs>(0));
+      const auto v = j.at("dofs").get<std::vector<double>>();
+      dofs = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+    } catch (const nlohmann::json::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: {}", a.dofs, line_number, e.what()));
+    }
+    if (dofs.size() != actor.skeleton.num_dofs())
+      throw std::runtime_error(fmt::format("{}:{}: {} DOFs, the actor's skeleton has {}", a.dofs,
+                                           line_number, dofs.size(), actor.skeleton.num_dofs()));
+    output.Add(frame, t_ns, dofs);
+    ++n;
+  }
+  output.Finish();
+  fmt::print("smoothed {} frames -> {}\n", n, a.out);
 }
 
 // ---- eval ----
@@ -405,6 +528,49 @@ void PlotPck(const std::vector<
   if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": cannot write");
 }
 
+// How each file moves against the reference (ground truth or a peer's
+// output): jitter (mean |acceleration| over the canonical joints,
+// mm/frame^2) next to the reference's own, and the wrists' lag (frames,
+// cross-correlation of velocities, io/pose_motion.h).
+struct MotionStats {
+  double jitter_mm = std::nan(""), reference_jitter_mm = std::nan("");
+  double lag_l_wrist = std::nan(""), lag_r_wrist = std::nan("");
+};
+
+double MeanJitter(const std::vector<PoseFrame>& poses) {
+  double sum = 0;
+  int n = 0;
+  for (auto name : kCanonicalJointNames) {
+    if (const auto a = MeanAccelerationMm(poses, std::string(name))) {
+      sum += *a;
+      ++n;
+    }
+  }
+  return n ? sum / n : std::nan("");
+}
+
+MotionStats Motion(const std::vector<PoseFrame>& poses, const std::vector<PoseFrame>& reference) {
+  MotionStats m;
+  m.jitter_mm = MeanJitter(poses);
+  m.reference_jitter_mm = MeanJitter(reference);
+  m.lag_l_wrist = LagFrames(poses, reference, "l_wrist").value_or(std::nan(""));
+  m.lag_r_wrist = LagFrames(poses, reference, "r_wrist").value_or(std::nan(""));
+  return m;
+}
+
+void PrintMotion(const std::vector<std::string>& files,
+                 const std::vector<std::vector<PoseFrame>>& poses,
+                 const std::vector<PoseFrame>& reference, const char* reference_name) {
+  fmt::print("motion: jitter = mean |acceleration| over joints (mm/frame^2), lag of the wrists "
+             "behind the {} (frames)\n{:<28} {:>8} {:>10} {:>8} {:>8}\n",
+             reference_name, "file", "jitter", "ref jitter", "lag LW", "lag RW");
+  for (size_t m = 0; m < files.size(); ++m) {
+    const MotionStats s = Motion(poses[m], reference);
+    fmt::print("{:<28} {:>8.2f} {:>10.2f} {:>8.2f} {:>8.2f}\n", fs::path(files[m]).stem().string(),
+               s.jitter_mm, s.reference_jitter_mm, s.lag_l_wrist, s.lag_r_wrist);
+  }
+}
+
 // Against a peer's output (not ground truth), e.g. Pose2Sim's .trc imported
 // to reference/pose2sim.jsonl: per joint the median distance over the frames
 // both have, and the jitter of each (mean |p(t+1) - 2 p(t) + p(t-1)|, the
@@ -416,19 +582,8 @@ void CompareWithReference(const std::string& reference, const std::vector<std::s
     for (const PoseFrame& p : v) m[p.frame] = &p;
     return m;
   };
-  auto jitter = [](const std::map<std::int64_t, const PoseFrame*>& m, const std::string& j) {
-    double sum = 0;
-    int n = 0;
-    for (const auto& [f, p] : m) {
-      auto a = m.find(f - 1), c = m.find(f + 1);
-      if (a == m.end() || c == m.end()) continue;
-      auto pa = a->second->joints.find(j), pb = p->joints.find(j), pc = c->second->joints.find(j);
-      if (pa == a->second->joints.end() || pb == p->joints.end() || pc == c->second->joints.end())
-        continue;
-      sum += (pc->second - 2 * pb->second + pa->second).norm();
-      ++n;
-    }
-    return n ? 1000 * sum / n : std::nan("");
+  auto jitter = [](const std::vector<PoseFrame>& poses, const std::string& j) {
+    return MeanAccelerationMm(poses, j).value_or(std::nan(""));
   };
   const auto ref_index = index(ref);
   std::vector<std::vector<PoseFrame>> poses;
@@ -460,9 +615,9 @@ void CompareWithReference(const std::string& reference, const std::vector<std::s
       std::sort(d.begin(), d.end());
       fmt::print(" {:>26}", d.empty() ? std::string("-")
                                       : fmt::format("{:.1f} [{}] | {:.1f}", d[d.size() / 2],
-                                                    d.size(), jitter(idx[m], j)));
+                                                    d.size(), jitter(poses[m], j)));
     }
-    fmt::print(" {:>12.1f}\n", jitter(ref_index, j));
+    fmt::print(" {:>12.1f}\n", jitter(ref, j));
   }
   fmt::print("{:<11}", "ALL");
   for (auto& d : all) {
@@ -470,6 +625,7 @@ void CompareWithReference(const std::string& reference, const std::vector<std::s
     fmt::print(" {:>26}", d.empty() ? std::string("-") : fmt::format("{:.1f}", d[d.size() / 2]));
   }
   fmt::print("\n");
+  PrintMotion(files, poses, ref, "reference");
 }
 
 struct EvalArgs {
@@ -495,8 +651,10 @@ void RunEval(const EvalArgs& a) {
   if (!a.poses.empty()) files.insert(files.begin(), a.poses);
   if (files.empty()) throw std::runtime_error("eval: give --poses FILE or --compare FILE...");
   std::vector<std::pair<std::string, std::vector<std::pair<std::string, JointStats>>>> methods;
+  std::vector<std::vector<PoseFrame>> poses;
   for (const std::string& f : files) {
-    methods.emplace_back(fs::path(f).stem().string(), Evaluate(gt, ReadPoseFile(f)));
+    poses.push_back(ReadPoseFile(f));
+    methods.emplace_back(fs::path(f).stem().string(), Evaluate(gt, poses.back()));
   }
   fmt::print("{} frames of ground truth; mean +- std (cm), PCK AUC (0..100 cm); missing = 100 cm\n",
              gt.size());
@@ -512,6 +670,7 @@ void RunEval(const EvalArgs& a) {
     }
     fmt::print("\n");
   }
+  PrintMotion(files, poses, gt, "ground truth");
   if (!a.json.empty()) {
     nlohmann::json report;
     report["method"] = a.method.empty() ? methods[0].first : a.method;
@@ -520,6 +679,12 @@ void RunEval(const EvalArgs& a) {
       report["joints"][name] = {
           {"mean_cm", s.mean_cm}, {"std_cm", s.std_cm}, {"auc", s.auc}, {"missing", s.missing}};
     }
+    const MotionStats motion = Motion(poses[0], gt);
+    auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
+    report["motion"] = {{"jitter_mm_per_frame2", number(motion.jitter_mm)},
+                        {"gt_jitter_mm_per_frame2", number(motion.reference_jitter_mm)},
+                        {"lag_frames", {{"l_wrist", number(motion.lag_l_wrist)},
+                                        {"r_wrist", number(motion.lag_r_wrist)}}}};
     std::ofstream(a.json) << report.dump(2) << "\n";
     fmt::print("wrote {}\n", a.json);
   }
@@ -666,7 +831,27 @@ void RegisterTrackCommands(CLI::App& app) {
   track->add_option("--model", t->model, "BlazePose model: lite | full | heavy")
       ->capture_default_str();
   track->add_option("--model-dir", t->model_dir, "folder of the converted BlazePose models");
+  track->add_flag("--smooth", t->smooth,
+                  "smooth the output as stagecapd does (its default settings; off by default "
+                  "here so that evaluations score the tracker itself)");
+  track->add_option("--smoothing", t->smoothing,
+                    "smooth with the settings of this YAML (the keys of stagecapd's smoothing: "
+                    "section); implies --smooth");
+  track->add_option("--dofs-out", t->dofs_out,
+                    "also write the DOFs of every frame (the layout of gt/dofs.jsonl; after "
+                    "smoothing when smoothing)");
   track->callback([t] { RunTrack(*t); });
+  auto sm = std::make_shared<SmoothArgs>();
+  CLI::App* smooth = app.add_subcommand(
+      "smooth", "Smooth a tracked DOF file (track --dofs-out) with the service's output filter");
+  smooth->add_option("--dofs", sm->dofs, "DOF file (track --dofs-out)")->required();
+  smooth->add_option("--actor", sm->actor, "the actor it was tracked with");
+  smooth->add_option("--session", sm->session, "or the session whose actor/actor.yaml that was");
+  smooth->add_option("--out", sm->out, "pose file to write")->required();
+  smooth->add_option("--smoothing", sm->smoothing,
+                     "settings YAML (stagecapd's smoothing: keys; default: the service's)");
+  smooth->add_option("--dofs-out", sm->dofs_out, "also write the smoothed DOFs");
+  smooth->callback([sm] { RunSmooth(*sm); });
   auto oa = std::make_shared<OffsetArgs>();
   CLI::App* off = app.add_subcommand(
       "detect-offsets",
