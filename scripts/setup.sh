@@ -42,6 +42,7 @@ packages=(
   libcli11-dev
   libeigen3-dev
   libfmt-dev
+  liblo-dev              # OSC encoding of the VMC output (LGPL-2.1+, linked dynamically)
   libopencv-contrib-dev   # opencv2/aruco: ChArUco boards (calibration)
   libopencv-dev
   libprotobuf-dev
@@ -66,6 +67,7 @@ packages=(
 if [[ $with_test_tools -eq 1 ]]; then
   packages+=(blender)  # headless BVH import check of `stagecap sub --bvh`
   packages+=(lintian)  # the Debian package's check (tests/install_e2e.sh deb)
+  packages+=(liblo-tools)  # oscdump: a receiver that is not ours decodes the VMC output
 fi
 # npm fetches the BlazePose model package (tools/models/fetch_models.sh);
 # Debian's npm only where the machine has none (e.g. from Node.js).

@@ -1,18 +1,22 @@
 # The capture service as a library: the oneTBB flow graph from framesets to
 # skeletons (pipeline.h), the ZeroMQ skeleton stream (publisher.h /
 # subscriber.h, protocol in proto/stagecap.proto), the control socket, the
-# recording tee, stagecapd's config and run loop (capture_service.h).
+# recording tee, stagecapd's config and run loop (capture_service.h), the
+# VMC output for animation tools (vmc.h; OSC by liblo, LGPL-2.1+, linked as a
+# shared library).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)
 stagecap_add_library(NAME pipeline
   SRCS pipeline.cc stream_codec.cc publisher.cc subscriber.cc control.cc frameset_recorder.cc
-    service_config.cc capture_service.cc
+    service_config.cc capture_service.cc vmc.cc vmc_sender.cc
   DEPS core body io acquisition detection segmentation tracking
   LINK stagecap_proto TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE_LINK fmt::fmt spdlog::spdlog cppzmq)
+  PRIVATE_LINK fmt::fmt spdlog::spdlog cppzmq PkgConfig::LIBLO)
 
 stagecap_add_test(NAME pipeline
-  SRCS pipeline_test.cc stream_test.cc control_test.cc service_config_test.cc
+  SRCS pipeline_test.cc stream_test.cc control_test.cc service_config_test.cc vmc_test.cc
   DEPS pipeline sim
-  LINK cppzmq)
+  LINK cppzmq PkgConfig::LIBLO)
 
 # Live cameras: Aravis' Fake cameras in-process, the fake GigE camera as a
 # child process on loopback (one GVCP port per host: resource lock).
