@@ -97,6 +97,17 @@ set_tests_properties("service: replay through stagecapd streams what offline tra
   PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session FIXTURES_SETUP service_stream
   PASS_REGULAR_EXPRESSION "service e2e: PASSED" TIMEOUT 600)
 
+# VMC output: stagecapd's publish.vmc and the `stagecap vmc` bridge, decoded
+# by liblo's oscdump (liblo-tools, a test tool), every bone of every frame
+# checked against the stream; unknown hosts, bad ports, a broken stream.
+add_test(NAME "service: VMC output decoded by oscdump reproduces the stream's bones"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vmc_e2e.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_fixtures/sim_switch ${PROJECT_BINARY_DIR}/test_tmp/vmc_e2e
+    ${PROJECT_SOURCE_DIR} 27655)
+set_tests_properties("service: VMC output decoded by oscdump reproduces the stream's bones"
+  PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session PASS_REGULAR_EXPRESSION "vmc e2e: PASSED"
+  SKIP_REGULAR_EXPRESSION "SKIPPED:" TIMEOUT 300)
+
 # Installed stagecap (cmake/stagecap_install.cmake), run from a temporary
 # prefix and from the extracted Debian package with the build and source
 # trees hidden (a mount namespace): version, simulate + track + eval,

@@ -32,7 +32,8 @@ cat push.log sub.log
 got=$(wc -l < streamed.jsonl)
 [ "$got" -eq "$frames" ] || { echo "FAIL: $got frames streamed of $frames"; exit 1; }
 grep -q "sub: $frames frames (0 searching)" sub.log || { echo "FAIL: frames without a pose"; exit 1; }
-"$bin/stagecap" track --session "$session" --method bt_det --out offline.jsonl > track.log 2>&1
+# The service smooths its output by default; so does track --smooth.
+"$bin/stagecap" track --session "$session" --method bt_det --smooth --out offline.jsonl > track.log 2>&1
 "$bin/stagecap" eval --session "$session" --compare offline.jsonl streamed.jsonl | tee eval.txt
 /usr/bin/python3 - <<'PY'
 import json, math

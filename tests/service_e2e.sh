@@ -67,7 +67,8 @@ PY
 bvh_frames=$(awk '/^Frames:/ {print $2}' streamed.bvh)
 [ "$bvh_frames" -eq "$frames" ] || { echo "FAIL: BVH has $bvh_frames frames"; exit 1; }
 
-"$bin/stagecap" track --session "$session" --method "$method" --out offline.jsonl > track.log 2>&1
+# stagecapd smooths its output by default (smoothing:); so does track --smooth.
+"$bin/stagecap" track --session "$session" --method "$method" --smooth --out offline.jsonl > track.log 2>&1
 "$bin/stagecap" eval --session "$session" --compare offline.jsonl streamed.jsonl | tee eval.txt
 "$bin/stagecap" eval --session "$session" --poses offline.jsonl --json offline.json > /dev/null
 "$bin/stagecap" eval --session "$session" --poses streamed.jsonl --json streamed.json > /dev/null

@@ -17,6 +17,9 @@
 #include "detection/file_detector.h"
 #include "pipeline/frameset_recorder.h"
 #include "pipeline/publisher.h"
+#include "pipeline/vmc.h"
+#include "pipeline/vmc_sender.h"
+#include "tracking/pose_filter.h"
 #include "tracking/tracker.h"
 
 namespace stagecap {
@@ -51,6 +54,8 @@ nlohmann::json ServiceStatus::ToJson() const {
   j["uptime_s"] = uptime_s;
   j["framesets"] = framesets;
   j["published"] = published;
+  j["vmc_sent"] = vmc_sent;
+  j["vmc_errors"] = vmc_errors;
   j["dropped"] = dropped;
   j["searching"] = searching;
   j["sync_incomplete"] = sync_incomplete;
@@ -141,7 +146,89 @@ struct CaptureService::Impl {
     return nullptr;
   }
 
+  // Output smoothing (smoothing:, tracking/pose_filter.h). Sink runs on the
+  // pipeline's output thread, FlushHeldIfStale on the run loop's. With one
+  // frame of look-ahead an output waits in `held` for the next one.
+  mutable std::mutex output_mutex;
+  std::unique_ptr<PoseFilter> smoother;
+  std::optional<PipelineOutput> held;
+  TimestampNs held_since_ns = 0;
+
+  // VMC output (publish.vmc): the mapping from the stream header; the sender
+  // is retried every kVmcRetryS while its host does not resolve.
+  static constexpr double kVmcRetryS = 5;
+  std::unique_ptr<VmcMapping> vmc_mapping;
+  std::unique_ptr<VmcSender> vmc;
+  TimestampNs vmc_retry_ns = 0, vmc_last_warning_ns = 0;
+  std::int64_t vmc_errors_warned = 0;
+
   void Sink(const PipelineOutput& out) {
+    std::lock_guard<std::mutex> lock(output_mutex);
+    if (!smoother) return Emit(out);
+    if (!out.dofs || out.state == TrackState::kInitialised) FlushHeldLocked();
+    if (!out.dofs) return Emit(out);
+    const std::optional<Eigen::VectorXd> pose = smoother->Push(*out.dofs, out.timestamp_ns);
+    if (smoother->lag_frames() == 0) {
+      PipelineOutput now = out;
+      SetPose(*pose, &now);
+      return Emit(now);
+    }
+    if (pose && held) {
+      SetPose(*pose, &*held);
+      Emit(*held);
+    }
+    held = out;
+    held_since_ns = MonotonicNowNs();
+  }
+
+  void SetPose(const Eigen::VectorXd& dofs, PipelineOutput* out) const {
+    out->dofs = dofs;
+    out->canonical = actor.skeleton.CanonicalPositions(actor.skeleton.ForwardKinematics(dofs));
+  }
+
+  // Publishes what the smoother holds back (end of the stream, a restart,
+  // or no next frame in time).
+  void FlushHeldLocked() {
+    const std::optional<Eigen::VectorXd> pose = smoother->Flush();
+    if (!held) return;
+    if (pose) SetPose(*pose, &*held);
+    Emit(*held);
+    held.reset();
+  }
+  void FlushHeldIfStale(TimestampNs now_ns, bool force) {
+    std::lock_guard<std::mutex> lock(output_mutex);
+    if (!smoother || !held) return;
+    const double fps = config.studio.group.sync.fps > 0 ? config.studio.group.sync.fps : 30.0;
+    if (force || now_ns - held_since_ns > SecondsToNs(2.0 / fps)) FlushHeldLocked();
+  }
+
+  void SendVmc(const stream::v1::SkeletonFrame& frame) {
+    if (!vmc_mapping) return;
+    const TimestampNs now = MonotonicNowNs();
+    if (!vmc) {
+      if (now < vmc_retry_ns) return;
+      try {
+        vmc = std::make_unique<VmcSender>(*config.vmc);
+        log->info("VMC output to {} (rate {})", vmc->destination(),
+                  config.vmc->rate_hz > 0 ? fmt::format("{} Hz", config.vmc->rate_hz)
+                                          : std::string("every frame"));
+      } catch (const std::exception& e) {
+        log->error("{}; retrying in {:.0f} s, the ZeroMQ stream goes on", e.what(), kVmcRetryS);
+        vmc_retry_ns = now + SecondsToNs(kVmcRetryS);
+        return;
+      }
+    }
+    if (!vmc->Due(now)) return;
+    if (!vmc->Send(vmc_mapping->Map(frame)) && now - vmc_last_warning_ns > SecondsToNs(5.0)) {
+      log->warn("{} ({} failed sends so far, {} since the last warning)", vmc->last_error(),
+                vmc->errors(), vmc->errors() - vmc_errors_warned);
+      vmc_last_warning_ns = now;
+      vmc_errors_warned = vmc->errors();
+    }
+  }
+
+  // Publishes one output (ZeroMQ, VMC) and counts it.
+  void Emit(const PipelineOutput& out) {
     stream::v1::SkeletonFrame frame = MakeSkeletonFrame(actor.skeleton, out);
     {
       std::lock_guard<std::mutex> lock(stats_mutex);
@@ -153,6 +240,7 @@ struct CaptureService::Impl {
       publisher->Publish(frame);
       latency_ms = (MonotonicNowNs() - out.capture_host_ns) * 1e-6;
     }
+    SendVmc(frame);
     std::lock_guard<std::mutex> lock(stats_mutex);
     latencies_ms.push_back(latency_ms);
     interval_latencies.push_back(latency_ms);
@@ -195,8 +283,22 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
   d.source = m.config.replay_session ? "replay:" + m.config.replay_session->string()
                                      : "live:" + m.config.studio.name;
   d.stream_start_host_ns = MonotonicNowNs();
-  m.publisher =
-      std::make_unique<SkeletonPublisher>(m.config.publish, MakeStreamHeader(m.actor.skeleton, d));
+  const stream::v1::StreamHeader header = MakeStreamHeader(m.actor.skeleton, d);
+  m.publisher = std::make_unique<SkeletonPublisher>(m.config.publish, header);
+  if (m.config.smoothing_enabled) {
+    m.smoother = std::make_unique<PoseFilter>(m.actor.skeleton, m.config.smoothing);
+    m.log->info("output smoothing on ({}; smoothing.enabled: false turns it off)",
+                m.config.smoothing.lag_frames == 1
+                    ? "one frame of look-ahead: a frame is published with the next"
+                    : "filter only");
+  }
+  if (m.config.vmc) {
+    try {
+      m.vmc_mapping = std::make_unique<VmcMapping>(header);
+    } catch (const std::exception& e) {
+      m.log->error("{}: no VMC output, the ZeroMQ stream goes on", e.what());
+    }
+  }
   // External detections arrive on one PULL socket for every view; a shared
   // detector behind a mutex serves the per-view nodes.
   std::shared_ptr<ExternalDetector> external;
@@ -330,6 +432,13 @@ ServiceStatus CaptureService::Impl::service_status() const {
     s.published = publisher->published();
   }
   {
+    std::lock_guard<std::mutex> lock(output_mutex);
+    if (vmc) {
+      s.vmc_sent = vmc->sent();
+      s.vmc_errors = vmc->errors();
+    }
+  }
+  {
     std::lock_guard<std::mutex> lock(stats_mutex);
     s.latency = Summarise(latencies_ms);
     if (outputs > 0) {
@@ -370,6 +479,7 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
                         now.stats.dropped_no_buffer - drops_before);
   }
   *previous = s.cameras;
+  if (config.vmc) cams += fmt::format("; VMC sent {} (failed {})", s.vmc_sent, s.vmc_errors);
   const PipelineStats ps = pipeline->stats();
   if (ps.detector_runs + ps.detections_reused > 0)
     cams +=
@@ -464,8 +574,11 @@ int CaptureService::Run(std::atomic<bool>& stop) {
         }
       }
     } else {
-      std::lock_guard<std::mutex> lock(m.publisher_mutex);
-      m.publisher->PublishHeaderIfDue();
+      {
+        std::lock_guard<std::mutex> lock(m.publisher_mutex);
+        m.publisher->PublishHeaderIfDue();
+      }
+      m.FlushHeldIfStale(now, /*force=*/false);
     }
     if (now - last_status >= SecondsToNs(m.config.status_interval_s)) {
       m.LogStatus(NsToSeconds(now - last_status), &previous);
@@ -492,6 +605,7 @@ int CaptureService::Run(std::atomic<bool>& stop) {
   m.log->info("stopping: finishing {} framesets in flight",
               m.pipeline->stats().accepted - m.pipeline->stats().completed);
   m.pipeline->Wait();
+  m.FlushHeldIfStale(MonotonicNowNs(), /*force=*/true);
   m.group->Stop();
   {
     std::unique_ptr<FramesetRecorder> r;

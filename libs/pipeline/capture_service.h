@@ -7,7 +7,9 @@
 //     -> run loop: tee to the recorder (when recording), Submit to the
 //        CapturePipeline (oneTBB flow graph; drops whole framesets when
 //        behind, counted)
-//     -> sink: SkeletonPublisher (ZeroMQ PUB)
+//     -> sink: output smoothing (PoseFilter; one frame of look-ahead by
+//        default), SkeletonPublisher (ZeroMQ PUB), VMC (OSC/UDP) when
+//        publish.vmc is set
 //   plus the ControlServer (REP, control.h) and a periodic status log
 //   (per camera fps / drops / state, per stage ms, end-to-end latency
 //   p50/p99, dropped framesets), rate-limited warnings for drops.
@@ -42,6 +44,7 @@ struct ServiceStatus {
   double uptime_s = 0;
   std::int64_t framesets = 0;  // received from the synchronizer
   std::int64_t published = 0;  // skeleton messages sent
+  std::int64_t vmc_sent = 0, vmc_errors = 0;  // VMC bundles (publish.vmc)
   std::int64_t dropped = 0;    // framesets dropped by the pipeline (behind)
   std::int64_t searching = 0;  // messages without a pose
   std::int64_t sync_incomplete = 0, sync_dropped = 0, sync_late = 0;

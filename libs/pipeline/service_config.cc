@@ -148,7 +148,25 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
     pub.Fail("endpoint", fmt::format("'{}' is not a loopback address: binding it requires "
                                      "publish.curve_secret_key (CURVE; stagecap keygen)",
                                      c.publish.endpoint));
+  if (pub.Has("vmc")) {
+    YamlMap v = pub.Map("vmc");
+    VmcOptions vo;
+    vo.host = v.Get<std::string>("host", vo.host);
+    if (vo.host.empty()) v.Fail("host", "must not be empty");
+    vo.port = v.Get("port", vo.port);
+    if (vo.port < 1 || vo.port > 65535) v.Fail("port", "must be in 1..65535");
+    vo.rate_hz = v.Get("rate_hz", vo.rate_hz);
+    if (vo.rate_hz < 0) v.Fail("rate_hz", "must be >= 0 (0 = every frame)");
+    v.Finish();
+    c.vmc = vo;
+  }
+  pub.Map("vmc");  // a bare `vmc:` (null) is no VMC output, not an unknown key
   pub.Finish();
+
+  YamlMap sm = root.Map("smoothing");
+  c.smoothing_enabled = sm.Get("enabled", c.smoothing_enabled);
+  ReadPoseFilterOptions(sm, &c.smoothing);
+  sm.Finish();
 
   YamlMap ctl = root.Map("control");
   c.control.endpoint = ctl.Get<std::string>("endpoint", c.control.endpoint);

@@ -18,7 +18,14 @@
 //              detection_budget_ms: <1 frame period for blazepose, else 0 = every frame>,
 //              stale_confidence: 0.7}    # per frame of a reused detection's age
 //   publish:  {endpoint: tcp://127.0.0.1:5555, topic: <actor name>, send_hwm: 100,
-//              header_interval_s: 1, curve_secret_key: Z85}
+//              header_interval_s: 1, curve_secret_key: Z85,
+//              vmc: {host: 127.0.0.1, port: 39539, rate_hz: 0}}  # VMC (OSC/UDP) for
+//                                     # animation tools; absent: none; rate 0 = every frame
+//   smoothing: {enabled: true, lag_frames: 1, max_gap_s: 0.5,
+//               root_position|torso|head|arms|hands|legs|feet:
+//                 {accel_sigma: ..., measurement_sigma: ...}}
+//             # the published poses' filter (tracking/pose_filter.h): on by
+//             # default; lag_frames 1 publishes each frame with the next
 //   control:  {endpoint: tcp://127.0.0.1:5556}     # "" disables
 //   status_interval_s: 5
 //   exit_at_end: true        # a replay without loop ends the daemon (exit 0)
@@ -32,6 +39,8 @@
 #include "pipeline/control.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/publisher.h"
+#include "pipeline/vmc_sender.h"
+#include "tracking/pose_filter.h"
 
 namespace stagecap {
 
@@ -48,6 +57,9 @@ struct ServiceConfig {
   std::string external_endpoint = "tcp://127.0.0.1:5557";
   PublisherOptions publish;
   std::string topic;  // empty: the actor's name
+  std::optional<VmcOptions> vmc;  // publish.vmc; none when absent
+  bool smoothing_enabled = true;
+  PoseFilterOptions smoothing;
   ControlOptions control;
   double status_interval_s = 5;
   bool exit_at_end = true;

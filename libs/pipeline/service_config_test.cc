@@ -54,6 +54,13 @@ TEST_CASE("service config: bad input is an error naming the file and key", "[con
       {cams + "replay: {session: /nonexistent/session}\n", "either `replay` or `cameras`"},
       {"replay: {session: /nonexistent/session}\n", "/nonexistent/session"},
       {"studio: {name: x}\n", "cameras"},
+      {cams + "publish: {vmc: {port: 0}}\n", "publish.vmc.port"},
+      {cams + "publish: {vmc: {host: ''}}\n", "publish.vmc.host"},
+      {cams + "publish: {vmc: {rate_hz: -1}}\n", "publish.vmc.rate_hz"},
+      {cams + "publish: {vmc: {prot: 39539}}\n", "publish.vmc.prot"},
+      {cams + "smoothing: {arms: {accel_sigma: -1}}\n", "smoothing.arms"},
+      {cams + "smoothing: {lag_frames: 3}\n", "lag_frames"},
+      {cams + "smoothing: {fingers: {accel_sigma: 1}}\n", "smoothing.fingers"},
   };
   for (const auto& [yaml, why] : bad) {
     INFO(yaml);
@@ -65,6 +72,32 @@ TEST_CASE("service config: bad input is an error naming the file and key", "[con
       CHECK_THAT(e.what(), Catch::Contains("daemon.yaml"));
     }
   }
+}
+
+TEST_CASE("service config: VMC output and smoothing", "[config]") {
+  const std::string cams = "cameras:\n  - {name: cam_01, backend: aravis, id: Fake_1}\n";
+  const ServiceConfig plain = ParseServiceConfig(cams, "daemon.yaml", "/tmp");
+  CHECK_FALSE(plain.vmc);
+  CHECK(plain.smoothing_enabled);  // on by default in the service
+  CHECK(plain.smoothing.lag_frames == 1);
+  const ServiceConfig c = ParseServiceConfig(
+      cams +
+          "publish: {vmc: {host: studio-pc, port: 39540, rate_hz: 60}}\n"
+          "smoothing: {enabled: false, lag_frames: 0, hands: {accel_sigma: 30}}\n",
+      "daemon.yaml", "/tmp");
+  REQUIRE(c.vmc);
+  CHECK(c.vmc->host == "studio-pc");
+  CHECK(c.vmc->port == 39540);
+  CHECK(c.vmc->rate_hz == 60);
+  CHECK_FALSE(c.smoothing_enabled);
+  CHECK(c.smoothing.lag_frames == 0);
+  CHECK(c.smoothing.group(PoseFilterGroup::kHands).accel_sigma == 30);
+  CHECK(c.smoothing.group(PoseFilterGroup::kHands).measurement_sigma ==
+        PoseFilterOptions{}.group(PoseFilterGroup::kHands).measurement_sigma);
+  const ServiceConfig defaults =
+      ParseServiceConfig(cams + "publish: {vmc: {}}\n", "daemon.yaml", "/tmp");
+  REQUIRE(defaults.vmc);
+  CHECK(defaults.vmc->port == kVmcDefaultPort);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 // stagecap export-bvh --poses FILE --out FILE [--actor FILE | --skeleton FILE] [--fps F]
 // stagecap ctl --endpoint E COMMAND [--dir DIR]      (stagecapd's control socket)
 // stagecap keygen                                     (a CURVE key pair for publish)
+// stagecap vmc --endpoint E --to HOST:PORT [--rate HZ] [--topic ACTOR] [--frames N]
+//              [--duration S] [--idle-timeout S] [--server-key Z85]  (the stream as VMC)
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -20,6 +22,8 @@
 #include "pipeline/control.h"
 #include "pipeline/stream_codec.h"
 #include "pipeline/subscriber.h"
+#include "pipeline/vmc.h"
+#include "pipeline/vmc_sender.h"
 #include "tools/stagecap/commands.h"
 #include "tracking/skeleton_fit.h"
 
@@ -148,6 +152,117 @@ void RunSub(const SubArgs& a) {
   }
 }
 
+struct VmcArgs {
+  std::string endpoint = "tcp://127.0.0.1:5555", topic, to = "127.0.0.1:39539", server_key;
+  double rate_hz = 0, duration_s = 0, idle_timeout_s = 0;
+  std::int64_t frames = 0;
+};
+
+// A bridge: any stagecap stream (stagecapd, a replay, a fusion node) as VMC
+// to one receiver. The mapping is (re)built from every header whose
+// skeleton differs from the last one; frames before a usable header, or
+// of another protocol version, are counted and skipped.
+void RunVmc(const VmcArgs& a) {
+  VmcOptions vo;
+  ParseVmcDestination(a.to, &vo);
+  vo.rate_hz = a.rate_hz;
+  VmcSender sender(vo);
+  SubscriberOptions so;
+  so.endpoint = a.endpoint;
+  so.topic = a.topic;
+  so.server_public_key = a.server_key;
+  SkeletonSubscriber sub(so);
+  std::signal(SIGINT, [](int) { g_interrupted.store(true); });
+  std::signal(SIGTERM, [](int) { g_interrupted.store(true); });
+  fmt::print("vmc: {} -> VMC at {}{}\n", a.endpoint, sender.destination(),
+             a.rate_hz > 0 ? fmt::format(" ({} Hz)", a.rate_hz) : std::string());
+  std::fflush(stdout);
+  std::optional<VmcMapping> mapping;
+  std::string skeleton_key;  // the joints of the header the mapping was built from
+  std::uint32_t refused_version = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto last_message = t0, last_warning = t0 - std::chrono::hours(1);
+  std::int64_t frames = 0, sent = 0, searching = 0, unusable = 0, errors_warned = 0;
+  bool any = false, waiting_said = false;
+  while (!g_interrupted.load()) {
+    const auto now = std::chrono::steady_clock::now();
+    if (a.duration_s > 0 && std::chrono::duration<double>(now - t0).count() >= a.duration_s) break;
+    if (a.frames > 0 && frames >= a.frames) break;
+    if (a.idle_timeout_s > 0 && any &&
+        std::chrono::duration<double>(now - last_message).count() >= a.idle_timeout_s)
+      break;
+    const auto m = sub.Receive(100);
+    if (!m) continue;
+    any = true;
+    last_message = std::chrono::steady_clock::now();
+    if (m->has_header()) {
+      const pb::StreamHeader& h = m->header();
+      if (h.protocol_version() != kStreamProtocolVersion) {
+        if (refused_version != h.protocol_version())
+          fmt::print(stderr,
+                     "vmc: {} speaks stream protocol version {}; this stagecap reads version {}: "
+                     "frames are skipped until a version-{} header arrives\n",
+                     a.endpoint, h.protocol_version(), kStreamProtocolVersion,
+                     kStreamProtocolVersion);
+        refused_version = h.protocol_version();
+        mapping.reset();
+        skeleton_key.clear();
+        continue;
+      }
+      refused_version = 0;
+      std::string key;
+      for (const pb::JointInfo& j : h.joints()) key += j.SerializeAsString();
+      if (key == skeleton_key && mapping) continue;
+      try {
+        mapping.emplace(h);
+        if (!skeleton_key.empty())
+          fmt::print("vmc: the stream's skeleton changed (actor '{}'): mapping rebuilt\n",
+                     h.actor());
+        skeleton_key = key;
+      } catch (const std::exception& e) {
+        fmt::print(stderr, "vmc: {}\n", e.what());
+        mapping.reset();
+        skeleton_key = key;  // said once per skeleton
+      }
+      continue;
+    }
+    if (!m->has_frame()) continue;
+    const pb::SkeletonFrame& f = m->frame();
+    if (!mapping || f.protocol_version() != kStreamProtocolVersion) {
+      ++unusable;
+      if (!mapping && !waiting_said && refused_version == 0) {
+        fmt::print("vmc: waiting for the stream header (publishers send it every second)\n");
+        std::fflush(stdout);
+        waiting_said = true;
+      }
+      continue;
+    }
+    ++frames;
+    searching += f.joints_size() == 0;
+    if (!sender.Due(MonotonicNowNs())) continue;
+    VmcFrame vf;
+    try {
+      vf = mapping->Map(f);
+    } catch (const std::exception& e) {
+      ++unusable;
+      fmt::print(stderr, "vmc: {}\n", e.what());
+      continue;
+    }
+    if (sender.Send(vf)) {
+      ++sent;
+    } else if (std::chrono::steady_clock::now() - last_warning > std::chrono::seconds(5)) {
+      fmt::print(stderr, "vmc: {} ({} failed sends, {} since the last warning)\n",
+                 sender.last_error(), sender.errors(), sender.errors() - errors_warned);
+      errors_warned = sender.errors();
+      last_warning = std::chrono::steady_clock::now();
+    }
+  }
+  fmt::print(
+      "vmc: {} frames received ({} searching), {} sent to {}, {} failed sends, {} frames "
+      "without a usable header, {} malformed messages\n",
+      frames, searching, sent, sender.destination(), sender.errors(), unusable, sub.malformed());
+}
+
 struct ExportArgs {
   std::string poses, out, actor, skeleton;
   double fps = 30;
@@ -200,6 +315,22 @@ void RegisterStreamCommands(CLI::App& app) {
   sub->add_flag("--quiet", sub_args->quiet, "No live summary");
   sub->callback([sub_args] { RunSub(*sub_args); });
 
+  auto va = std::make_shared<VmcArgs>();
+  CLI::App* v = app.add_subcommand(
+      "vmc", "Send a stagecap stream to an animation tool as VMC (OSC over UDP)");
+  v->add_option("--endpoint", va->endpoint, "Publisher endpoint")->capture_default_str();
+  v->add_option("--to", va->to, "The VMC receiver, HOST:PORT (VSeeFace, Warudo, VMC4U ...)")
+      ->capture_default_str();
+  v->add_option("--rate", va->rate_hz, "Most frames per second sent (0 = every frame)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  v->add_option("--topic", va->topic, "Actor to follow (default: all)");
+  v->add_option("--frames", va->frames, "Stop after this many frames");
+  v->add_option("--duration", va->duration_s, "Stop after this many seconds");
+  v->add_option("--idle-timeout", va->idle_timeout_s,
+                "Stop when nothing arrived for this many seconds (after the first message)");
+  v->add_option("--server-key", va->server_key, "The publisher's CURVE public key (Z85)");
+  v->callback([va] { RunVmc(*va); });
   auto ex = std::make_shared<ExportArgs>();
   CLI::App* e = app.add_subcommand("export-bvh", "Convert a pose file (JSONL) to BVH");
   e->add_option("--poses", ex->poses, "Pose file (tracker output or ground truth)")->required();
