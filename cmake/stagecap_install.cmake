@@ -1,7 +1,7 @@
 # Install rules (GNUInstallDirs) and the Debian package (CPack DEB).
 #
 #   cmake --install build --prefix P      P/bin/stagecap, P/bin/stagecapd,
-#                                         P/share/stagecap/{config,proto,python,models},
+#                                         P/share/stagecap/{config,proto,python,blender,models},
 #                                         P/share/doc/stagecap, P/share/man, P/etc/stagecap/stagecapd.yaml,
 #                                         P/lib/systemd/system/stagecapd.service
 #   scripts/package.sh                    the .deb (prefix /usr: /etc, /lib/systemd/system)
@@ -17,6 +17,8 @@ install(DIRECTORY config/ DESTINATION ${STAGECAP_INSTALL_DATADIR}/config)
 install(FILES proto/stagecap.proto DESTINATION ${STAGECAP_INSTALL_DATADIR}/proto)
 install(PROGRAMS tools/python/stagecap_subscribe.py tools/python/push_detections.py
   DESTINATION ${STAGECAP_INSTALL_DATADIR}/python)
+# The Blender live add-on (it finds ../proto/stagecap.proto from there).
+install(FILES tools/blender/stagecap_live.py DESTINATION ${STAGECAP_INSTALL_DATADIR}/blender)
 # The converted BlazePose models, when the build could fetch them (their
 # reference outputs are for the conversion test only).
 install(DIRECTORY ${STAGECAP_MODEL_DIR}/ DESTINATION ${STAGECAP_INSTALL_DATADIR}/models/mediapipe_pose

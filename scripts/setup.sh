@@ -6,8 +6,10 @@
 #   scripts/setup.sh --no-build install only
 #   scripts/setup.sh --no-install configure + build only
 #   scripts/setup.sh --with-test-tools  also what only the tests use (Blender,
-#                               to check that our BVH imports, large; lintian,
-#                               to check the Debian package)
+#                               to check that our BVH imports and the live
+#                               add-on, large, with Xvfb for its event loop;
+#                               lintian, to check the Debian package; oscdump
+#                               from liblo-tools, to decode the VMC output)
 #
 # Idempotent: packages already installed are skipped by apt; an existing
 # build tree is reused. Works as root and through sudo.
@@ -68,6 +70,7 @@ if [[ $with_test_tools -eq 1 ]]; then
   packages+=(blender)  # headless BVH import check of `stagecap sub --bvh`
   packages+=(lintian)  # the Debian package's check (tests/install_e2e.sh deb)
   packages+=(liblo-tools)  # oscdump: a receiver that is not ours decodes the VMC output
+  packages+=(xvfb xauth)   # xvfb-run: Blender's event loop (the live add-on's timer) needs a display
 fi
 # npm fetches the BlazePose model package (tools/models/fetch_models.sh);
 # Debian's npm only where the machine has none (e.g. from Node.js).

@@ -108,6 +108,18 @@ set_tests_properties("service: VMC output decoded by oscdump reproduces the stre
   PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session PASS_REGULAR_EXPRESSION "vmc e2e: PASSED"
   SKIP_REGULAR_EXPRESSION "SKIPPED:" TIMEOUT 300)
 
+# The Blender live add-on in Blender's event loop (a window on Xvfb), driven
+# by stagecapd: bone heads vs the stream, frames arriving while the loop
+# runs, a stagecapd restart with another skeleton, record-to-action.
+add_test(NAME "service: the Blender live add-on drives an armature from stagecapd"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/blender_live_e2e.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_fixtures/sim_switch ${PROJECT_BINARY_DIR}/test_tmp/blender_live
+    ${PROJECT_SOURCE_DIR} 27755)
+set_tests_properties("service: the Blender live add-on drives an armature from stagecapd"
+  PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session
+  PASS_REGULAR_EXPRESSION "blender live e2e: PASSED" SKIP_REGULAR_EXPRESSION "SKIPPED:"
+  TIMEOUT 300)
+
 # Installed stagecap (cmake/stagecap_install.cmake), run from a temporary
 # prefix and from the extracted Debian package with the build and source
 # trees hidden (a mount namespace): version, simulate + track + eval,
