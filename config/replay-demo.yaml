@@ -17,6 +17,10 @@ pipeline:
   next_round_shift_m: 0.03
   iterations: 15
 publish: {endpoint: 'tcp://127.0.0.1:5555', send_hwm: 100, header_interval_s: 1}
+# Also as VMC for an animation tool (or run `stagecap vmc --to HOST:PORT` beside it):
+#   publish: {endpoint: ..., vmc: {host: 127.0.0.1, port: 39539}}
+# The published poses are smoothed (one frame of look-ahead); to stream the raw tracker:
+#   smoothing: {enabled: false}
 control: {endpoint: 'tcp://127.0.0.1:5556'}
 status_interval_s: 5
 exit_at_end: true

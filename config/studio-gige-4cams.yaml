@@ -36,5 +36,9 @@ publish:
   # curve_secret_key: "<40 characters from stagecap keygen>"
   send_hwm: 100
   header_interval_s: 1
+  # VMC (OSC over UDP) for VSeeFace, Warudo, Unity (EVMC4U), Unreal (VMC4UE):
+  # vmc: {host: 127.0.0.1, port: 39539, rate_hz: 0}   # rate 0 = every frame
+# The published poses' filter (on by default; docs/service.md "Output smoothing"):
+# smoothing: {enabled: true, lag_frames: 1}   # lag 1 = one frame of look-ahead
 control: {endpoint: 'tcp://127.0.0.1:5556'}
 status_interval_s: 5

@@ -17,17 +17,6 @@ std::map<std::int64_t, Eigen::Vector3d> Track(const std::vector<PoseFrame>& pose
   return t;
 }
 
-// frame t -> p(t) - p(t-1), where both exist.
-std::map<std::int64_t, Eigen::Vector3d> Velocities(
-    const std::map<std::int64_t, Eigen::Vector3d>& track) {
-  std::map<std::int64_t, Eigen::Vector3d> v;
-  for (const auto& [f, p] : track) {
-    const auto prev = track.find(f - 1);
-    if (prev != track.end()) v[f] = p - prev->second;
-  }
-  return v;
-}
-
 }  // namespace
 
 std::optional<double> MeanAccelerationMm(const std::vector<PoseFrame>& poses,
@@ -48,14 +37,22 @@ std::optional<double> MeanAccelerationMm(const std::vector<PoseFrame>& poses,
 std::optional<double> LagFrames(const std::vector<PoseFrame>& estimate,
                                 const std::vector<PoseFrame>& reference, const std::string& joint,
                                 int max_lag) {
-  const auto ve = Velocities(Track(estimate, joint)), vr = Velocities(Track(reference, joint));
+  auto centred = [&](const std::vector<PoseFrame>& poses) {
+    auto t = Track(poses, joint);
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& [f, p] : t) mean += p;
+    if (!t.empty()) mean /= static_cast<double>(t.size());
+    for (auto& [f, p] : t) p -= mean;
+    return t;
+  };
+  const auto te = centred(estimate), tr = centred(reference);
   // Normalised correlation at lag k: estimate at t + k against reference at t.
   auto correlation = [&](int k, int* pairs) {
     double dot = 0, ee = 0, rr = 0;
     *pairs = 0;
-    for (const auto& [f, r] : vr) {
-      const auto e = ve.find(f + k);
-      if (e == ve.end()) continue;
+    for (const auto& [f, r] : tr) {
+      const auto e = te.find(f + k);
+      if (e == te.end()) continue;
       dot += e->second.dot(r);
       ee += e->second.squaredNorm();
       rr += r.squaredNorm();

@@ -19,12 +19,14 @@ std::optional<double> MeanAccelerationMm(const std::vector<PoseFrame>& poses,
                                          const std::string& joint);
 
 // The lag of `estimate` behind `reference` for one joint, in frames (> 0:
-// the estimate follows late): the peak of the cross-correlation of the two
-// trajectories' frame-to-frame velocities (summed over x, y, z; velocities,
-// not positions, so the slow drift of a trajectory does not flatten the
-// peak) over lags -max_lag..max_lag, refined to a fraction of a frame by a
-// parabola through the peak and its neighbours. nullopt when fewer than
-// 10 velocity pairs overlap.
+// the estimate follows late): the peak of the normalised cross-correlation
+// of the two trajectories (positions less their means, summed over x, y,
+// z) over lags -max_lag..max_lag, refined to a fraction of a frame by a
+// parabola through the peak and its neighbours. Positions, not velocities:
+// a noisy reference (a peer's output) biases a correlation of velocities,
+// whose noise is not white after smoothing (measured: a smoothed output
+// "led" its own input by 0.6 frames on velocities, 0.03 on positions).
+// nullopt when fewer than 10 frames overlap at some lag.
 std::optional<double> LagFrames(const std::vector<PoseFrame>& estimate,
                                 const std::vector<PoseFrame>& reference, const std::string& joint,
                                 int max_lag = 10);

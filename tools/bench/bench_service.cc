@@ -44,7 +44,7 @@ int main(int argc, char** argv) {
   CLI::App app{"bench_service: stagecapd throughput and latency on a replayed session"};
   std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
   int max_in_flight = 2;
-  bool stalled = false, decode = false;
+  bool stalled = false, decode = false, no_smoothing = false;
   std::string detections = "session";
   double detection_budget_ms = -1;
   app.add_option("--session", session, "Session to replay")->required();
@@ -68,6 +68,9 @@ int main(int argc, char** argv) {
   app.add_flag("--decode", decode,
                "Decode the session's video while replaying (default: decoded into memory first, "
                "as live cameras deliver finished frames)");
+  app.add_flag("--no-smoothing", no_smoothing,
+               "Publish the tracker's poses unfiltered (smoothing.enabled: false); by default "
+               "they are smoothed with one frame of look-ahead, as stagecapd does");
   app.add_flag("--stalled-subscriber", stalled,
                "Also connect a subscriber that never reads (must not change the figures)");
   CLI11_PARSE(app, argc, argv);
@@ -96,6 +99,7 @@ int main(int argc, char** argv) {
         c.pipeline.when_behind = WhenBehind::kDrop;
       }
       ro.preload = !decode;
+      c.smoothing_enabled = !no_smoothing;
       UseReplaySession(c, session, ro);
       c.studio.group.sync.fps = session_fps;
       c.pipeline.tracker.method = ParseTrackingMethod(method);
