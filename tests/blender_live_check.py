@@ -8,8 +8,9 @@ and lets Blender's own event loop run its timer. A second timer, every
 0.25 s: evaluates the armature (view_layer.update) and compares every pose
 bone's head with the joint positions of the frame the add-on last applied
 (world, m), and samples how many frames have been applied, so that frames
-arriving while the loop runs are seen. After SECONDS it writes RESULT.json
-and quits Blender. The shell test (blender_live_e2e.sh) judges the numbers.
+arriving while the loop runs are seen. After SECONDS, or as soon as a file
+RESULT.json.stop exists (the shell test's signal), it writes RESULT.json and
+quits Blender. The shell test (blender_live_e2e.sh) judges the numbers.
 """
 import json
 import os
@@ -26,6 +27,13 @@ here = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(here, "..", "tools", "blender"))
 import stagecap_live  # noqa: E402
 
+# The window's editors become text editors: under Xvfb every redraw of a 3D
+# view is software OpenGL (about half a second here), which would make the
+# event loop, not the add-on, the bottleneck. The armature is evaluated
+# (depsgraph) the same without a 3D view drawing it.
+for window in bpy.context.window_manager.windows:
+    for area in window.screen.areas:
+        area.type = "TEXT_EDITOR"
 stagecap_live.register()
 link = stagecap_live.connect(endpoint, record=record)
 t0 = time.monotonic()
@@ -53,7 +61,7 @@ def check():
         name = L.obj.name
         if name not in [a["name"] for a in result["armatures"]]:
             result["armatures"].append({"name": name, "bones": len(L.obj.data.bones)})
-    if now < seconds:
+    if now < seconds and not os.path.exists(result_path + ".stop"):
         return 0.25
     result.update({"frames_received": L.frames_received, "frames_applied": L.frames_applied,
                    "before_header": L.before_header, "searching": L.searching,

@@ -6,9 +6,10 @@
 #
 #   blender_live_e2e.sh BIN_DIR SESSION WORK_DIR SOURCE_DIR [PORT]
 #
-# Run 1 (8 s): the armature's evaluated bone heads equal the applied frames'
+# Run 1: the armature's evaluated bone heads equal the applied frames'
 # joints (< 1 cm), frames keep arriving while the loop runs, and stagecapd
-# is restarted with another actor (a longer forearm) after 3 s: the add-on
+# is restarted with another actor (a longer forearm) once Blender has been
+# driven for 2 s: the add-on
 # reconnects, reads the header again and rebuilds the armature.
 # Run 2 (4 s): record-to-action keyframes what arrives.
 set -euo pipefail
@@ -52,11 +53,25 @@ blender_run() {  # $1 result, $2 seconds, $3 extra
     > "$1.log" 2>&1
 }
 
+wait_for() {  # $1 pattern in live.json.log, $2 seconds
+  for _ in $(seq $(( $2 * 10 ))); do
+    grep -q "$1" live.json.log 2>/dev/null && return 0
+    sleep 0.1
+  done
+  echo "FAIL: no '$1' from Blender in $2 s"; cat live.json.log; exit 1
+}
 "$bin/stagecapd" --config first.yaml > daemon1.log 2>&1 & d1=$!; pids+=($d1)
-blender_run live.json 8 & b=$!
-sleep 4  # Blender up (about 2 s) and driven for a while
+blender_run live.json 90 & b=$!
+# Blender takes 2 s to start here, longer on a loaded machine: wait for the
+# armature, let it be driven, restart stagecapd, wait for the rebuild, let
+# it be driven again, then tell the check to finish.
+wait_for "from the stream header" 60
+sleep 2
 kill -TERM $d1; wait $d1 || true
 "$bin/stagecapd" --config second.yaml > daemon2.log 2>&1 & d2=$!; pids+=($d2)
+wait_for "armature .* rebuilt" 30
+sleep 2
+touch live.json.stop
 wait $b || { echo "FAIL: blender"; cat live.json.log; exit 1; }
 grep "stagecap live:" live.json.log || true
 /usr/bin/python3 - live.json <<'PY'
@@ -73,7 +88,7 @@ assert r["max_head_error_m"] < 0.01, r
 assert r["restarts"] >= 1 and r["rebuilds"] >= 1, r["messages"]
 rises = sum(1 for a, b in zip(s, s[1:]) if b[1] > a[1])
 assert rises >= 5, f"frames did not keep arriving while the loop ran: {s}"
-late = [n for t, n in s if t > s[-1][0] - 2]
+late = [n for t, n in s if t > s[-1][0] - 1.9]
 assert late and late[-1] > late[0], f"no frames after the restart: {s}"
 PY
 kill -TERM $d2; wait $d2 || true

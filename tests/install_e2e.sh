@@ -39,6 +39,7 @@ case "$mode" in
     for f in ./usr/bin/stagecap ./usr/bin/stagecapd ./etc/stagecap/stagecapd.yaml \
              ./lib/systemd/system/stagecapd.service ./usr/share/stagecap/proto/stagecap.proto \
              ./usr/share/stagecap/config/replay-demo.yaml ./usr/share/stagecap/python/stagecap_subscribe.py \
+             ./usr/share/stagecap/blender/stagecap_live.py \
              ./usr/share/doc/stagecap/copyright ./usr/share/doc/stagecap/changelog.Debian.gz \
              ./usr/share/man/man1/stagecap.1.gz ./usr/share/man/man8/stagecapd.8.gz; do
       grep -qx "$f" "$work/contents" || fail "$f is not in the package"
@@ -87,7 +88,8 @@ case "$mode" in
 esac
 
 for f in "$usr/bin/stagecap" "$usr/bin/stagecapd" "$etc/stagecapd.yaml" "$unit" \
-         "$usr/share/stagecap/proto/stagecap.proto" "$usr/share/doc/stagecap/README.md"; do
+         "$usr/share/stagecap/proto/stagecap.proto" "$usr/share/doc/stagecap/README.md" \
+         "$usr/share/stagecap/blender/stagecap_live.py"; do
   [[ -e "$f" ]] || fail "$f was not installed"
 done
 grep -qxF "$want_exec" "$unit" || { grep ExecStart "$unit" || true; fail "unit: expected $want_exec"; }
