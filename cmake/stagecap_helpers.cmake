@@ -70,8 +70,11 @@ function(stagecap_add_test)
   if(ARG_RESOURCE_LOCK)
     list(APPEND extra RESOURCE_LOCK "${ARG_RESOURCE_LOCK}")
   endif()
+  # -w NoTests: a CTest entry whose name Catch does not match (a name that
+  # CTest split, e.g. at a ';') fails instead of passing without running.
   catch_discover_tests(${target}
     TEST_PREFIX "${ARG_NAME}: "
+    EXTRA_ARGS -w NoTests
     PROPERTIES LABELS "${ARG_LABELS}" SKIP_REGULAR_EXPRESSION "SKIPPED:" ${extra}
     DISCOVERY_TIMEOUT 30)
 endfunction()

@@ -267,7 +267,7 @@ TEST_CASE("RasterizeMeshLabels draws RenderMesh's label map") {
   CHECK(differing == 0);
 }
 
-TEST_CASE("the actor's label maps contain every material; colour responds to light") {
+TEST_CASE("the actor's label maps contain every material, colour responds to light") {
   const Actor& a = TestActor();
   const auto cams = MakeCameraRing(CameraRingOptions{});
   const SkeletonState st = a.skeleton.ForwardKinematics(TestPoses(a.skeleton)[1]);

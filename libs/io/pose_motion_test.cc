@@ -21,7 +21,7 @@ std::vector<PoseFrame> Wrist(int frames, double delay) {
   return v;
 }
 
-TEST_CASE("mean acceleration: 2a per frame^2 for p = a f^2; gaps are not bridged") {
+TEST_CASE("mean acceleration: 2a per frame^2 for p = a f^2, gaps are not bridged") {
   std::vector<PoseFrame> v;
   for (int f = 0; f < 20; ++f) {
     if (f == 10) continue;  // a missing frame: frames 9 and 11 have no centre

@@ -153,6 +153,7 @@ struct CaptureService::Impl {
   std::unique_ptr<PoseFilter> smoother;
   std::optional<PipelineOutput> held;
   TimestampNs held_since_ns = 0;
+  double output_interval_s = 0;  // running mean of the time between outputs
 
   // VMC output (publish.vmc): the mapping from the stream header; the sender
   // is retried every kVmcRetryS while its host does not resolve.
@@ -173,12 +174,17 @@ struct CaptureService::Impl {
       SetPose(*pose, &now);
       return Emit(now);
     }
+    const TimestampNs now_ns = MonotonicNowNs();
     if (pose && held) {
       SetPose(*pose, &*held);
       Emit(*held);
     }
+    if (held) {
+      const double dt = NsToSeconds(now_ns - held_since_ns);
+      output_interval_s = output_interval_s > 0 ? 0.9 * output_interval_s + 0.1 * dt : dt;
+    }
     held = out;
-    held_since_ns = MonotonicNowNs();
+    held_since_ns = now_ns;
   }
 
   void SetPose(const Eigen::VectorXd& dofs, PipelineOutput* out) const {
@@ -195,11 +201,16 @@ struct CaptureService::Impl {
     Emit(*held);
     held.reset();
   }
+  // "No next frame in time": 2.5 output intervals (the tracker's pace, which
+  // may be slower than the cameras'), at least 2 camera periods, at most
+  // smoothing.max_gap_s (after which the filter restarts anyway).
   void FlushHeldIfStale(TimestampNs now_ns, bool force) {
     std::lock_guard<std::mutex> lock(output_mutex);
     if (!smoother || !held) return;
     const double fps = config.studio.group.sync.fps > 0 ? config.studio.group.sync.fps : 30.0;
-    if (force || now_ns - held_since_ns > SecondsToNs(2.0 / fps)) FlushHeldLocked();
+    const double wait_s =
+        std::min(std::max(2.5 * output_interval_s, 2.0 / fps), config.smoothing.max_gap_s);
+    if (force || now_ns - held_since_ns > SecondsToNs(wait_s)) FlushHeldLocked();
   }
 
   void SendVmc(const stream::v1::SkeletonFrame& frame) {
@@ -574,12 +585,10 @@ int CaptureService::Run(std::atomic<bool>& stop) {
         }
       }
     } else {
-      {
-        std::lock_guard<std::mutex> lock(m.publisher_mutex);
-        m.publisher->PublishHeaderIfDue();
-      }
-      m.FlushHeldIfStale(now, /*force=*/false);
+      std::lock_guard<std::mutex> lock(m.publisher_mutex);
+      m.publisher->PublishHeaderIfDue();
     }
+    m.FlushHeldIfStale(now, /*force=*/false);
     if (now - last_status >= SecondsToNs(m.config.status_interval_s)) {
       m.LogStatus(NsToSeconds(now - last_status), &previous);
       last_status = now;

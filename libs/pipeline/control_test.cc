@@ -37,7 +37,7 @@ TEST_CASE("control requests: malformed ones get an error reply naming the proble
   }
 }
 
-TEST_CASE("control socket: replies to garbage and keeps serving; loopback only", "[control]") {
+TEST_CASE("control socket: replies to garbage and keeps serving, loopback only", "[control]") {
   ControlOptions o;
   o.endpoint = "tcp://127.0.0.1:*";
   ControlServer server(o, Echo);

@@ -147,7 +147,7 @@ TEST_CASE("a subscriber that stops reading does not hold up the publisher", "[st
   CHECK(received < 20000);
 }
 
-TEST_CASE("non-loopback endpoints require CURVE; a keyed stream needs the server key", "[stream]") {
+TEST_CASE("non-loopback endpoints require CURVE, a keyed stream needs the server key", "[stream]") {
   const Skeleton& sk = Skeleton::Default();
   PublisherOptions o;
   o.endpoint = "tcp://0.0.0.0:*";

@@ -102,7 +102,7 @@ TEST_CASE("VMC bones: local rotations on the rest skeleton reproduce the joints,
   }
 }
 
-TEST_CASE("VMC frame: rest is identity; a quarter turn left is -90 deg about Unity's y") {
+TEST_CASE("VMC frame: rest is identity, a quarter turn left is -90 deg about Unity's y") {
   const Skeleton& sk = Skeleton::Default();
   const pb::StreamHeader header = MakeStreamHeader(sk, {});
   const VmcMapping map(header);
@@ -153,7 +153,7 @@ TEST_CASE("VMC mapping: a skeleton without a mapped joint is refused by name") {
   CHECK_THROWS_WITH(ok.Map(f), Catch::Contains("1 joints"));
 }
 
-TEST_CASE("VMC destinations parse; bad ones and unknown hosts are named") {
+TEST_CASE("VMC destinations parse, bad ones and unknown hosts are named") {
   VmcOptions o;
   ParseVmcDestination("studio-pc:39540", &o);
   CHECK(o.host == "studio-pc");

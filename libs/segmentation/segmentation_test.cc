@@ -369,7 +369,7 @@ TEST_CASE("features are invariant to brightness (scaling the image by 0.5)") {
 // Without spread every sample is the predicted pose, so H_l is exactly the
 // indicator of the predicted pose's label map (at resolution 1, no
 // resampling); with spread the shares stay a distribution.
-TEST_CASE("pose prior: no spread reproduces the label map; shares sum to 1") {
+TEST_CASE("pose prior: no spread reproduces the label map, shares sum to 1") {
   const Actor actor = BuildDefaultActor();
   const Skeleton& sk = actor.skeleton;
   CameraRingOptions ring;

@@ -131,7 +131,7 @@ TEST_CASE("frames read back are bit-identical to what was rendered") {
   }
 }
 
-TEST_CASE("the light switch changes the shirt's appearance; the preview exists") {
+TEST_CASE("the light switch changes the shirt's appearance, the preview exists") {
   REQUIRE_FIXTURE();
   const auto& rgb = fx->shirt_rgb;
   REQUIRE(rgb.size() == 30);
@@ -178,7 +178,7 @@ TEST_CASE("simulated detections: noise level as configured, occlusion-aware conf
 namespace stagecap {
 namespace {
 
-TEST_CASE("distractors and bystanders are background; motion blur keeps labels sharp") {
+TEST_CASE("distractors and bystanders are background, motion blur keeps labels sharp") {
   if (!std::filesystem::exists(kClip)) {
     std::cout << "SKIPPED: " << kClip << " missing\n";
     return;

@@ -237,7 +237,7 @@ TEST_CASE("SoG overlap energy: gradient w.r.t. the body's Gaussians equals finit
   }
 }
 
-TEST_CASE("detection energy: gradient equals finite differences; outliers are bounded") {
+TEST_CASE("detection energy: gradient equals finite differences, outliers are bounded") {
   const Skeleton& sk = TestActor().skeleton;
   const Camera cam = TestCamera(-0.12);
   std::mt19937_64 rng(3);

@@ -111,7 +111,7 @@ TEST_CASE("pose filter: noisy poses come out closer to the motion and smoother, 
   }
 }
 
-TEST_CASE("pose filter: no lag behind a constant velocity; lag 1 gives each pose with the next") {
+TEST_CASE("pose filter: no lag behind a constant velocity, lag 1 gives each pose with the next") {
   const Skeleton& sk = Skeleton::Default();
   const int d = sk.JointIndex("l_elbow") >= 0 ? sk.joint(sk.JointIndex("l_elbow")).dofs[0] : 0;
   std::vector<Eigen::VectorXd> ramp;
@@ -139,7 +139,7 @@ TEST_CASE("pose filter: no lag behind a constant velocity; lag 1 gives each pose
   CHECK_FALSE(lag1.Flush());
 }
 
-TEST_CASE("pose filter: restarts on a gap and on time going back; the first pose passes") {
+TEST_CASE("pose filter: restarts on a gap and on time going back, the first pose passes") {
   const Skeleton& sk = Skeleton::Default();
   PoseFilterOptions o;
   o.max_gap_s = 0.2;
