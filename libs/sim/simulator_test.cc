@@ -82,7 +82,7 @@ TEST_CASE("ground truth 3D is the forward kinematics of the retargeted clip") {
 }
 
 TEST_CASE(
-    "ground truth 2D is the projection of the 3D joints; wrists and ankles land on their parts") {
+    "ground truth 2D is the projection of the 3D joints, wrists and ankles land on their parts") {
   REQUIRE_FIXTURE();
   SessionReader r(fx->dir);
   double worst = 0;
