@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <deque>
+#include <filesystem>
 #include <thread>
 
 #include <fmt/format.h>
@@ -16,6 +18,7 @@
 #include "detection/external_detector.h"
 #include "detection/file_detector.h"
 #include "pipeline/frameset_recorder.h"
+#include "pipeline/monitor.h"
 #include "pipeline/publisher.h"
 #include "pipeline/vmc.h"
 #include "pipeline/vmc_sender.h"
@@ -163,6 +166,10 @@ struct CaptureService::Impl {
   TimestampNs vmc_retry_ns = 0, vmc_last_warning_ns = 0;
   std::int64_t vmc_errors_warned = 0;
 
+  // The web monitor (monitor:); destroyed first (its status reads the rest).
+  std::unique_ptr<MonitorServer> monitor;
+  std::atomic<bool> constructed{false};  // the monitor's status waits for it
+
   void Sink(const PipelineOutput& out) {
     std::lock_guard<std::mutex> lock(output_mutex);
     if (!smoother) return Emit(out);
@@ -252,6 +259,7 @@ struct CaptureService::Impl {
       latency_ms = (MonotonicNowNs() - out.capture_host_ns) * 1e-6;
     }
     SendVmc(frame);
+    if (monitor) monitor->Publish(frame, out);
     std::lock_guard<std::mutex> lock(stats_mutex);
     latencies_ms.push_back(latency_ms);
     interval_latencies.push_back(latency_ms);
@@ -266,6 +274,19 @@ struct CaptureService::Impl {
   }
 
   nlohmann::json HandleControl(const nlohmann::json& req);
+  // The monitor's control requests: start_recording without a "dir" records
+  // into monitor.recordings_dir/take_<date>_<time>.
+  nlohmann::json MonitorControl(nlohmann::json req) {
+    if (req["command"] == "start_recording" && !req.contains("dir")) {
+      const std::time_t now = std::time(nullptr);
+      std::tm tm{};
+      localtime_r(&now, &tm);
+      char name[32];
+      std::strftime(name, sizeof(name), "take_%Y%m%d_%H%M%S", &tm);
+      req["dir"] = (std::filesystem::path(config.monitor->recordings_dir) / name).string();
+    }
+    return HandleControl(req);
+  }
   ServiceStatus service_status() const;
   void LogStatus(double interval_s, std::vector<GroupCameraState>* previous);
 };
@@ -309,6 +330,17 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
     } catch (const std::exception& e) {
       m.log->error("{}: no VMC output, the ZeroMQ stream goes on", e.what());
     }
+  }
+  if (m.config.monitor) {
+    m.monitor = std::make_unique<MonitorServer>(
+        *m.config.monitor, header, m.cameras,
+        [&m](const nlohmann::json& req) { return m.MonitorControl(req); },
+        [&m]() -> nlohmann::json {
+          if (!m.constructed.load()) return nlohmann::json::object();  // still starting
+          return m.service_status().ToJson();
+        });
+    m.config.pipeline.want_thumbnails = [&m] { return m.monitor && m.monitor->WantThumbnails(); };
+    m.config.pipeline.thumbnail_width = m.config.monitor->thumbnail_width;
   }
   // External detections arrive on one PULL socket for every view; a shared
   // detector behind a mutex serves the per-view nodes.
@@ -357,15 +389,18 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
     m.control = std::make_unique<ControlServer>(
         m.config.control, [&m](const nlohmann::json& req) { return m.HandleControl(req); });
   }
+  m.constructed = true;
 }
 
 CaptureService::~CaptureService() {
+  impl_->monitor.reset();
   if (impl_->control) impl_->control.reset();
   if (impl_->pipeline) impl_->pipeline->Wait();
   if (impl_->group) impl_->group->Stop();
 }
 
 std::string CaptureService::publish_endpoint() const { return impl_->publisher->bound_endpoint(); }
+int CaptureService::monitor_port() const { return impl_->monitor ? impl_->monitor->port() : 0; }
 std::string CaptureService::control_endpoint() const {
   return impl_->control ? impl_->control->bound_endpoint() : "";
 }

@@ -78,6 +78,7 @@ class CaptureService {
   ServiceStatus status() const;
   std::string publish_endpoint() const;
   std::string control_endpoint() const;
+  int monitor_port() const;  // the web monitor's TCP port, 0 without one
 
  private:
   struct Impl;

@@ -10,6 +10,7 @@
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/info.h>
 #include <oneapi/tbb/task_arena.h>
+#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include "core/check.h"
@@ -36,7 +37,8 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
 
 bool PipelineOptions::Check() const {
   return max_in_flight >= 1 && tracker.Check() && detection_budget_ms >= 0 &&
-         detection_max_stride >= 1 && stale_confidence > 0 && stale_confidence <= 1;
+         detection_max_stride >= 1 && stale_confidence > 0 && stale_confidence <= 1 &&
+         thumbnail_width >= 16;
 }
 
 struct CapturePipeline::ViewSchedule {
@@ -295,8 +297,11 @@ void CapturePipeline::TrackJob(Job& job) {
     last_pose_->valid = false;
     Log()->info("tracking reset at frame {}: re-initialising from detections", job.frame);
   }
+  for (int v = 0; v < nv; ++v) out.views[v].detections = job.detections[v];
+  std::vector<cv::Mat> labels;
   try {
     const TrackerResult r = tracker_->Track(in);
+    labels = r.labels;
     out.state = r.initialised_now ? TrackState::kInitialised : TrackState::kTracking;
     out.dofs = r.dofs;
     out.canonical = actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(r.dofs));
@@ -338,6 +343,17 @@ void CapturePipeline::TrackJob(Job& job) {
     out.state = TrackState::kSearching;
     out.message = e.what();
     ++searching_;
+  }
+  if (options_.want_thumbnails && options_.want_thumbnails()) {
+    for (int v = 0; v < nv; ++v) {
+      const cv::Mat& image = in.images[v];
+      if (image.empty()) continue;
+      const int w = std::min(options_.thumbnail_width, image.cols);
+      const cv::Size size(w, std::max(1, image.rows * w / image.cols));
+      cv::resize(image, out.views[v].thumbnail, size, 0, 0, cv::INTER_AREA);
+      if (v < static_cast<int>(labels.size()) && !labels[v].empty())
+        cv::resize(labels[v], out.views[v].thumbnail_labels, size, 0, 0, cv::INTER_NEAREST);
+    }
   }
   // The pooled buffers go back to their cameras now.
   job.frameset.views.clear();

@@ -70,6 +70,12 @@ struct PipelineOptions {
   double detection_budget_ms = 0;  // >= 0
   int detection_max_stride = 8;    // >= 1
   double stale_confidence = 0.7;   // (0, 1]
+  // A monitor's request for thumbnails (monitor.h): asked once per
+  // frameset on the tracker's thread; when it returns true the views'
+  // images and labels are downscaled to thumbnail_width into the output.
+  // Unset: never.
+  std::function<bool()> want_thumbnails;
+  int thumbnail_width = 320;  // >= 16 px
   bool Check() const;
 };
 
@@ -84,6 +90,11 @@ struct PipelineViewOutput {
   // Frames between the detection the tracker got and this frameset (0: its
   // own frame; > 0: a reused detection), -1 when there was none.
   int detection_age = -1;
+  ViewDetections detections;  // the 2D joints the tracker got (pixels of the full image)
+  // Only when PipelineOptions::want_thumbnails asked: the view's image (BGR)
+  // and, for the full method, its material labels (CV_8U), downscaled to
+  // thumbnail_width; empty otherwise.
+  cv::Mat thumbnail, thumbnail_labels;
 };
 
 struct PipelineOutput {

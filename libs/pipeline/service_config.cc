@@ -175,6 +175,34 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
              fmt::format("'{}': the control socket binds to loopback only", c.control.endpoint));
   ctl.Finish();
 
+  if (root.Has("monitor")) {
+    YamlMap mo = root.Map("monitor");
+    MonitorOptions o;
+    o.listen = mo.Get<std::string>("listen", o.listen);
+    try {
+      if (!IsLoopbackListen(o.listen) && !mo.Has("token"))
+        mo.Fail("listen", fmt::format("'{}' is not a loopback address: it requires monitor.token",
+                                      o.listen));
+    } catch (const std::invalid_argument& e) {
+      mo.Fail("listen", e.what());
+    }
+    o.token = mo.Get<std::string>("token", "");
+    if (mo.Has("token") && o.token.size() < 16)
+      mo.Fail("token", "use at least 16 characters (e.g. `stagecap keygen`'s secret key)");
+    o.thumbnail_fps = mo.Get("thumbnail_fps", o.thumbnail_fps);
+    if (!(o.thumbnail_fps > 0)) mo.Fail("thumbnail_fps", "must be > 0");
+    o.thumbnail_width = mo.Get("thumbnail_width", o.thumbnail_width);
+    if (o.thumbnail_width < 16) mo.Fail("thumbnail_width", "must be >= 16");
+    o.jpeg_quality = mo.Get("jpeg_quality", o.jpeg_quality);
+    if (o.jpeg_quality < 10 || o.jpeg_quality > 100) mo.Fail("jpeg_quality", "must be in 10..100");
+    o.frame_rate_hz = mo.Get("frame_rate_hz", o.frame_rate_hz);
+    if (!(o.frame_rate_hz > 0)) mo.Fail("frame_rate_hz", "must be > 0");
+    o.recordings_dir = (base_dir / mo.Get<std::string>("recordings_dir", o.recordings_dir)).string();
+    mo.Finish();
+    c.monitor = o;
+  }
+  root.Map("monitor");  // a bare `monitor:` (null) is no monitor
+
   c.status_interval_s = root.Get("status_interval_s", c.status_interval_s);
   if (c.status_interval_s <= 0) root.Fail("status_interval_s", "must be > 0");
   c.exit_at_end = root.Get("exit_at_end", c.exit_at_end);

@@ -27,6 +27,10 @@
 //             # the published poses' filter (tracking/pose_filter.h): on by
 //             # default; lag_frames 1 publishes each frame with the next
 //   control:  {endpoint: tcp://127.0.0.1:5556}     # "" disables
+//   monitor:  {listen: 127.0.0.1:8080, token: T, thumbnail_fps: 5, thumbnail_width: 320,
+//              jpeg_quality: 70, frame_rate_hz: 15, recordings_dir: recordings}
+//             # the web monitor (monitor.h); absent: none; a non-loopback
+//             # listen address requires the token
 //   status_interval_s: 5
 //   exit_at_end: true        # a replay without loop ends the daemon (exit 0)
 //   replay: {..., start_delay_s: 0.5}  # subscribers connect before the first frame
@@ -37,6 +41,7 @@
 
 #include "acquisition/studio_config.h"
 #include "pipeline/control.h"
+#include "pipeline/monitor.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/publisher.h"
 #include "pipeline/vmc_sender.h"
@@ -61,6 +66,7 @@ struct ServiceConfig {
   bool smoothing_enabled = true;
   PoseFilterOptions smoothing;
   ControlOptions control;
+  std::optional<MonitorOptions> monitor;  // monitor:; none when absent
   double status_interval_s = 5;
   bool exit_at_end = true;
   // A replay's cameras start this long after the publisher binds, so that
