@@ -26,7 +26,10 @@ stagecap_add_test(NAME pipeline
   SRCS pipeline_test.cc stream_test.cc control_test.cc service_config_test.cc vmc_test.cc
     monitor_test.cc
   DEPS pipeline sim
-  LINK cppzmq PkgConfig::LIBLO PkgConfig::HTTPLIB)
+  LINK cppzmq PkgConfig::LIBLO PkgConfig::HTTPLIB
+  # service_config_test reads the simulated test session: never while the
+  # fixture is being cleaned and rendered again.
+  FIXTURES sim_session)
 
 # Live cameras: Aravis' Fake cameras in-process, the fake GigE camera as a
 # child process on loopback (one GVCP port per host: resource lock).
