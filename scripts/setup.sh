@@ -9,7 +9,9 @@
 #                               to check that our BVH imports and the live
 #                               add-on, large, with Xvfb for its event loop;
 #                               lintian, to check the Debian package; oscdump
-#                               from liblo-tools, to decode the VMC output)
+#                               from liblo-tools, to decode the VMC output;
+#                               Chromium with its driver and Selenium, for
+#                               the web monitor's browser test)
 #
 # Idempotent: packages already installed are skipped by apt; an existing
 # build tree is reused. Works as root and through sudo.
@@ -71,6 +73,7 @@ if [[ $with_test_tools -eq 1 ]]; then
   packages+=(lintian)  # the Debian package's check (tests/install_e2e.sh deb)
   packages+=(liblo-tools)  # oscdump: a receiver that is not ours decodes the VMC output
   packages+=(xvfb xauth)   # xvfb-run: Blender's event loop (the live add-on's timer) needs a display
+  packages+=(chromium chromium-driver python3-selenium)  # the web monitor in a real browser
 fi
 # npm fetches the BlazePose model package (tools/models/fetch_models.sh);
 # Debian's npm only where the machine has none (e.g. from Node.js).

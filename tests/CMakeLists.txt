@@ -120,6 +120,19 @@ set_tests_properties("service: the Blender live add-on drives an armature from s
   PASS_REGULAR_EXPRESSION "blender live e2e: PASSED" SKIP_REGULAR_EXPRESSION "SKIPPED:"
   TIMEOUT 300)
 
+# The web monitor in headless Chromium (chromium, chromium-driver,
+# python3-selenium: test tools): images that change, the neck equal to the
+# stream's, no console errors, the Record button's session opens; writes
+# test_tmp/monitor_browser/monitor.png.
+add_test(NAME "service: the web monitor works in a real browser"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/monitor_browser_e2e.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_fixtures/sim_switch ${PROJECT_BINARY_DIR}/test_tmp/monitor_browser
+    ${PROJECT_SOURCE_DIR} 28055)
+set_tests_properties("service: the web monitor works in a real browser"
+  PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session
+  PASS_REGULAR_EXPRESSION "monitor browser e2e: PASSED" SKIP_REGULAR_EXPRESSION "SKIPPED:"
+  TIMEOUT 300)
+
 # Installed stagecap (cmake/stagecap_install.cmake), run from a temporary
 # prefix and from the extracted Debian package with the build and source
 # trees hidden (a mount namespace): version, simulate + track + eval,

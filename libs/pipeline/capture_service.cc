@@ -259,7 +259,10 @@ struct CaptureService::Impl {
       latency_ms = (MonotonicNowNs() - out.capture_host_ns) * 1e-6;
     }
     SendVmc(frame);
-    if (monitor) monitor->Publish(frame, out);
+    if (monitor) {
+      frame.set_latency_ms(latency_ms);  // what the publisher stamped on its copy
+      monitor->Publish(frame, out);
+    }
     std::lock_guard<std::mutex> lock(stats_mutex);
     latencies_ms.push_back(latency_ms);
     interval_latencies.push_back(latency_ms);

@@ -119,6 +119,8 @@ struct MonitorServer::Impl {
   std::int64_t frame_seq = 0;
   TimestampNs last_frame_event_ns = 0;
   std::vector<cv::Mat> pending_images, pending_labels;  // thumbnails to encode
+  nlohmann::json pending_detections, thumb_detections;  // their frame's 2D joints, per view
+  std::int64_t pending_frame = 0, thumb_frame = 0;
   bool pending = false;
   std::vector<std::string> jpeg, png;  // per view, the newest encoded
   std::int64_t thumb_seq = 0;
@@ -140,12 +142,16 @@ struct MonitorServer::Impl {
   void Encode() {
     while (true) {
       std::vector<cv::Mat> images, labels;
+      nlohmann::json detections;
+      std::int64_t frame = 0;
       {
         std::unique_lock<std::mutex> lock(mutex);
         changed.wait(lock, [&] { return stopping || pending; });
         if (stopping) return;
         images.swap(pending_images);
         labels.swap(pending_labels);
+        detections = std::move(pending_detections);
+        frame = pending_frame;
         pending = false;
       }
       std::vector<std::string> j(images.size()), p(images.size());
@@ -171,6 +177,8 @@ struct MonitorServer::Impl {
         if (!j[v].empty()) jpeg[v] = std::move(j[v]);
         png[v] = std::move(p[v]);  // empty: no labels this time (not the full method)
       }
+      thumb_detections = std::move(detections);
+      thumb_frame = frame;
       ++thumb_seq;
       ++encoded;
       changed.notify_all();
@@ -202,7 +210,10 @@ struct MonitorServer::Impl {
         c.frame_seq = frame_seq;
       }
       if (thumb_seq != c.thumb_seq) {
-        nlohmann::json t = {{"seq", thumb_seq}, {"labels", nlohmann::json::array()}};
+        nlohmann::json t = {{"seq", thumb_seq},
+                            {"frame", thumb_frame},
+                            {"detections", thumb_detections},
+                            {"labels", nlohmann::json::array()}};
         for (const std::string& p : png) t["labels"].push_back(!p.empty());
         out += Event("thumbs", t);
         c.thumb_seq = thumb_seq;
@@ -400,6 +411,17 @@ void MonitorServer::Publish(const pb::SkeletonFrame& f, const PipelineOutput& ou
   }
   const bool frame_due = now - m.last_frame_event_ns >= SecondsToNs(1.0 / m.options.frame_rate_hz);
   if (m.clients.load() == 0 || (!frame_due && !thumbs)) return;
+  auto detections_of = [&](int v) {
+    nlohmann::json dets = nlohmann::json::array();
+    if (v >= static_cast<int>(out.views.size())) return dets;
+    const ViewDetections& d = out.views[v].detections;
+    for (int k = 0; k < kNumCanonicalJoints; ++k)
+      dets.push_back(d.confidence[k] > 0 ? nlohmann::json{Round(d.uv[k].x(), 0.1),
+                                                          Round(d.uv[k].y(), 0.1),
+                                                          Round(d.confidence[k], 0.01)}
+                                         : nlohmann::json());
+    return dets;
+  };
   std::string event;
   if (frame_due) {
     nlohmann::json j;
@@ -417,15 +439,7 @@ void MonitorServer::Publish(const pb::SkeletonFrame& f, const PipelineOutput& ou
     nlohmann::json views = nlohmann::json::array();
     for (int v = 0; v < f.views_size(); ++v) {
       const pb::ViewState& s = f.views(v);
-      nlohmann::json dets = nlohmann::json::array();
-      if (v < static_cast<int>(out.views.size())) {
-        const ViewDetections& d = out.views[v].detections;
-        for (int k = 0; k < kNumCanonicalJoints; ++k)
-          dets.push_back(d.confidence[k] > 0 ? nlohmann::json{Round(d.uv[k].x(), 0.1),
-                                                              Round(d.uv[k].y(), 0.1),
-                                                              Round(d.confidence[k], 0.01)}
-                                             : nlohmann::json());
-      }
+      const nlohmann::json dets = detections_of(v);
       views.push_back({{"status", ViewStatusText(s.status())},
                        {"w_s", Round(s.w_s(), 1e-3)},
                        {"w_d", Round(s.w_d(), 1e-3)},
@@ -449,6 +463,10 @@ void MonitorServer::Publish(const pb::SkeletonFrame& f, const PipelineOutput& ou
       m.pending_images[v] = out.views[v].thumbnail;
       m.pending_labels[v] = out.views[v].thumbnail_labels;
     }
+    m.pending_detections = nlohmann::json::array();
+    for (int v = 0; v < static_cast<int>(out.views.size()); ++v)
+      m.pending_detections.push_back(detections_of(v));
+    m.pending_frame = f.frame();
     m.pending = true;
   }
   m.changed.notify_all();
