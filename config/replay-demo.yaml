@@ -22,5 +22,8 @@ publish: {endpoint: 'tcp://127.0.0.1:5555', send_hwm: 100, header_interval_s: 1}
 # The published poses are smoothed (one frame of look-ahead); to stream the raw tracker:
 #   smoothing: {enabled: false}
 control: {endpoint: 'tcp://127.0.0.1:5556'}
+# The web monitor: open http://127.0.0.1:8080/ while it runs (replay: {loop: true}
+# keeps it going). Loopback only; another address needs `token:` (16+ characters).
+monitor: {listen: '127.0.0.1:8080', recordings_dir: ../build/demo/recordings}
 status_interval_s: 5
 exit_at_end: true

@@ -41,4 +41,7 @@ publish:
 # The published poses' filter (on by default; docs/service.md "Output smoothing"):
 # smoothing: {enabled: true, lag_frames: 1}   # lag 1 = one frame of look-ahead
 control: {endpoint: 'tcp://127.0.0.1:5556'}
+# The web monitor (docs/service.md "Web monitor"); another address than
+# loopback needs a token of 16+ characters, given as ?token= or a bearer token:
+# monitor: {listen: '127.0.0.1:8080', recordings_dir: recordings}
 status_interval_s: 5

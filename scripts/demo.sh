@@ -20,6 +20,7 @@ rm -f "$out/streamed.jsonl"
 
 echo
 echo "== stagecapd replaying $session; stagecap sub prints the live stream =="
+echo "   (web monitor while it runs: http://127.0.0.1:8080/)"
 "$bin/stagecap" sub --endpoint tcp://127.0.0.1:5555 --jsonl "$out/streamed.jsonl" \
   --bvh "$out/streamed.bvh" --idle-timeout 10 &
 sub_pid=$!

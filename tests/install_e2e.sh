@@ -165,9 +165,10 @@ if /usr/bin/python3 -c "import zmq, google.protobuf" 2>/dev/null && command -v p
 fi
 sleep 1
 "$bin/stagecapd" --config replay-demo.yaml --replay session --publish "tcp://127.0.0.1:$port" \
-  --control "" > daemon.log 2>&1 || { cat daemon.log; fail "installed stagecapd"; }
+  --control "" --monitor "127.0.0.1:0" > daemon.log 2>&1 || { cat daemon.log; fail "installed stagecapd"; }
 wait $sub_pid || { cat sub.log; fail "stagecap sub"; }
 grep -q "published 8, dropped 0" daemon.log || { cat daemon.log; fail "daemon accounting"; }
+grep -q "web monitor on http://127.0.0.1:" daemon.log || { cat daemon.log; fail "no web monitor"; }
 [[ "$(wc -l < streamed.jsonl)" -eq 8 ]] || fail "$(wc -l < streamed.jsonl) frames streamed, expected 8"
 echo "stagecapd --config replay-demo.yaml: published 8, dropped 0; stagecap sub got 8"
 if [[ -n "$py_pid" ]]; then

@@ -8,7 +8,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)
 # The web monitor (monitor.h): cpp-httplib (MIT, Debian libcpp-httplib-dev),
 # its page compiled in from monitor_page.html.
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)  # GLOBAL: bench_service too
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/monitor_page.html STAGECAP_MONITOR_PAGE)
 configure_file(monitor_page.h.in ${PROJECT_BINARY_DIR}/libs/pipeline/monitor_page.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS

@@ -43,7 +43,7 @@ void OnSignal(int) {
 
 int main(int argc, char** argv) {
   CLI::App app{"stagecapd: real-time markerless motion capture daemon"};
-  std::string config_path, replay, pacing, method, publish, control, log_level = "info";
+  std::string config_path, replay, pacing, method, publish, control, monitor, log_level = "info";
   bool version = false;
   app.add_option("--config", config_path,
                  "Daemon config (YAML; see config/replay-demo.yaml); a bare name is looked up "
@@ -55,6 +55,9 @@ int main(int argc, char** argv) {
   app.add_option("--method", method, "bt | bt_det | full (overrides pipeline.method)");
   app.add_option("--publish", publish, "Skeleton stream endpoint (overrides publish.endpoint)");
   app.add_option("--control", control, "Control endpoint (overrides control.endpoint; '' = off)");
+  app.add_option("--monitor", monitor,
+                 "Web monitor HOST:PORT (overrides monitor.listen; '' = off); off loopback it "
+                 "needs monitor.token in the config");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error");
   app.add_flag("--version", version, "Print the version");
   try {
@@ -109,6 +112,12 @@ int main(int argc, char** argv) {
     if (!method.empty()) config.pipeline.tracker.method = stagecap::ParseTrackingMethod(method);
     if (!publish.empty()) config.publish.endpoint = publish;
     if (app.count("--control")) config.control.endpoint = control;
+    if (app.count("--monitor") && monitor.empty()) {
+      config.monitor.reset();
+    } else if (app.count("--monitor")) {
+      if (!config.monitor) config.monitor = stagecap::MonitorOptions{};
+      config.monitor->listen = monitor;
+    }
     stagecap::CaptureService service(std::move(config));
     const int code = service.Run(g_stop);
     log->info("exit {}", code);

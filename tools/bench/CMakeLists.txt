@@ -13,7 +13,7 @@ target_link_libraries(detection_agreement PRIVATE stagecap_detection CLI11::CLI1
 add_executable(bench_acquisition bench_acquisition.cc)
 target_link_libraries(bench_acquisition PRIVATE stagecap_acquisition)
 add_executable(bench_service bench_service.cc)
-target_link_libraries(bench_service PRIVATE stagecap_pipeline CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(bench_service PRIVATE stagecap_pipeline CLI11::CLI11 spdlog::spdlog PkgConfig::HTTPLIB)
 add_executable(bench_calibration bench_calibration.cc)
 target_link_libraries(bench_calibration PRIVATE stagecap_calibration CLI11::CLI11)
 add_executable(bench_tracking bench_tracking.cc)

@@ -12,6 +12,10 @@
 // Latency = publish time - arrival of the frameset's first view on the host.
 // CPU = process CPU seconds / wall seconds (2.0 = both cores of this machine).
 #include <atomic>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <chrono>
 #include <optional>
 #include <sstream>
@@ -25,6 +29,8 @@
 #include "io/session.h"
 #include "pipeline/capture_service.h"
 #include "pipeline/subscriber.h"
+// Last: httplib.h brings resolv.h, whose `_res` macro breaks Eigen's headers.
+#include <httplib.h>
 
 namespace {
 
@@ -38,13 +44,88 @@ std::vector<std::string> Split(const std::string& s) {
   return out;
 }
 
+// Clients of the web monitor as the page behaves: read /events and, on
+// every "thumbs" event, fetch each view's thumbnail and label overlay.
+// Optionally one more that opens /events and never reads.
+class MonitorLoad {
+ public:
+  MonitorLoad(int port, int clients, bool stalled) : port_(port) {
+    if (port <= 0) return;
+    for (int i = 0; i < clients; ++i) threads_.emplace_back([this] { Client(); });
+    if (stalled) {
+      stalled_ = socket(AF_INET, SOCK_STREAM, 0);
+      int small = 1024;
+      setsockopt(stalled_, SOL_SOCKET, SO_RCVBUF, &small, sizeof(small));
+      sockaddr_in addr{};
+      addr.sin_family = AF_INET;
+      addr.sin_port = htons(static_cast<std::uint16_t>(port));
+      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      const std::string get = "GET /events HTTP/1.1\r\nHost: x\r\n\r\n";
+      if (connect(stalled_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0 ||
+          write(stalled_, get.data(), get.size()) != static_cast<ssize_t>(get.size()))
+        fmt::print(stderr, "bench_service: the stalled monitor client could not connect\n");
+    }
+  }
+  // Stops the clients; their bytes per second over `seconds`.
+  std::string Stop(double seconds) {
+    if (port_ <= 0) return "";
+    done_ = true;
+    for (auto& t : threads_) t.join();
+    if (stalled_ >= 0) close(stalled_);
+    if (threads_.empty()) return "on, no client";
+    return fmt::format("{} client(s){}, {:.1f} kB/s each (events {:.1f} kB/s, images {:.1f} kB/s), "
+                       "{:.1f} thumbnail sets/s",
+                       threads_.size(), stalled_ >= 0 ? " + 1 stalled" : "",
+                       (events_ + images_) / 1e3 / seconds / threads_.size(),
+                       events_ / 1e3 / seconds / threads_.size(),
+                       images_ / 1e3 / seconds / threads_.size(),
+                       thumb_sets_ / seconds / threads_.size());
+  }
+
+ private:
+  void Client() {
+    httplib::Client events("127.0.0.1", port_), images("127.0.0.1", port_);
+    std::string buffer;
+    events.Get("/events", [&](const char* data, size_t n) {
+      events_ += static_cast<std::int64_t>(n);
+      buffer.append(data, n);
+      for (size_t at; (at = buffer.find("event: thumbs\ndata: ")) != std::string::npos;) {
+        const size_t end = buffer.find('\n', at + 20);
+        if (end == std::string::npos) break;
+        const auto t = nlohmann::json::parse(buffer.substr(at + 20, end - at - 20), nullptr, false);
+        buffer.erase(0, end);
+        if (t.is_discarded()) continue;
+        ++thumb_sets_;
+        for (size_t v = 0; v < t["labels"].size(); ++v) {
+          if (auto r = images.Get(fmt::format("/thumb/{}.jpg", v)))
+            images_ += static_cast<std::int64_t>(r->body.size());
+          if (t["labels"][v].get<bool>())
+            if (auto r = images.Get(fmt::format("/labels/{}.png", v)))
+              images_ += static_cast<std::int64_t>(r->body.size());
+        }
+      }
+      if (buffer.size() > (1 << 20)) buffer.clear();
+      return !done_.load();
+    });
+  }
+  int port_ = 0, stalled_ = -1;
+  std::vector<std::thread> threads_;
+  std::atomic<bool> done_{false};
+  std::atomic<std::int64_t> events_{0}, images_{0}, thumb_sets_{0};
+};
+
+double streaming_wall_of(double wall, const CaptureService& service) {
+  return std::max(1e-3, wall - service.status().streaming_after_s);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"bench_service: stagecapd throughput and latency on a replayed session"};
   std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
   int max_in_flight = 2;
-  bool stalled = false, decode = false, no_smoothing = false;
+  bool stalled = false, decode = false, no_smoothing = false, stalled_monitor = false;
+  int monitor_clients = -1;
   std::string detections = "session";
   double detection_budget_ms = -1;
   app.add_option("--session", session, "Session to replay")->required();
@@ -71,6 +152,12 @@ int main(int argc, char** argv) {
   app.add_flag("--no-smoothing", no_smoothing,
                "Publish the tracker's poses unfiltered (smoothing.enabled: false); by default "
                "they are smoothed with one frame of look-ahead, as stagecapd does");
+  app.add_option("--monitor-clients", monitor_clients,
+                 "Turn the web monitor on with this many clients that read its events and "
+                 "fetch every thumbnail and label overlay, as the page does (0: on, nobody "
+                 "watching; default: off)");
+  app.add_flag("--stalled-monitor-client", stalled_monitor,
+               "Also open a monitor event stream that never reads (needs --monitor-clients)");
   app.add_flag("--stalled-subscriber", stalled,
                "Also connect a subscriber that never reads (must not change the figures)");
   CLI11_PARSE(app, argc, argv);
@@ -114,7 +201,12 @@ int main(int argc, char** argv) {
       c.publish.endpoint = fmt::format("tcp://127.0.0.1:{}", port++);
       c.control.endpoint.clear();
       c.status_interval_s = 1e6;
+      if (monitor_clients >= 0) {
+        c.monitor = MonitorOptions{};
+        c.monitor->listen = "127.0.0.1:0";
+      }
       CaptureService service(std::move(c));
+      MonitorLoad load(service.monitor_port(), std::max(0, monitor_clients), stalled_monitor);
       SubscriberOptions so;
       so.endpoint = service.publish_endpoint();
       SkeletonSubscriber sub(so);  // a live consumer, as in a studio
@@ -140,6 +232,7 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(300));
       done.store(true);
       reader_thread.join();
+      const std::string monitor_note = load.Stop(streaming_wall_of(wall, service));
       auto secs = [](const rusage& u) {
         return u.ru_utime.tv_sec + u.ru_stime.tv_sec +
                1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
@@ -161,6 +254,7 @@ int main(int argc, char** argv) {
               ? fmt::format("; detector runs {}, reused {}, mean age {:.1f} frames",
                             s.detector_runs, s.detections_reused, s.mean_detection_age_frames)
               : "");
+      if (!monitor_note.empty()) fmt::print("        monitor: {}\n", monitor_note);
       std::fflush(stdout);
     }
   }
