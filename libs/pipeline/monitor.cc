@@ -253,6 +253,7 @@ struct MonitorServer::Impl {
     server.set_payload_max_length(64 * 1024);
     server.set_read_timeout(5, 0);
     server.set_write_timeout(2, 0);  // a stalled client loses its connection after 2 s
+    // Each open page holds one thread for its events: 24 serve about 20 pages.
     server.new_task_queue = [] { return new httplib::ThreadPool(24); };
     // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, with which a
     // second daemon would share a port in use instead of failing to bind.
@@ -372,6 +373,11 @@ MonitorServer::MonitorServer(const MonitorOptions& options, const pb::StreamHead
                     options.listen));
   if (port != 0) m.port = port;
   m.server_thread = std::thread([&m] { m.server.listen_after_bind(); });
+  // httplib's stop() does nothing before the accept loop runs (it would then
+  // block for ever in accept): wait for it, so that a destructor right after
+  // construction stops it.
+  for (int i = 0; i < 5000 && !m.server.is_running(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
   m.encoder_thread = std::thread([&m] { m.Encode(); });
   m.log->info("web monitor on http://{}:{}/{}", host, m.port,
               options.token.empty() ? "" : "?token=<monitor.token>");
@@ -390,12 +396,12 @@ MonitorServer::~MonitorServer() {
 }
 
 bool MonitorServer::WantThumbnails() const {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   if (m.clients.load() == 0) return false;
   const TimestampNs now = MonotonicNowNs();
   TimestampNs last = m.last_thumbnail_ns.load();
   if (now - last < SecondsToNs(1.0 / m.options.thumbnail_fps)) return false;
-  return const_cast<std::atomic<TimestampNs>&>(m.last_thumbnail_ns).compare_exchange_strong(last, now);
+  return m.last_thumbnail_ns.compare_exchange_strong(last, now);  // one caller wins
 }
 
 void MonitorServer::Publish(const pb::SkeletonFrame& f, const PipelineOutput& out) {
