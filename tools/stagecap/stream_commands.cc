@@ -52,34 +52,52 @@ std::string JointText(const pb::StreamHeader& h, const pb::SkeletonFrame& f,
   return name + " -";
 }
 
-void RunSub(const SubArgs& a) {
+// The stream commands' common start: a subscription (CURVE with a server
+// key), SIGINT / SIGTERM ending the receive loop.
+SubscriberOptions StreamSubscription(const std::string& endpoint, const std::string& topic,
+                                     const std::string& server_key) {
   SubscriberOptions so;
-  so.endpoint = a.endpoint;
-  so.topic = a.topic;
-  so.server_public_key = a.server_key;
-  SkeletonSubscriber sub(so);
+  so.endpoint = endpoint;
+  so.topic = topic;
+  so.server_public_key = server_key;
   std::signal(SIGINT, [](int) { g_interrupted.store(true); });
   std::signal(SIGTERM, [](int) { g_interrupted.store(true); });
+  return so;
+}
+
+// When a receive loop ends: after duration_s, after `max_frames` frames,
+// or when nothing arrived for idle_timeout_s after the first message (each
+// 0 = never).
+struct LoopEnd {
+  double duration_s = 0, idle_timeout_s = 0;
+  std::int64_t max_frames = 0;
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  bool Reached(std::int64_t frames, bool any,
+               std::chrono::steady_clock::time_point last_message) const {
+    const auto now = std::chrono::steady_clock::now();
+    if (duration_s > 0 && std::chrono::duration<double>(now - start).count() >= duration_s)
+      return true;
+    if (max_frames > 0 && frames >= max_frames) return true;
+    return idle_timeout_s > 0 && any &&
+           std::chrono::duration<double>(now - last_message).count() >= idle_timeout_s;
+  }
+};
+
+void RunSub(const SubArgs& a) {
+  SkeletonSubscriber sub(StreamSubscription(a.endpoint, a.topic, a.server_key));
   std::optional<PoseFileWriter> jsonl;
   if (!a.jsonl.empty()) jsonl.emplace(a.jsonl);
   std::vector<MotionFrame> motion;
   std::optional<pb::StreamHeader> bvh_header;
 
-  const auto t0 = std::chrono::steady_clock::now();
-  auto last_message = t0, last_print = t0;
+  const LoopEnd end{a.duration_s, a.idle_timeout_s, a.frames};
+  auto last_message = end.start, last_print = end.start;
   std::int64_t frames = 0, searching = 0, before_header = 0, gaps = 0, interval_frames = 0;
   std::int64_t last_frame = -1, dropped_reported = 0, last_written = -1, out_of_order = 0;
   std::vector<double> interval_latency;
   std::vector<double> all_latency;
   bool any = false;
-  while (!g_interrupted.load()) {
-    const auto now = std::chrono::steady_clock::now();
-    const double elapsed = std::chrono::duration<double>(now - t0).count();
-    if (a.duration_s > 0 && elapsed >= a.duration_s) break;
-    if (a.frames > 0 && frames >= a.frames) break;
-    if (a.idle_timeout_s > 0 && any &&
-        std::chrono::duration<double>(now - last_message).count() >= a.idle_timeout_s)
-      break;
+  while (!g_interrupted.load() && !end.Reached(frames, any, last_message)) {
     auto m = sub.Receive(100);
     if (m && m->has_frame()) {
       any = true;
@@ -167,30 +185,18 @@ void RunVmc(const VmcArgs& a) {
   ParseVmcDestination(a.to, &vo);
   vo.rate_hz = a.rate_hz;
   VmcSender sender(vo);
-  SubscriberOptions so;
-  so.endpoint = a.endpoint;
-  so.topic = a.topic;
-  so.server_public_key = a.server_key;
-  SkeletonSubscriber sub(so);
-  std::signal(SIGINT, [](int) { g_interrupted.store(true); });
-  std::signal(SIGTERM, [](int) { g_interrupted.store(true); });
+  SkeletonSubscriber sub(StreamSubscription(a.endpoint, a.topic, a.server_key));
   fmt::print("vmc: {} -> VMC at {}{}\n", a.endpoint, sender.destination(),
              a.rate_hz > 0 ? fmt::format(" ({} Hz)", a.rate_hz) : std::string());
   std::fflush(stdout);
   std::optional<VmcMapping> mapping;
   std::string skeleton_key;  // the joints of the header the mapping was built from
   std::uint32_t refused_version = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto last_message = t0, last_warning = t0 - std::chrono::hours(1);
+  const LoopEnd end{a.duration_s, a.idle_timeout_s, a.frames};
+  auto last_message = end.start, last_warning = end.start - std::chrono::hours(1);
   std::int64_t frames = 0, sent = 0, searching = 0, unusable = 0, errors_warned = 0;
   bool any = false, waiting_said = false;
-  while (!g_interrupted.load()) {
-    const auto now = std::chrono::steady_clock::now();
-    if (a.duration_s > 0 && std::chrono::duration<double>(now - t0).count() >= a.duration_s) break;
-    if (a.frames > 0 && frames >= a.frames) break;
-    if (a.idle_timeout_s > 0 && any &&
-        std::chrono::duration<double>(now - last_message).count() >= a.idle_timeout_s)
-      break;
+  while (!g_interrupted.load() && !end.Reached(frames, any, last_message)) {
     const auto m = sub.Receive(100);
     if (!m) continue;
     any = true;
