@@ -43,6 +43,7 @@ packages=(
   cppzmq-dev             # CMake target cppzmq
   libaravis-dev          # aravis-0.8 (needs libusb-1.0-0-dev for pkg-config)
   libceres-dev
+  libcpp-httplib-dev     # the web monitor's HTTP server (MIT; libcpp-httplib0.11)
   libcli11-dev
   libeigen3-dev
   libfmt-dev
