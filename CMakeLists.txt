@@ -24,6 +24,16 @@ set(STAGECAP_PACKAGE_VERSION "${PROJECT_VERSION}-${STAGECAP_DEB_RELEASE}")
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+# Sanitizer builds (scripts/test.sh --sanitize address,undefined | thread):
+# every target of this project instrumented; third-party libraries are not.
+set(STAGECAP_SANITIZE "" CACHE STRING
+  "Comma-separated -fsanitize= list for every target (e.g. address,undefined or thread); empty: none")
+if(STAGECAP_SANITIZE)
+  add_compile_options(-fsanitize=${STAGECAP_SANITIZE} -fno-omit-frame-pointer
+    -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${STAGECAP_SANITIZE})
+endif()
+
 # --- Dependencies: all from Debian 12 packages (scripts/setup.sh installs them).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio dnn aruco)

@@ -9,6 +9,8 @@
 #include <Eigen/Geometry>
 #include <fmt/format.h>
 
+#include "core/logging.h"
+
 namespace stagecap {
 namespace {
 
@@ -45,7 +47,7 @@ struct Tokenizer {
     const char* end = t.data() + t.size();
     if (*begin == '+') ++begin;
     const auto [ptr, ec] = std::from_chars(begin, end, v);
-    if (ec != std::errc() || ptr != end)
+    if (ec != std::errc() || ptr != end || !std::isfinite(v))
       Fail(fmt::format("expected a number ({}), got '{}'", what, t));
     return v;
   }
@@ -168,6 +170,12 @@ void BvhClip::ForwardKinematics(int frame, std::vector<Eigen::Matrix3d>* world_R
   }
   for (size_t j = 0; j < joints.size(); ++j) {
     const BvhJoint& joint = joints[j];
+    // A position channel is the joint's translation from its parent on that
+    // axis, in place of the OFFSET's (at rest, frame -1, the OFFSET). The
+    // same as OFFSET + channel for the usual root at OFFSET 0 (CMU); for a
+    // clip whose floor-level root carries a Hips joint with its standing
+    // height as OFFSET and absolute position channels, adding would count
+    // the hip height twice. Blender's importer reads them this way too.
     Eigen::Vector3d t = joint.offset;
     std::vector<BvhChannel> rot;
     std::vector<double> rot_values;
@@ -175,13 +183,13 @@ void BvhClip::ForwardKinematics(int frame, std::vector<Eigen::Matrix3d>* world_R
       const double v = row[joint.first_channel + c];
       switch (joint.channels[c]) {
         case BvhChannel::kXposition:
-          t.x() += v;
+          if (frame >= 0) t.x() = v;
           break;
         case BvhChannel::kYposition:
-          t.y() += v;
+          if (frame >= 0) t.y() = v;
           break;
         case BvhChannel::kZposition:
-          t.z() += v;
+          if (frame >= 0) t.z() = v;
           break;
         default:
           rot.push_back(joint.channels[c]);
@@ -219,34 +227,65 @@ BvhClip ParseBvh(const std::string& text, const std::string& source) {
   clip.frame_time_s = tok.Number("frame time");
   if (!(clip.frame_time_s > 0))
     tok.Fail(fmt::format("frame time must be positive, got {}", clip.frame_time_s));
+  // Every value takes at least one byte: a count the rest of the text cannot
+  // hold is refused before anything is allocated for it.
+  const double remaining = static_cast<double>(text.size() - std::min(tok.pos, text.size()));
+  if (clip.num_channels == 0 && frames > 0)
+    tok.Fail(fmt::format("{} frames declared but the hierarchy has no channels", frames));
+  if (clip.num_channels > 0 && frames * clip.num_channels > remaining)
+    tok.Fail(fmt::format("Frames: {} cannot fit in the {} bytes left in the file (truncated?)",
+                         frames, remaining));
   const int num_frames = static_cast<int>(frames);
-  clip.frames.resize(num_frames, clip.num_channels);
-  for (int f = 0; f < num_frames; ++f) {
-    int frame_line = -1;
-    for (int c = 0; c < clip.num_channels; ++c) {
-      std::string v;
-      if (!tok.Next(&v)) {
-        tok.Fail(fmt::format("truncated MOTION: frame {} of {} has {} of {} channel values", f + 1,
-                             num_frames, c, clip.num_channels));
+  // Rows are read as they come; some exporters write more rows than their
+  // "Frames:" line says (Debian's Boxing_Toes.bvh: one more), and other
+  // readers (Blender) take every complete row, so extra complete rows are
+  // kept with a warning. A partial row is an error either way.
+  std::vector<double> values;
+  values.reserve(static_cast<size_t>(num_frames) * clip.num_channels);
+  int rows = 0;
+  int frame_line = -1;
+  std::string v;
+  while (tok.Next(&v)) {
+    if (clip.num_channels == 0) tok.Fail(fmt::format("extra data after the hierarchy: '{}'", v));
+    const int c = static_cast<int>(values.size() % clip.num_channels);
+    const int f = rows + 1;
+    double x = 0;
+    const char* b = v.data();
+    if (*b == '+') ++b;
+    const auto [ptr, ec] = std::from_chars(b, v.data() + v.size(), x);
+    if (ec != std::errc() || ptr != v.data() + v.size() || !std::isfinite(x)) {
+      if (rows >= num_frames && c == 0) {
+        tok.Fail(fmt::format("extra data after {} frames: '{}'", rows, v));
       }
-      double x = 0;
-      const char* b = v.data();
-      if (*b == '+') ++b;
-      const auto [ptr, ec] = std::from_chars(b, v.data() + v.size(), x);
-      if (ec != std::errc() || ptr != v.data() + v.size()) {
-        tok.Fail(fmt::format("frame {}: channel {}: not a number '{}'", f + 1, c + 1, v));
-      }
-      if (c == 0) frame_line = tok.line;
-      if (c > 0 && tok.line != frame_line) {
-        tok.Fail(fmt::format("frame {} has {} values, the hierarchy declares {} channels", f + 1, c,
-                             clip.num_channels));
-      }
-      clip.frames(f, c) = x;
+      tok.Fail(fmt::format("frame {}: channel {}: not a number '{}'", f, c + 1, v));
     }
+    if (c == 0) frame_line = tok.line;
+    if (c > 0 && tok.line != frame_line) {
+      tok.Fail(fmt::format("frame {} has {} values, the hierarchy declares {} channels", f, c,
+                           clip.num_channels));
+    }
+    values.push_back(x);
+    if (c + 1 == clip.num_channels) ++rows;
   }
-  if (tok.Next(&t)) {
-    tok.Fail(fmt::format("extra data after {} frames (channel count does not match the hierarchy?)",
-                         num_frames));
+  const int partial = clip.num_channels > 0 ? static_cast<int>(values.size() % clip.num_channels) : 0;
+  if (rows >= num_frames && partial != 0) {
+    tok.Fail(fmt::format("extra data after {} frames: a row of {} values, the hierarchy declares {} "
+                         "channels (channel count does not match the hierarchy?)",
+                         rows, partial, clip.num_channels));
+  }
+  if (rows < num_frames || partial != 0) {
+    tok.Fail(fmt::format("truncated MOTION: frame {} of {} has {} of {} channel values",
+                         rows + 1, num_frames, partial, clip.num_channels));
+  }
+  if (rows > num_frames) {
+    GetLogger("body")->warn("{}: 'Frames: {}' but the file holds {} complete frame rows; reading all {}",
+                            source, num_frames, rows, rows);
+  }
+  clip.frames.resize(rows, clip.num_channels);
+  for (int f = 0; f < rows; ++f) {
+    for (int c = 0; c < clip.num_channels; ++c) {
+      clip.frames(f, c) = values[static_cast<size_t>(f) * clip.num_channels + c];
+    }
   }
   return clip;
 }

@@ -4,8 +4,10 @@
 //
 // Conventions of the format: a joint's OFFSET is its rest position relative
 // to its parent, in file units; its local transform in a frame is
-// T(offset + position channels) * R(rotation channels in the listed order,
-// each about the joint's own x/y/z axis, degrees). "End Site" blocks become
+// T(t) * R(rotation channels in the listed order, each about the joint's own
+// x/y/z axis, degrees), where t is the offset with each axis that has a
+// position channel replaced by that channel's value (absolute position
+// channels, as Blender reads them; for a root at OFFSET 0 the same as adding). "End Site" blocks become
 // joints without channels named "<parent>_end". Frame values are stored as
 // read (degrees, file units).
 

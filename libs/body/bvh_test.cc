@@ -76,6 +76,15 @@ TEST_CASE("BVH write/read round trip") {
   CHECK((again.frames - clip.frames).norm() < 1e-5);
 }
 
+TEST_CASE("a BVH file with more complete rows than its Frames: line reads them all") {
+  // Debian's Boxing_Toes.bvh (assimp-testmodels) holds one row more than it
+  // declares; Blender reads every row, and so do we (with a warning).
+  const BvhClip clip = ParseBvh(std::string(kSmall) + "7 10 0 0 0 0 0 0 0\n", "extra.bvh");
+  REQUIRE(clip.num_frames() == 3);
+  CHECK(clip.frames(2, 0) == 7);
+  CHECK(clip.frames(1, 8) == 90);
+}
+
 TEST_CASE("malformed BVH files get one clear error with file and line") {
   std::string s = kSmall;
   auto error = [](const std::string& text) {
@@ -97,7 +106,17 @@ TEST_CASE("malformed BVH files get one clear error with file and line") {
   }
   SECTION("too many values") {
     std::string t = s + "1 2 3\n";
-    CHECK_THAT(error(t), Catch::Contains("extra data"));
+    CHECK_THAT(error(t), Catch::Contains("extra data after 2 frames") &&
+                             Catch::Contains("a row of 3 values"));
+    CHECK_THAT(error(s + "1 2 3 4 5 6 7 8 9 x\n"), Catch::Contains("extra data after 3 frames"));
+  }
+  SECTION("a frame count the file cannot hold") {
+    std::string t = s;
+    t.replace(t.find("Frames: 2"), 9, "Frames: 99999999999");
+    CHECK_THAT(error(t), Catch::Contains("cannot fit"));
+    t = s;
+    t.replace(t.find("Frames: 2"), 9, "Frames: 1e300");
+    CHECK_THAT(error(t), Catch::Contains("cannot fit"));
   }
   SECTION("truncated motion") {
     CHECK_THAT(error(s.substr(0, s.rfind("5 10"))),

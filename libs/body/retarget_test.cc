@@ -3,6 +3,7 @@
 #include <random>
 
 #include <catch2/catch.hpp>
+#include <fmt/format.h>
 
 #include "support/shared_data.h"
 
@@ -136,6 +137,133 @@ void CheckClip(const std::filesystem::path& path, const std::string& expected_ma
     CHECK(q.median_bone_angle_deg < 1.0);
     CHECK(q.p99_bone_angle_deg < 12.0);
   }
+}
+
+// A walking-like clip in two layouts: CMU's (the root is Hips at OFFSET 0
+// with absolute position channels) and the game-industry one (a root joint on
+// the floor, Hips below it with the standing hip height as OFFSET and
+// absolute position channels). Units: cm, y up.
+std::string TwoLayoutClip(bool floor_rooted) {
+  const char* body = R"(
+    CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+    JOINT LeftUpLeg
+    {
+      OFFSET 9 -5 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT LeftLeg
+      {
+        OFFSET 0 -44 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        JOINT LeftFoot
+        {
+          OFFSET 0 -42 0
+          CHANNELS 3 Zrotation Xrotation Yrotation
+          End Site
+          {
+            OFFSET 0 -4 12
+          }
+        }
+      }
+    }
+    JOINT RightUpLeg
+    {
+      OFFSET -9 -5 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT RightLeg
+      {
+        OFFSET 0 -44 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        JOINT RightFoot
+        {
+          OFFSET 0 -42 0
+          CHANNELS 3 Zrotation Xrotation Yrotation
+          End Site
+          {
+            OFFSET 0 -4 12
+          }
+        }
+      }
+    }
+    JOINT Spine
+    {
+      OFFSET 0 12 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT Neck
+      {
+        OFFSET 0 40 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        JOINT Head
+        {
+          OFFSET 0 10 0
+          CHANNELS 3 Zrotation Xrotation Yrotation
+          End Site
+          {
+            OFFSET 0 18 0
+          }
+        }
+      }
+    }
+  }
+)";
+  std::string text = "HIERARCHY\n";
+  if (floor_rooted) {
+    text += "ROOT Root\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation "
+            "Xrotation Yrotation\n  JOINT Hips\n  {\n    OFFSET 0 96 0";
+  } else {
+    text += "ROOT Hips\n{\n  OFFSET 0 0 0";
+  }
+  text += body;
+  if (floor_rooted) text += "}\n";
+  const int frames = 20;
+  text += fmt::format("MOTION\nFrames: {}\nFrame Time: 0.0333333\n", frames);
+  for (int f = 0; f < frames; ++f) {
+    const double a = 25.0 * std::sin(0.3 * f);  // hip swing, degrees
+    std::string row;
+    if (floor_rooted) row += "0 0 0 0 0 0 ";
+    row += fmt::format("{} {} {} 0 0 {} ", 0.5 * f, 96 + 1.5 * std::cos(0.6 * f), 4.0 * f, 2.0 * f);
+    row += fmt::format("0 {} 0 0 {} 0 0 0 0 ", a, std::max(0.0, -a));   // left leg
+    row += fmt::format("0 {} 0 0 {} 0 0 0 0 ", -a, std::max(0.0, a));   // right leg
+    row += "0 3 0 0 0 0 0 -3 0\n";                                      // spine, neck, head
+    text += row;
+  }
+  return text;
+}
+
+TEST_CASE("floor-rooted clips (Hips below a floor-level root) stand on the floor like CMU's") {
+  const BvhClip cmu = ParseBvh(TwoLayoutClip(false), "cmu_layout.bvh");
+  const BvhClip floor = ParseBvh(TwoLayoutClip(true), "floor_rooted.bvh");
+  const Skeleton& s = Skeleton::Default();
+  const RetargetResult a = Retarget(cmu, s, BuiltinJointMap("cmu"));
+  const RetargetResult b = Retarget(floor, s, BuiltinJointMap("cmu"));
+  REQUIRE(a.poses.size() == 20);
+  REQUIRE(b.poses.size() == 20);
+  CHECK(b.translation_scale == Approx(a.translation_scale).epsilon(1e-9));
+  const int la = s.JointIndex("l_ankle"), ra = s.JointIndex("r_ankle");
+  double worst_difference_m = 0, worst_floor_m = 0;
+  for (size_t f = 0; f < a.poses.size(); ++f) {
+    const SkeletonState sa = s.ForwardKinematics(a.poses[f]);
+    const SkeletonState sb = s.ForwardKinematics(b.poses[f]);
+    for (int j = 0; j < s.num_joints(); ++j) {
+      worst_difference_m = std::max(worst_difference_m, (sa.world_p[j] - sb.world_p[j]).norm());
+    }
+    // The legs are straight whenever the swing is zero, so the lower ankle
+    // is the one on the floor: within the actor's ankle height.
+    worst_floor_m = std::max(worst_floor_m, std::min(sb.world_p[la].z(), sb.world_p[ra].z()));
+  }
+  CHECK(worst_difference_m < 1e-6);  // the two layouts are the same motion
+  const SkeletonState rest_b = s.ForwardKinematics(b.poses[0]);
+  INFO("ankles at frame 0: " << rest_b.world_p[la].z() << " " << rest_b.world_p[ra].z());
+  CHECK(std::abs(rest_b.world_p[la].z()) < 0.15);  // the issue's bound: within 15 cm of z = 0
+  CHECK(std::abs(rest_b.world_p[ra].z()) < 0.15);
+  CHECK(worst_floor_m < 0.15);
+  // Adding the channels to the OFFSET (the old reading) put the hips at twice
+  // their height: the clip's FK shows where its Hips are.
+  std::vector<Eigen::Matrix3d> R;
+  std::vector<Eigen::Vector3d> p;
+  floor.ForwardKinematics(0, &R, &p);
+  CHECK(p[floor.JointIndex("Hips")].y() == Approx(97.5));
+  floor.ForwardKinematics(-1, &R, &p);  // rest: the OFFSET
+  CHECK(p[floor.JointIndex("Hips")].y() == Approx(96));
 }
 
 TEST_CASE("CMU 01_01 (CMU names) retargets without limb flips") {
