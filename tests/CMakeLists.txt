@@ -43,6 +43,17 @@ add_test(NAME "fixture: clean the test session"
 set_tests_properties("fixture: clean the test session" PROPERTIES FIXTURES_SETUP sim_session_clean)
 set_tests_properties("fixture: simulate the test session" PROPERTIES FIXTURES_REQUIRED sim_session_clean)
 
+# A real file other tools accept: Debian's Boxing_Toes.bvh has one frame row
+# more than it declares; it is read with a warning, simulated and rendered.
+add_test(NAME "cli: simulate Debian's Boxing_Toes.bvh"
+  COMMAND ${CMAKE_COMMAND}
+    -DCMD=$<TARGET_FILE:stagecap>\;simulate\;--scenario\;${CMAKE_CURRENT_SOURCE_DIR}/data/sim_boxing_toes.yaml\;--out\;${PROJECT_BINARY_DIR}/test_tmp/sim_boxing_toes\;--preview
+    -DREQUIRE_PATH=/usr/share/assimp/models/BVH/Boxing_Toes.bvh -DEXPECT_CODE=0
+    -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/sim_boxing_toes.expect
+    "-DEXPECT_STDOUT=wrote .*sim_boxing_toes: 10 frames x 3 cameras"
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+set_tests_properties("cli: simulate Debian's Boxing_Toes.bvh" PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+
 # Bad scenario input: unknown keys are rejected with their path, exit code 1.
 add_test(NAME "cli: simulate rejects an unknown scenario key"
   COMMAND ${CMAKE_COMMAND}
@@ -85,6 +96,15 @@ add_test(NAME "cli: record goes on without the camera that fails"
     -DEXPECT_CODE=0 -DEXPECT_STDERR_FILE=${CMAKE_CURRENT_SOURCE_DIR}/data/studio_bad_camera.expect
     "-DEXPECT_STDOUT=recorded 30 framesets.*cam_01 +30 +0 +0 +0 +0.*cam_02 +30 +30"
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
+
+# A session without ground truth (real footage): track, segment, calibrate,
+# export-bvh and detect (where the models are) work on it; eval says why not.
+add_test(NAME "cli: every session command on a session without ground truth"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/no_ground_truth_e2e.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_fixtures/sim_switch ${PROJECT_BINARY_DIR}/test_tmp/no_ground_truth
+    ${STAGECAP_MODEL_DIR})
+set_tests_properties("cli: every session command on a session without ground truth"
+  PROPERTIES LABELS e2e FIXTURES_REQUIRED sim_session PASS_REGULAR_EXPRESSION "PASSED" TIMEOUT 600)
 
 # The capture service end to end: a simulated session replayed through
 # stagecapd, received by `stagecap sub` and the Python subscriber, evaluated

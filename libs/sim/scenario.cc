@@ -323,6 +323,7 @@ Scenario ParseScenario(const std::string& text, const std::string& source) {
     path.Finish();
     x.bvh = d.Get<std::string>("bvh", "");
     RequireFile(d, "bvh", x.bvh);
+    x.joint_map = d.Get<std::string>("joint_map", "");
     x.start_s = d.Get("start_s", x.start_s);
     x.colors = d.Get("colors", x.colors);
     if (x.size_m.minCoeff() <= 0) d.Fail("size_m", "must be positive");

@@ -91,6 +91,9 @@ struct ScenarioDistractor {
   Eigen::Vector3d center{2.5, 0, 0};
   double radius_m = 0.0, period_s = 8.0, phase_deg = 0.0;  // circular path around center
   std::string bvh;  // bystander clip (default: the main clip)
+  // Its joint map: a built-in name, a YAML file or "auto"; empty: the main
+  // motion's joint_map when the bystander plays the main clip, else "auto".
+  std::string joint_map;
   double start_s = 0;
   std::string colors = "shirt=#2f8f3f,trousers=#3a3a3a";  // bystander clothes
 };

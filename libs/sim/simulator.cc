@@ -168,8 +168,21 @@ Simulator::Simulator(const Scenario& scenario) : scenario_(scenario) {
       DefaultActorOptions o;
       o.colors = d->spec.colors;
       d->actor = std::make_unique<Actor>(BuildDefaultActor(o));
-      const BvhClip bclip = ReadBvh(d->spec.bvh.empty() ? scenario.motion.bvh : d->spec.bvh);
-      RetargetResult br = Retarget(bclip, d->actor->skeleton, DetectJointMap(bclip));
+      // A bystander without its own clip plays the main one, with its map.
+      const bool own_clip = !d->spec.bvh.empty();
+      const std::string bvh = own_clip ? d->spec.bvh : scenario.motion.bvh;
+      std::string bmap = d->spec.joint_map;
+      if (bmap.empty()) bmap = own_clip ? "auto" : scenario.motion.joint_map;
+      RetargetResult br;
+      try {
+        const BvhClip bclip = ReadBvh(bvh);
+        br = Retarget(bclip, d->actor->skeleton,
+                      bmap == "auto" ? DetectJointMap(bclip) : ReadJointMap(bmap));
+      } catch (const std::exception& e) {
+        throw std::runtime_error(fmt::format(
+            "distractors[{}] (bystander, clip {}{}, joint_map {}): {}", i, bvh,
+            own_clip ? "" : " inherited from motion.bvh", bmap, e.what()));
+      }
       d->poses = std::move(br.poses);
       d->frame_time_s = br.frame_time_s;
     }

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <sstream>
 
 #include <catch2/catch.hpp>
 #include <opencv2/imgproc.hpp>
@@ -213,6 +214,75 @@ motion_blur: {samples: 3, shutter: 0.8}
   const Simulator::FrameGeometry g = busy.Geometry(0.1);
   CHECK(g.actor.size() == 3);
   CHECK(g.distractors.size() == 2);
+}
+
+TEST_CASE("a bystander without its own clip plays the main clip with the main joint map") {
+  if (!std::filesystem::exists(kClip)) {
+    std::cout << "SKIPPED: " << kClip << " missing\n";
+    return;
+  }
+  // The CMU clip with every joint renamed: no built-in map resolves it, so
+  // the scene needs its own joint_map (and so does a bystander playing it).
+  const auto dir = std::filesystem::temp_directory_path() / "stagecap_bystander_map";
+  std::filesystem::create_directories(dir);
+  std::ifstream in(kClip);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string renamed = text.str();
+  std::string map_yaml;
+  for (const char* name : {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg", "RightLeg",
+                           "RightFoot", "Spine1", "Neck1", "Head", "LeftArm", "LeftForeArm",
+                           "LeftHand", "RightArm", "RightForeArm", "RightHand"}) {
+    for (const char* kw : {"ROOT ", "JOINT "}) {
+      const std::string from = std::string(kw) + name + "\n", to = std::string(kw) + "rig_" + name + "\n";
+      for (size_t pos = renamed.find(from); pos != std::string::npos; pos = renamed.find(from, pos))
+        renamed.replace(pos, from.size(), to);
+    }
+  }
+  map_yaml = R"(pelvis: rig_Hips
+l_hip: rig_LeftUpLeg
+l_knee: rig_LeftLeg
+l_ankle: rig_LeftFoot
+r_hip: rig_RightUpLeg
+r_knee: rig_RightLeg
+r_ankle: rig_RightFoot
+chest: rig_Spine1
+neck: rig_Neck1
+head: rig_Head
+l_shoulder: rig_LeftArm
+l_elbow: rig_LeftForeArm
+l_wrist: rig_LeftHand
+r_shoulder: rig_RightArm
+r_elbow: rig_RightForeArm
+r_wrist: rig_RightHand
+)";
+  const std::string clip = (dir / "renamed.bvh").string(), map = (dir / "renamed_map.yaml").string();
+  std::ofstream(clip) << renamed;
+  std::ofstream(map) << map_yaml;
+  const std::string base = "stagecap_scenario: 1\nframes: 3\ncameras: {count: 2, width: 160, "
+                           "height: 120, ring: {radius_m: 3.6, height_m: 1.7, look_at: [0, 0, 0.95]}}\n"
+                           "motion: {bvh: " + clip + ", joint_map: " + map + ", start_s: 2.0}\n";
+  // Inherits both: builds and renders.
+  Simulator inherits(ParseScenario(
+      base + "distractors:\n  - {type: bystander, path: {center: [0.0, 1.6, 0.0]}, start_s: 5.0}\n",
+      "inherits.yaml"));
+  CHECK(inherits.Geometry(0.0).distractors.size() == 1);
+  // Its own copy of the clip, no map: the error names the bystander.
+  try {
+    Simulator own(ParseScenario(base + "distractors:\n  - {type: bystander, bvh: " + clip +
+                                    ", path: {center: [0.0, 1.6, 0.0]}}\n",
+                                "own.yaml"));
+    FAIL("a bystander whose clip no map resolves was accepted");
+  } catch (const std::exception& e) {
+    CHECK_THAT(e.what(), Catch::Contains("distractors[0] (bystander") &&
+                             Catch::Contains("joint_map auto") && Catch::Contains("rig_Hips"));
+  }
+  // ... and with its own joint_map it builds.
+  Simulator own_map(ParseScenario(base + "distractors:\n  - {type: bystander, bvh: " + clip +
+                                      ", joint_map: " + map + ", path: {center: [0.0, 1.6, 0.0]}}\n",
+                                  "own_map.yaml"));
+  CHECK(own_map.Geometry(0.0).distractors.size() == 1);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

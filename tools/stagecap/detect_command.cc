@@ -109,15 +109,18 @@ void Run(const DetectArgs& args) {
   for (const auto& c : cameras) {
     writers.push_back(std::make_unique<PoseFileWriter>(out / "detections" / (c.name + ".jsonl")));
     views.emplace_back(*detector);
-    recorded.emplace_back(
-        std::vector<std::vector<PoseFrame>>{session.Detections(static_cast<int>(recorded.size()))});
+    // A recording of real footage has neither: both comparisons are optional.
+    recorded.emplace_back(std::vector<std::vector<PoseFrame>>{
+        session.info().has_detections ? session.Detections(static_cast<int>(recorded.size()))
+                                      : std::vector<PoseFrame>{}});
   }
+  static const std::vector<PoseFrame> kNoGroundTruth;
   const bool need_images = blazepose != nullptr || args.overlay_every > 0;
   // Frame by frame, all views of a frame together (as external senders send them).
   for (std::int64_t f = 0; f < n; ++f) {
     for (std::size_t c = 0; c < cameras.size(); ++c) {
       const int cam = static_cast<int>(c);
-      const auto& gt = session.GroundTruth2d(cam);
+      const auto& gt = session.info().has_gt ? session.GroundTruth2d(cam) : kNoGroundTruth;
       ViewTracker& view = views[c];
       const auto& entry = session.index(cam)[f];
       if (entry.status != FrameStatus::kOk) continue;
