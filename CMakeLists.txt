@@ -33,6 +33,16 @@ if(STAGECAP_SANITIZE)
     -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${STAGECAP_SANITIZE})
 endif()
+# libFuzzer harnesses (tests/fuzz, scripts/fuzz.sh): Clang only; every target
+# gets the fuzzer's coverage instrumentation. Off: the same harnesses are
+# built as plain programs that replay their seed and regression inputs.
+option(STAGECAP_FUZZ "Build the libFuzzer harnesses (Clang; with STAGECAP_SANITIZE=address,undefined)" OFF)
+if(STAGECAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "STAGECAP_FUZZ needs Clang (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 # --- Dependencies: all from Debian 12 packages (scripts/setup.sh installs them).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -70,5 +80,8 @@ add_subdirectory(tools)
 add_subdirectory(services)
 if(STAGECAP_BUILD_TESTS)
   add_subdirectory(tests)
+elseif(STAGECAP_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 include(cmake/stagecap_install.cmake)

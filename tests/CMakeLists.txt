@@ -3,6 +3,8 @@
 set(STAGECAP_BIN $<TARGET_FILE:stagecap>)
 set(SHARED ${STAGECAP_SHARED_DATA_DIR})
 
+add_subdirectory(fuzz)
+
 add_test(NAME "cli: version" COMMAND stagecap version)
 set_tests_properties("cli: version" PROPERTIES PASS_REGULAR_EXPRESSION "stagecap [0-9]+\\.[0-9]+\\.[0-9]+")
 

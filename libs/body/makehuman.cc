@@ -25,17 +25,55 @@ nlohmann::json ReadJson(const std::filesystem::path& path) {
   }
 }
 
-struct Mhclo {
-  std::string obj_file;
-  struct Binding {
-    std::array<int, 3> v{};
-    std::array<double, 3> w{};
-    Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-  };
-  std::vector<Binding> bindings;
-  std::array<std::array<double, 3>, 3> scale{};  // x, y, z: v1, v2, reference
-  std::vector<int> delete_verts;
-};
+
+// Metres per UV unit of a mesh (so textures keep a physical scale).
+double UvScale(const Mesh& m) {
+  double a3 = 0, a2 = 0;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const Eigen::Vector3d p0 = m.vertices.col(m.faces(0, f)), p1 = m.vertices.col(m.faces(1, f)),
+                          p2 = m.vertices.col(m.faces(2, f));
+    a3 += 0.5 * (p1 - p0).cross(p2 - p0).norm();
+    const Eigen::Vector2d u0 = m.uvs.col(m.faces(0, f)), u1 = m.uvs.col(m.faces(1, f)),
+                          u2 = m.uvs.col(m.faces(2, f));
+    const Eigen::Vector2d e1 = u1 - u0, e2 = u2 - u0;
+    a2 += 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
+  }
+  return a2 > 0 ? std::sqrt(a3 / a2) : 1.0;
+}
+
+// Keeps the faces selected by `keep` and the vertices they use.
+Mesh Subset(const Mesh& m, const std::vector<bool>& keep, std::vector<int>* old_index) {
+  std::vector<int> map(m.num_vertices(), -1);
+  old_index->clear();
+  std::vector<int> faces;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    if (!keep[f]) continue;
+    faces.push_back(f);
+    for (int k = 0; k < 3; ++k) {
+      int& v = map[m.faces(k, f)];
+      if (v < 0) {
+        v = static_cast<int>(old_index->size());
+        old_index->push_back(m.faces(k, f));
+      }
+    }
+  }
+  Mesh out;
+  out.vertices.resize(3, old_index->size());
+  out.uvs.resize(2, m.uvs.cols() ? old_index->size() : 0);
+  for (size_t i = 0; i < old_index->size(); ++i) {
+    out.vertices.col(i) = m.vertices.col((*old_index)[i]);
+    if (m.uvs.cols()) out.uvs.col(i) = m.uvs.col((*old_index)[i]);
+  }
+  out.faces.resize(3, faces.size());
+  for (size_t i = 0; i < faces.size(); ++i) {
+    for (int k = 0; k < 3; ++k) out.faces(k, i) = map[m.faces(k, faces[i])];
+  }
+  out.face_label.assign(faces.size(), 0);
+  out.face_part.assign(faces.size(), 0);
+  return out;
+}
+
+}  // namespace
 
 Mhclo ReadMhclo(const std::filesystem::path& path, int num_base_vertices) {
   std::ifstream in(path);
@@ -128,55 +166,6 @@ Mhclo ReadMhclo(const std::filesystem::path& path, int num_base_vertices) {
   }
   return m;
 }
-
-// Metres per UV unit of a mesh (so textures keep a physical scale).
-double UvScale(const Mesh& m) {
-  double a3 = 0, a2 = 0;
-  for (int f = 0; f < m.num_faces(); ++f) {
-    const Eigen::Vector3d p0 = m.vertices.col(m.faces(0, f)), p1 = m.vertices.col(m.faces(1, f)),
-                          p2 = m.vertices.col(m.faces(2, f));
-    a3 += 0.5 * (p1 - p0).cross(p2 - p0).norm();
-    const Eigen::Vector2d u0 = m.uvs.col(m.faces(0, f)), u1 = m.uvs.col(m.faces(1, f)),
-                          u2 = m.uvs.col(m.faces(2, f));
-    const Eigen::Vector2d e1 = u1 - u0, e2 = u2 - u0;
-    a2 += 0.5 * std::abs(e1.x() * e2.y() - e1.y() * e2.x());
-  }
-  return a2 > 0 ? std::sqrt(a3 / a2) : 1.0;
-}
-
-// Keeps the faces selected by `keep` and the vertices they use.
-Mesh Subset(const Mesh& m, const std::vector<bool>& keep, std::vector<int>* old_index) {
-  std::vector<int> map(m.num_vertices(), -1);
-  old_index->clear();
-  std::vector<int> faces;
-  for (int f = 0; f < m.num_faces(); ++f) {
-    if (!keep[f]) continue;
-    faces.push_back(f);
-    for (int k = 0; k < 3; ++k) {
-      int& v = map[m.faces(k, f)];
-      if (v < 0) {
-        v = static_cast<int>(old_index->size());
-        old_index->push_back(m.faces(k, f));
-      }
-    }
-  }
-  Mesh out;
-  out.vertices.resize(3, old_index->size());
-  out.uvs.resize(2, m.uvs.cols() ? old_index->size() : 0);
-  for (size_t i = 0; i < old_index->size(); ++i) {
-    out.vertices.col(i) = m.vertices.col((*old_index)[i]);
-    if (m.uvs.cols()) out.uvs.col(i) = m.uvs.col((*old_index)[i]);
-  }
-  out.faces.resize(3, faces.size());
-  for (size_t i = 0; i < faces.size(); ++i) {
-    for (int k = 0; k < 3; ++k) out.faces(k, i) = map[m.faces(k, faces[i])];
-  }
-  out.face_label.assign(faces.size(), 0);
-  out.face_part.assign(faces.size(), 0);
-  return out;
-}
-
-}  // namespace
 
 bool MakeHumanOptions::Check() const {
   STAGECAP_CHECK_OPTION(skinning.Check());

@@ -17,6 +17,7 @@
 // reduced mesh for fast label maps is the parametric body (body_mesh.h) built
 // around the imported skeleton.
 
+#include <array>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -46,6 +47,22 @@ struct MakeHumanOptions {
   }();
   bool Check() const;
 };
+
+// One .mhclo file: an asset's vertices bound to the base mesh.
+struct Mhclo {
+  std::string obj_file;  // the asset's mesh, relative to the .mhclo
+  struct Binding {
+    std::array<int, 3> v{};  // base-mesh vertices
+    std::array<double, 3> w{};
+    Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // scaled by `scale`
+  };
+  std::vector<Binding> bindings;  // one per asset vertex
+  std::array<std::array<double, 3>, 3> scale{};  // x, y, z: v1, v2, reference
+  std::vector<int> delete_verts;
+};
+// Throws std::runtime_error naming the file and line (a vertex the base mesh
+// of num_base_vertices does not have, a malformed binding ...).
+Mhclo ReadMhclo(const std::filesystem::path& path, int num_base_vertices);
 
 struct MakeHumanImport {
   Actor actor;

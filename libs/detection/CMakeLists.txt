@@ -34,8 +34,10 @@ stagecap_add_test(NAME detection
     schedule_test.cc
   DEPS detection
   LINK opencv_imgcodecs opencv_videoio cppzmq)
-target_compile_definitions(test_detection PRIVATE
-  STAGECAP_MODEL_DIR_FOR_TESTS="${STAGECAP_MODEL_DIR}")
+if(TARGET test_detection)
+  target_compile_definitions(test_detection PRIVATE
+    STAGECAP_MODEL_DIR_FOR_TESTS="${STAGECAP_MODEL_DIR}")
+endif()
 
 # The TFLite tooling's unit tests (reference interpreter ops, densify, reader).
 if(STAGECAP_BUILD_TESTS)

@@ -409,19 +409,18 @@ std::string CaptureService::control_endpoint() const {
 }
 
 nlohmann::json CaptureService::Impl::HandleControl(const nlohmann::json& req) {
-  const std::string cmd = req["command"].get<std::string>();
-  if (cmd == "status") return {{"ok", true}, {"status", service_status().ToJson()}};
-  if (cmd == "reset") {
+  using Verb = ControlCommand::Verb;
+  const ControlCommand command = ParseControlCommand(req);
+  if (command.verb == Verb::kStatus) return {{"ok", true}, {"status", service_status().ToJson()}};
+  if (command.verb == Verb::kReset) {
     pipeline->RequestReset();
     return {{"ok", true}};
   }
-  if (cmd == "shutdown") {
+  if (command.verb == Verb::kShutdown) {
     if (stop) stop->store(true);
     return {{"ok", true}};
   }
-  if (cmd == "start_recording") {
-    if (!req.contains("dir") || !req["dir"].is_string())
-      throw std::invalid_argument("start_recording needs \"dir\": a new directory");
+  if (command.verb == Verb::kStartRecording) {
     std::lock_guard<std::mutex> lock(recorder_mutex);
     if (recorder) throw std::runtime_error("already recording to " + recorder->dir().string());
     SessionInfo info;
@@ -434,29 +433,24 @@ nlohmann::json CaptureService::Impl::HandleControl(const nlohmann::json& req) {
     FramesetRecorderOptions ro;
     ro.queue_capacity = config.studio.recording.writer_queue;
     ro.checkpoint_s = config.studio.recording.checkpoint_s;
-    recorder = std::make_unique<FramesetRecorder>(req["dir"].get<std::string>(), info, cameras, ro);
+    recorder = std::make_unique<FramesetRecorder>(command.dir, info, cameras, ro);
     log->info("recording to {}", recorder->dir().string());
     return {{"ok", true}, {"dir", recorder->dir().string()}};
   }
-  if (cmd == "stop_recording") {
-    std::unique_ptr<FramesetRecorder> r;
-    {
-      std::lock_guard<std::mutex> lock(recorder_mutex);
-      r = std::move(recorder);
-    }
-    if (!r) throw std::runtime_error("not recording");
-    const FramesetRecorderStats s = r->Stop();
-    std::int64_t dropped = 0;
-    for (auto d : s.dropped) dropped += d;
-    log->info("recording {} closed: {} framesets, {} frames dropped by the writers",
-              r->dir().string(), s.framesets, dropped);
-    return {{"ok", true},
-            {"dir", r->dir().string()},
-            {"frames", s.framesets},
-            {"writer_dropped", dropped}};
+  // Verb::kStopRecording
+  std::unique_ptr<FramesetRecorder> r;
+  {
+    std::lock_guard<std::mutex> lock(recorder_mutex);
+    r = std::move(recorder);
   }
-  throw std::invalid_argument(fmt::format(
-      "unknown command '{}' (status, start_recording, stop_recording, reset, shutdown)", cmd));
+  if (!r) throw std::runtime_error("not recording");
+  const FramesetRecorderStats s = r->Stop();
+  std::int64_t dropped = 0;
+  for (auto d : s.dropped) dropped += d;
+  log->info("recording {} closed: {} framesets, {} frames dropped by the writers",
+            r->dir().string(), s.framesets, dropped);
+  return {{"ok", true}, {"dir", r->dir().string()}, {"frames", s.framesets},
+          {"writer_dropped", dropped}};
 }
 
 ServiceStatus CaptureService::Impl::service_status() const {

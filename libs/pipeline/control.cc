@@ -37,6 +37,34 @@ ControlServer::~ControlServer() {
   if (thread_.joinable()) thread_.join();
 }
 
+ControlCommand ParseControlCommand(const nlohmann::json& request) {
+  if (!request.is_object()) throw std::invalid_argument("request must be a JSON object");
+  const auto command = request.find("command");
+  if (command == request.end() || !command->is_string())
+    throw std::invalid_argument("request has no \"command\" string");
+  const std::string& name = command->get_ref<const std::string&>();
+  ControlCommand c;
+  if (name == "status") {
+    c.verb = ControlCommand::Verb::kStatus;
+  } else if (name == "reset") {
+    c.verb = ControlCommand::Verb::kReset;
+  } else if (name == "shutdown") {
+    c.verb = ControlCommand::Verb::kShutdown;
+  } else if (name == "stop_recording") {
+    c.verb = ControlCommand::Verb::kStopRecording;
+  } else if (name == "start_recording") {
+    c.verb = ControlCommand::Verb::kStartRecording;
+    const auto dir = request.find("dir");
+    if (dir == request.end() || !dir->is_string() || dir->get_ref<const std::string&>().empty())
+      throw std::invalid_argument("start_recording needs \"dir\": a new directory");
+    c.dir = dir->get<std::string>();
+  } else {
+    throw std::invalid_argument(fmt::format(
+        "unknown command '{}' (status, start_recording, stop_recording, reset, shutdown)", name));
+  }
+  return c;
+}
+
 std::string ControlServer::HandleText(const std::string& text, const Handler& handler,
                                       bool* error) {
   nlohmann::json reply;

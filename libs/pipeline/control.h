@@ -23,6 +23,16 @@
 
 namespace stagecap {
 
+// One request of the protocol above, validated.
+struct ControlCommand {
+  enum class Verb { kStatus, kStartRecording, kStopRecording, kReset, kShutdown };
+  Verb verb = Verb::kStatus;
+  std::string dir;  // start_recording: the new session directory (non-empty)
+};
+// Throws std::invalid_argument naming the field ("command", "dir") when the
+// request is not one of the commands above with the arguments it needs.
+ControlCommand ParseControlCommand(const nlohmann::json& request);
+
 struct ControlOptions {
   std::string endpoint = "tcp://127.0.0.1:5556";  // loopback only; "" disables control
 };

@@ -1,0 +1,4 @@
+pelvis: Hips
+l_hip: [LeftUpLeg, LeftHip]
+l_knee: LeftLeg
+l_ankle: LeftFoot
