@@ -11,7 +11,9 @@
 #                               lintian, to check the Debian package; oscdump
 #                               from liblo-tools, to decode the VMC output;
 #                               Chromium with its driver and Selenium, for
-#                               the web monitor's browser test)
+#                               the web monitor's browser test; Clang with
+#                               libFuzzer, for the fuzz harnesses and the
+#                               sanitizer builds)
 #
 # Idempotent: packages already installed are skipped by apt; an existing
 # build tree is reused. Works as root and through sudo.
@@ -72,6 +74,7 @@ packages=(
 if [[ $with_test_tools -eq 1 ]]; then
   packages+=(blender)  # headless BVH import check of `stagecap sub --bvh`
   packages+=(lintian)  # the Debian package's check (tests/install_e2e.sh deb)
+  packages+=(clang libclang-rt-14-dev)  # libFuzzer and the sanitizers (scripts/fuzz.sh, test.sh --sanitize)
   packages+=(liblo-tools)  # oscdump: a receiver that is not ours decodes the VMC output
   packages+=(xvfb xauth)   # xvfb-run: Blender's event loop (the live add-on's timer) needs a display
   packages+=(chromium chromium-driver python3-selenium)  # the web monitor in a real browser

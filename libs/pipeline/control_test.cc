@@ -5,12 +5,11 @@
 namespace stagecap {
 namespace {
 
+// The daemon's validation (ParseControlCommand) behind a fake service.
 nlohmann::json Echo(const nlohmann::json& req) {
-  const std::string cmd = req["command"].get<std::string>();
-  if (cmd == "status") return {{"ok", true}, {"status", {{"frames", 3}}}};
-  if (cmd == "start_recording" && !req.contains("dir"))
-    throw std::invalid_argument("start_recording needs \"dir\"");
-  throw std::invalid_argument("unknown command '" + cmd + "'");
+  const ControlCommand c = ParseControlCommand(req);
+  if (c.verb == ControlCommand::Verb::kStatus) return {{"ok", true}, {"status", {{"frames", 3}}}};
+  return {{"ok", true}, {"dir", c.dir}};
 }
 
 TEST_CASE("control requests: malformed ones get an error reply naming the problem", "[control]") {
@@ -27,7 +26,13 @@ TEST_CASE("control requests: malformed ones get an error reply naming the proble
       {"{\"command\": 5}", "\"command\""},
       {"{\"command\": \"fly\"}", "unknown command 'fly'"},
       {"{\"command\": \"start_recording\"}", "needs \"dir\""},
+      {"{\"command\": \"start_recording\", \"dir\": \"\"}", "needs \"dir\""},
+      {"{\"command\": \"start_recording\", \"dir\": 7}", "needs \"dir\""},
       {"", "not JSON"}};
+  reply = nlohmann::json::parse(ControlServer::HandleText(
+      R"({"command": "start_recording", "dir": "/tmp/take_1", "extra": 1})", Echo, &error));
+  CHECK_FALSE(error);
+  CHECK(reply["dir"] == "/tmp/take_1");
   for (const auto& [text, why] : bad) {
     INFO(text);
     reply = nlohmann::json::parse(ControlServer::HandleText(text, Echo, &error));

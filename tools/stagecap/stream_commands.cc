@@ -94,6 +94,7 @@ void RunSub(const SubArgs& a) {
   auto last_message = end.start, last_print = end.start;
   std::int64_t frames = 0, searching = 0, before_header = 0, gaps = 0, interval_frames = 0;
   std::int64_t last_frame = -1, dropped_reported = 0, last_written = -1, out_of_order = 0;
+  std::int64_t mismatched = 0;
   std::vector<double> interval_latency;
   std::vector<double> all_latency;
   bool any = false;
@@ -117,15 +118,21 @@ void RunSub(const SubArgs& a) {
       all_latency.push_back(f.latency_ms());
       const bool tracking = f.canonical_size() > 0;
       searching += !tracking;
-      if (jsonl && f.frame() > last_written) {  // pose files need increasing frames
-        jsonl->Write(PoseFrameFromMessage(h, f));
-        last_written = f.frame();
-      } else if (jsonl) {
-        ++out_of_order;
-      }
-      if (!a.bvh.empty() && tracking) {
-        if (!bvh_header) bvh_header = h;
-        motion.push_back(MotionFrameFromMessage(*bvh_header, f));
+      // A frame that does not match its header (joint counts) is counted and
+      // skipped: what was received so far is kept.
+      try {
+        if (jsonl && f.frame() > last_written) {  // pose files need increasing frames
+          jsonl->Write(PoseFrameFromMessage(h, f));
+          last_written = f.frame();
+        } else if (jsonl) {
+          ++out_of_order;
+        }
+        if (!a.bvh.empty() && tracking) {
+          if (!bvh_header) bvh_header = h;
+          motion.push_back(MotionFrameFromMessage(*bvh_header, f));
+        }
+      } catch (const std::invalid_argument& e) {
+        if (mismatched++ == 0) fmt::print(stderr, "sub: {} (skipped; counted)\n", e.what());
       }
       const double since = std::chrono::duration<double>(last_message - last_print).count();
       if (!a.quiet && since >= 1.0) {
@@ -156,9 +163,9 @@ void RunSub(const SubArgs& a) {
   fmt::print(
       "sub: {} frames ({} searching), {} before the first header, {} frame numbers skipped, "
       "publisher reports {} framesets dropped; latency p50 {:.1f} ms p99 {:.1f} ms; {} "
-      "malformed{}\n",
+      "malformed, {} not matching their header{}\n",
       frames, searching, before_header, gaps, dropped_reported, pct(0.5), pct(0.99),
-      sub.malformed(),
+      sub.malformed(), mismatched,
       out_of_order ? fmt::format(", {} not in frame order (not written to the JSONL)", out_of_order)
                    : "");
   if (!a.bvh.empty()) {
