@@ -20,3 +20,6 @@ add_executable(bench_tracking bench_tracking.cc)
 target_link_libraries(bench_tracking PRIVATE stagecap_tracking stagecap_sim CLI11::CLI11)
 add_executable(bench_output bench_output.cc)
 target_link_libraries(bench_output PRIVATE stagecap_pipeline)
+# stagecapd for 30 minutes under camera loss, subscriber churn, control and recording.
+add_executable(bench_soak bench_soak.cc)
+target_link_libraries(bench_soak PRIVATE stagecap_pipeline CLI11::CLI11 cppzmq)
