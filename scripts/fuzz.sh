@@ -60,7 +60,15 @@ seed_files() {  # harness -> real files of its kind on this machine
     service_config) ls "$here"/config/replay-demo.yaml "$here"/tests/data/daemon_*.yaml "$here"/deploy/*.yaml 2>/dev/null ;;
     openpose_json) find "$here"/../shared/data/real -name '*.json' 2>/dev/null | head -4 ;;
     trc) find "$here"/../shared/data/real -name '*.trc' 2>/dev/null | head -2 ;;
+    pose_jsonl) ls "$here"/build/test_fixtures/sim_switch/{detections,gt/joints2d}/cam_01.jsonl \
+      "$here"/build/test_fixtures/sim_switch/gt/joints3d.jsonl 2>/dev/null ;;
   esac
+}
+generated_seeds() {  # harness corpus: seeds built from a generated session
+  local session="$here/build/test_fixtures/sim_switch"
+  [[ "$1" == session && -f "$session/session.yaml" ]] || return 0
+  { cat "$session/session.yaml"; printf -- "\n--- index\n"; head -40 "$session/cameras/cam_01.csv"; } \
+    > "$2/generated_session.txt"
 }
 run_one() {
   local h="$1"
@@ -68,7 +76,8 @@ run_one() {
   mkdir -p "$corpus" "$findings"
   cp -n "$here/tests/fuzz/seeds/$h"/* "$corpus/" 2>/dev/null || true
   [[ -d "$here/tests/fuzz/regressions/$h" ]] && cp -n "$here/tests/fuzz/regressions/$h"/* "$corpus/" 2>/dev/null || true
-  while read -r f; do [[ -f "$f" ]] && cp -n "$f" "$corpus/$(basename "$f")" 2>/dev/null || true; done < <(seed_files "$h")
+  while read -r f; do [[ -f "$f" ]] && cp -n "$f" "$corpus/$(basename "$(dirname "$f")")_$(basename "$f")" 2>/dev/null || true; done < <(seed_files "$h")
+  generated_seeds "$h" "$corpus"
   local status=0
   (cd "$findings" && "$build_dir/fuzz/fuzz_$h" -max_total_time="$seconds" -max_len=65536 \
     -rss_limit_mb=2048 -timeout=20 -print_final_stats=1 -artifact_prefix="$findings/" "$corpus") \
@@ -82,7 +91,7 @@ run_one() {
   printf "%-20s executions %10s  features %6s  corpus %5s  findings %s%s\n" "$h" "${execs:-?}" \
     "${features:-?}" "$units" "$found" "$([[ $status -ne 0 ]] && echo "  (exit $status: $work/$h.log)")"
 }
-export -f run_one seed_files
+export -f run_one seed_files generated_seeds
 export build_dir work here seconds
 echo "fuzz.sh: ${#harnesses[@]} harnesses, ${seconds} s each, $jobs at a time (logs in $work)"
 printf "%s\n" "${harnesses[@]}" | xargs -P "$jobs" -I{} bash -c 'run_one {}' | tee "$work/summary.txt"

@@ -1,5 +1,7 @@
 #include "body/makehuman.h"
 
+#include <charconv>
+
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -148,13 +150,20 @@ Mhclo ReadMhclo(const std::filesystem::path& path, int num_base_vertices) {
       std::vector<std::string> tok;
       std::string t;
       while (all >> t) tok.push_back(t);
+      auto number = [&](const std::string& t) {
+        double v = 0;
+        const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+        if (ec != std::errc() || ptr != t.data() + t.size())
+          fail(fmt::format("delete_verts: expected a vertex index, got '{}'", t));
+        return v;
+      };
       for (size_t i = 0; i < tok.size(); ++i) {
         if (i + 2 < tok.size() && tok[i + 1] == "-") {
-          const int a = check_vertex(std::stod(tok[i])), b = check_vertex(std::stod(tok[i + 2]));
+          const int a = check_vertex(number(tok[i])), b = check_vertex(number(tok[i + 2]));
           for (int v = a; v <= b; ++v) m.delete_verts.push_back(v);
           i += 2;
         } else {
-          m.delete_verts.push_back(check_vertex(std::stod(tok[i])));
+          m.delete_verts.push_back(check_vertex(number(tok[i])));
         }
       }
     }

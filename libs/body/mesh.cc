@@ -1,6 +1,7 @@
 #include "body/mesh.h"
 
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -172,12 +173,15 @@ ObjData ReadObj(const std::filesystem::path& path) {
         const auto slash = t.find('/');
         const std::string vi = t.substr(0, slash);
         double idx = 0;
-        if (!ParseDouble(vi, &idx) || idx == 0) fail(fmt::format("bad vertex index '{}'", t));
-        int i = idx > 0 ? static_cast<int>(idx) - 1
-                        : static_cast<int>(v.size()) + static_cast<int>(idx);
-        if (i < 0 || i >= static_cast<int>(v.size())) {
+        if (!ParseDouble(vi, &idx) || idx == 0 || idx != std::floor(idx))
+          fail(fmt::format("bad vertex index '{}'", t));
+        // 1-based, or negative from the end; range-checked before converting.
+        const double vz = static_cast<double>(v.size());
+        const double zero_based = idx > 0 ? idx - 1 : vz + idx;
+        if (!(zero_based >= 0 && zero_based < vz)) {
           fail(fmt::format("vertex index {} out of range (only {} vertices so far)", vi, v.size()));
         }
+        const int i = static_cast<int>(zero_based);
         int ti = -1;
         if (slash != std::string::npos) {
           const auto slash2 = t.find('/', slash + 1);
@@ -185,12 +189,12 @@ ObjData ReadObj(const std::filesystem::path& path) {
               slash + 1, slash2 == std::string::npos ? std::string::npos : slash2 - slash - 1);
           if (!ts.empty()) {
             double tidx = 0;
-            if (!ParseDouble(ts, &tidx) || tidx == 0)
+            if (!ParseDouble(ts, &tidx) || tidx == 0 || tidx != std::floor(tidx))
               fail(fmt::format("bad texture index '{}'", t));
-            ti = tidx > 0 ? static_cast<int>(tidx) - 1
-                          : static_cast<int>(vt.size()) + static_cast<int>(tidx);
-            if (ti < 0 || ti >= static_cast<int>(vt.size()))
-              fail(fmt::format("texture index {} out of range", ts));
+            const double tz = static_cast<double>(vt.size());
+            const double tzero = tidx > 0 ? tidx - 1 : tz + tidx;
+            if (!(tzero >= 0 && tzero < tz)) fail(fmt::format("texture index {} out of range", ts));
+            ti = static_cast<int>(tzero);
           }
         }
         poly.push_back(i);

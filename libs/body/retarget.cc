@@ -149,17 +149,23 @@ JointMap ParseJointMapYaml(const std::string& text, const std::string& source) {
     throw std::runtime_error(fmt::format("{}: expected a map our_joint: BvhJoint", source));
   JointMap m;
   for (const auto& kv : root) {
-    const std::string ours = kv.first.as<std::string>();
-    Candidates c;
-    if (kv.second.IsScalar()) {
-      c.push_back(kv.second.as<std::string>());
-    } else if (kv.second.IsSequence()) {
-      for (const auto& n : kv.second) c.push_back(n.as<std::string>());
-    } else {
-      throw std::runtime_error(
-          fmt::format("{}: {}: expected a BVH joint name or a list of names", source, ours));
+    const YAML::Mark mark = kv.first.Mark();
+    try {
+      const std::string ours = kv.first.as<std::string>();
+      Candidates c;
+      if (kv.second.IsScalar()) {
+        c.push_back(kv.second.as<std::string>());
+      } else if (kv.second.IsSequence()) {
+        for (const auto& n : kv.second) c.push_back(n.as<std::string>());
+      } else {
+        throw std::runtime_error(
+            fmt::format("{}: {}: expected a BVH joint name or a list of names", source, ours));
+      }
+      m.entries.push_back({ours, c});
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: expected our_joint: BvhJoint or [names]: {}",
+                                           source, mark.line + 1, e.msg));
     }
-    m.entries.push_back({ours, c});
   }
   return m;
 }

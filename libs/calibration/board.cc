@@ -117,11 +117,14 @@ BoardOptions ReadBoardYaml(const std::filesystem::path& path, const BoardOptions
     throw std::runtime_error(
         fmt::format("{}: cannot read board YAML: {}", path.string(), e.what()));
   }
+  if (!root.IsMap() || (root["board"] && !root["board"].IsMap()))
+    throw std::runtime_error(fmt::format("{}: expected a map (board: {{type, cols, ...}})", path.string()));
   YAML::Node node = root["board"] ? root["board"] : root;
   BoardOptions b = defaults;
   for (const auto& kv : node) {
-    const std::string key = kv.first.as<std::string>();
+    std::string key = "?";
     try {
+      key = kv.first.as<std::string>();
       if (key == "type") {
         b.type = ParseBoardType(kv.second.as<std::string>());
       } else if (key == "cols") {

@@ -325,10 +325,20 @@ cv::Mat ReadMat(const cv::FileNode& node, const CvContext& ctx, const std::strin
       node >> v;
       m = cv::Mat(v, true);
     } else {
+      // OpenCV allocates rows x cols before reading the data: a calibration
+      // matrix is small, so the sizes are checked first.
+      if (node.isMap()) {
+        const cv::FileNode rows = node["rows"], cols = node["cols"], data = node["data"];
+        if (!rows.isInt() || !cols.isInt() || !data.isSeq())
+          ctx.Fail(field, "expected rows, cols and data (!!opencv-matrix)");
+        const int r = static_cast<int>(rows), c = static_cast<int>(cols);
+        if (r <= 0 || c <= 0 || r > 64 || c > 64 || static_cast<size_t>(r) * c != data.size())
+          ctx.Fail(field, fmt::format("a {} x {} matrix with {} values", r, c, data.size()));
+      }
       node >> m;
     }
   } catch (const cv::Exception& e) {
-    ctx.Fail(field, fmt::format("cannot read as a matrix: {}", e.what()));
+    ctx.Fail(field, fmt::format("cannot read as a matrix: {}", e.err));
   }
   if (m.empty()) ctx.Fail(field, "expected a matrix (!!opencv-matrix) or a sequence of numbers");
   m.convertTo(m, CV_64F);
@@ -394,25 +404,55 @@ Eigen::Vector3d ReadVector3(const cv::FileNode& node, const CvContext& ctx,
   return {m.at<double>(0), m.at<double>(1), m.at<double>(2)};
 }
 
+// An image dimension: a whole number of pixels in [1, 1e6].
+int Pixels(double v, const CvContext& ctx, const std::string& field) {
+  if (!(v >= 1 && v <= 1e6) || v != std::floor(v))
+    ctx.Fail(field, fmt::format("expected a whole number of pixels, got {}", v));
+  return static_cast<int>(v);
+}
+
 std::optional<Eigen::Vector2i> ReadSize(const cv::FileStorage& fs, const CvContext& ctx) {
   if (!fs["image_width"].empty() && !fs["image_height"].empty()) {
-    return Eigen::Vector2i(static_cast<int>(fs["image_width"].real()),
-                           static_cast<int>(fs["image_height"].real()));
+    if (!fs["image_width"].isReal() && !fs["image_width"].isInt())
+      ctx.Fail("image_width", "expected a number");
+    if (!fs["image_height"].isReal() && !fs["image_height"].isInt())
+      ctx.Fail("image_height", "expected a number");
+    return Eigen::Vector2i(Pixels(fs["image_width"].real(), ctx, "image_width"),
+                           Pixels(fs["image_height"].real(), ctx, "image_height"));
   }
   std::string field;
   cv::FileNode node = FirstOf(fs, {"image_size", "imageSize"}, &field);
   if (!node.empty()) {
     cv::Mat m = ReadMat(node, ctx, field);
     if (m.total() != 2) ctx.Fail(field, "expected [width, height]");
-    return Eigen::Vector2i(static_cast<int>(m.at<double>(0)), static_cast<int>(m.at<double>(1)));
+    return Eigen::Vector2i(Pixels(m.at<double>(0), ctx, field), Pixels(m.at<double>(1), ctx, field));
   }
   return std::nullopt;
 }
 
 }  // namespace
 
+static std::vector<Camera> ReadOpenCvCalibrationUnchecked(const std::filesystem::path& path,
+                                                          std::optional<Eigen::Vector2i> fallback_size);
+
 std::vector<Camera> ReadOpenCvCalibration(const std::filesystem::path& path,
                                           std::optional<Eigen::Vector2i> fallback_size) {
+  // OpenCV's FileNode accessors throw cv::Exception (an assertion text) on a
+  // node of the wrong kind: they become one error naming the file.
+  try {
+    return ReadOpenCvCalibrationUnchecked(path, fallback_size);
+  } catch (const CalibrationError&) {
+    throw;
+  } catch (const cv::Exception& e) {
+    throw CalibrationError(
+        fmt::format("{}: not a calibration this reader understands: {}", path.string(), e.err));
+  } catch (const std::exception& e) {  // e.g. std::length_error from the parser
+    throw CalibrationError(fmt::format("{}: cannot parse: {}", path.string(), e.what()));
+  }
+}
+
+static std::vector<Camera> ReadOpenCvCalibrationUnchecked(const std::filesystem::path& path,
+                                                          std::optional<Eigen::Vector2i> fallback_size) {
   const CvContext ctx{path.string()};
   if (!std::filesystem::exists(path)) ctx.Fail("file", "does not exist");
   cv::FileStorage fs;

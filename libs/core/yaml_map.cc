@@ -53,6 +53,10 @@ std::vector<YamlMap> YamlMap::Sequence(const std::string& key) {
 void YamlMap::Finish() const {
   if (!node_.IsMap()) return;
   for (const auto& kv : node_) {
+    if (!kv.first.IsScalar()) {
+      throw ConfigError(fmt::format("{}:{}: {}: a key must be a plain name, not a map or list",
+                                    source_, kv.first.Mark().line + 1, path_.empty() ? "(top)" : path_));
+    }
     const std::string key = kv.first.as<std::string>();
     if (used_.contains(key)) continue;
     std::string known;

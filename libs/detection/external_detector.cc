@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -57,7 +58,14 @@ std::pair<int, PoseFrame> ParseExternalDetection(const std::string& payload,
   const auto cam = j.find("camera");
   if (cam == j.end()) throw std::invalid_argument("missing \"camera\"");
   if (cam->is_number_integer()) {
-    camera = cam->get<int>();
+    const std::int64_t index = cam->get<std::int64_t>();
+    if (index < 0) throw std::invalid_argument("negative \"camera\"");
+    if (!camera_names.empty() && index >= static_cast<std::int64_t>(camera_names.size())) {
+      throw std::invalid_argument(fmt::format("\"camera\" {} out of range ({} cameras)", index,
+                                              camera_names.size()));
+    }
+    if (index > std::numeric_limits<int>::max()) throw std::invalid_argument("\"camera\" too large");
+    camera = static_cast<int>(index);
   } else if (cam->is_string()) {
     const std::string name = cam->get<std::string>();
     for (std::size_t i = 0; i < camera_names.size(); ++i) {

@@ -71,6 +71,15 @@ TEST_CASE("external detection messages are validated field by field") {
   CHECK_THROWS_WITH(ParseExternalDetection(R"({"camera": "x", "frame": 5, "joints": {}})", names),
                     Catch::Contains("unknown"));
   CHECK_THROWS(ParseExternalDetection("[1, 2]", names));
+  // An index past the cameras (found by fuzzing: it was queued for a view
+  // that never asks for it, taking a slot of the pending buffer).
+  CHECK_THROWS_WITH(ParseExternalDetection(R"({"camera": 1, "frame": 5, "joints": {}})", names),
+                    Catch::Contains("out of range"));
+  CHECK_THROWS_WITH(
+      ParseExternalDetection(R"({"camera": 99999999999, "frame": 5, "joints": {}})", names),
+      Catch::Contains("out of range"));
+  CHECK_THROWS_WITH(ParseExternalDetection(R"({"camera": -1, "frame": 5, "joints": {}})", names),
+                    Catch::Contains("negative"));
 }
 
 TEST_CASE("an endpoint that cannot be bound is a start-up error") {

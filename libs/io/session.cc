@@ -304,6 +304,8 @@ SessionReader::SessionReader(const std::filesystem::path& dir) : dir_(dir) {
   } catch (const YAML::Exception& e) {
     throw SessionError(fmt::format("{}:{}: {}", yaml_path.string(), e.mark.line + 1, e.msg));
   }
+  if (!y.IsMap())
+    throw SessionError(fmt::format("{}: expected a map of session fields", yaml_path.string()));
   auto field = [&](const char* key) {
     if (!y[key]) throw SessionError(fmt::format("{}: missing field '{}'", yaml_path.string(), key));
     return y[key];
@@ -331,8 +333,19 @@ SessionReader::SessionReader(const std::filesystem::path& dir) : dir_(dir) {
   }
   if (!(info_.fps > 0))
     throw SessionError(fmt::format("{}: fps must be positive", yaml_path.string()));
+  if (info_.num_frames < 0)
+    throw SessionError(fmt::format("{}: num_frames must be >= 0", yaml_path.string()));
+  // A string field (file names), or an error naming it.
+  auto text = [&](const YAML::Node& node, const std::string& what) {
+    try {
+      if (!node || !node.IsScalar()) throw YAML::Exception(node.Mark(), "missing or not a string");
+      return node.as<std::string>();
+    } catch (const YAML::Exception& e) {
+      throw SessionError(fmt::format("{}: {}: {}", yaml_path.string(), what, e.msg));
+    }
+  };
   cameras_ = ReadCalibrationToml(
-      dir / (y["calibration"] ? y["calibration"].as<std::string>() : "calibration.toml"));
+      dir / (y["calibration"] ? text(y["calibration"], "calibration") : "calibration.toml"));
   const YAML::Node cams = field("cameras");
   if (!cams.IsSequence() || cams.size() != cameras_.size()) {
     throw SessionError(fmt::format("{}: cameras: {} listed, calibration.toml has {}",
@@ -340,12 +353,15 @@ SessionReader::SessionReader(const std::filesystem::path& dir) : dir_(dir) {
                                    cameras_.size()));
   }
   for (size_t c = 0; c < cameras_.size(); ++c) {
-    const std::string name = cams[c]["name"].as<std::string>();
+    const std::string where = fmt::format("cameras[{}]", c);
+    if (!cams[c].IsMap())
+      throw SessionError(fmt::format("{}: {}: expected {{name, video, index}}", yaml_path.string(), where));
+    const std::string name = text(cams[c]["name"], where + ".name");
     if (name != cameras_[c].name) {
       throw SessionError(fmt::format("{}: cameras[{}] is '{}' but calibration.toml has '{}' there",
                                      yaml_path.string(), c, name, cameras_[c].name));
     }
-    const std::filesystem::path index_path = dir / cams[c]["index"].as<std::string>();
+    const std::filesystem::path index_path = dir / text(cams[c]["index"], where + ".index");
     index_.push_back(ReadIndex(index_path));
     if (static_cast<std::int64_t>(index_.back().size()) < info_.num_frames) {
       throw SessionError(fmt::format(
@@ -353,7 +369,7 @@ SessionReader::SessionReader(const std::filesystem::path& dir) : dir_(dir) {
           index_.back().size(), info_.num_frames, index_.back().size()));
     }
     auto v = std::make_unique<VideoStream>();
-    v->path = dir / cams[c]["video"].as<std::string>();
+    v->path = dir / text(cams[c]["video"], where + ".video");
     if (!std::filesystem::exists(v->path))
       throw SessionError(fmt::format("{}: missing video", v->path.string()));
     if (!v->capture.open(v->path.string(), cv::CAP_FFMPEG)) {

@@ -1,5 +1,7 @@
 #include "pipeline/stream_codec.h"
 
+#include <cmath>
+
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -138,7 +140,25 @@ pb::SkeletonFrame MakeSkeletonFrame(const Skeleton& skeleton, const PipelineOutp
   return f;
 }
 
+void CheckStreamSkeleton(const pb::StreamHeader& header) {
+  for (int j = 0; j < header.joints_size(); ++j) {
+    const pb::JointInfo& joint = header.joints(j);
+    const int parent = joint.parent();
+    if (j == 0 ? parent != -1 : (parent < 0 || parent >= j)) {
+      throw std::invalid_argument(fmt::format(
+          "stream header: joint {} ('{}') has parent {}; parents must come before their children "
+          "and only joint 0 is the root",
+          j, joint.name(), parent));
+    }
+    const auto& o = joint.rest_offset();
+    if (!std::isfinite(o.x()) || !std::isfinite(o.y()) || !std::isfinite(o.z()))
+      throw std::invalid_argument(
+          fmt::format("stream header: joint {} ('{}') has a non-finite rest offset", j, joint.name()));
+  }
+}
+
 MotionHierarchy HierarchyFromHeader(const pb::StreamHeader& header) {
+  CheckStreamSkeleton(header);
   MotionHierarchy h;
   for (const pb::JointInfo& j : header.joints()) {
     h.names.push_back(j.name());

@@ -34,8 +34,15 @@ stream::v1::StreamHeader MakeStreamHeader(const Skeleton& skeleton, const Stream
 // dropped_framesets are filled by the publisher).
 stream::v1::SkeletonFrame MakeSkeletonFrame(const Skeleton& skeleton, const PipelineOutput& out);
 
+// A header's skeleton as a receiver can use it: every joint's parent before
+// it (joint 0 the root, parent -1), finite rest offsets. Throws
+// std::invalid_argument naming the joint otherwise (a malformed or hostile
+// message must not index out of the joint list).
+void CheckStreamSkeleton(const stream::v1::StreamHeader& header);
+
 // Decoding (stagecap sub, tests). Throw std::invalid_argument when the frame
-// does not match the header (joint counts).
+// does not match the header (joint counts) or the header's skeleton is
+// malformed (CheckStreamSkeleton).
 MotionHierarchy HierarchyFromHeader(const stream::v1::StreamHeader& header);
 MotionFrame MotionFrameFromMessage(const stream::v1::StreamHeader& header,
                                    const stream::v1::SkeletonFrame& frame);

@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "pipeline/stream_codec.h"
+
 namespace stagecap {
 
 namespace pb = stream::v1;
@@ -62,6 +64,7 @@ Eigen::Matrix3d UnityFromWorld(const Eigen::Matrix3d& R_world) {
 }
 
 VmcMapping::VmcMapping(const pb::StreamHeader& header) {
+  CheckStreamSkeleton(header);
   num_stream_joints_ = header.joints_size();
   auto find = [&](const std::string& name) {
     for (int j = 0; j < header.joints_size(); ++j)

@@ -49,9 +49,11 @@ foreach(entry IN LISTS STAGECAP_FUZZ_HARNESSES)
   if(STAGECAP_FUZZ)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
     # A fixed number of runs from the seeds, no corpus written back.
+    # A finding's input lands in fuzz/findings/NAME/ of the build.
+    file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz/findings/${name})
     add_test(NAME "fuzz smoke: ${name}"
       COMMAND ${target} -runs=${STAGECAP_FUZZ_RUNS} -seed=1 -max_len=65536 -rss_limit_mb=2048
-              -timeout=20 ${inputs})
+              -timeout=20 -artifact_prefix=${PROJECT_BINARY_DIR}/fuzz/findings/${name}/ ${inputs})
     set_tests_properties("fuzz smoke: ${name}" PROPERTIES LABELS fuzz TIMEOUT 600)
   else()
     target_link_libraries(${target} PRIVATE stagecap_fuzz_replay)

@@ -105,6 +105,7 @@ struct StreamCounts {
   std::int64_t frames = 0, frame_gaps = 0, surviving_missing = 0, last_frame = -1;
   std::int64_t dropped_reported = 0;
   Clock::time_point gige_last_present{};  // the GigE view's last frame present
+  Clock::time_point last_kill{};
   std::int64_t gige_present = 0;
 };
 
@@ -197,8 +198,14 @@ status_interval_s: 60
       counts.last_frame = f.frame();
       counts.dropped_reported = f.dropped_framesets();
       bool missing = false;
-      for (int v = 0; v < std::min(f.views_size(), gige_view); ++v)
-        missing = missing || f.views(v).status() != pb::VIEW_STATUS_PRESENT;
+      for (int v = 0; v < std::min(f.views_size(), gige_view); ++v) {
+        if (f.views(v).status() == pb::VIEW_STATUS_PRESENT) continue;
+        missing = true;
+        // Which camera, when, and how long after the last GigE kill.
+        fmt::print(stderr, "bench_soak: frame {}: cam_0{} {} ({:.1f} s after the last kill)\n",
+                   f.frame(), v + 1, f.views(v).status() == pb::VIEW_STATUS_LOST ? "lost" : "missing",
+                   std::chrono::duration<double>(Clock::now() - counts.last_kill).count());
+      }
       counts.surviving_missing += missing;
       if (f.views_size() > gige_view && f.views(gige_view).status() == pb::VIEW_STATUS_PRESENT) {
         counts.gige_last_present = Clock::now();
@@ -238,7 +245,7 @@ status_interval_s: 60
     }
   });
 
-  std::vector<double> rejoin_s;
+  std::vector<double> rejoin_s, camera_start_s;
   std::vector<fs::path> takes;
   std::vector<std::int64_t> take_frames;
   std::vector<ProcessSample> samples;
@@ -283,9 +290,14 @@ status_interval_s: 60
     if (t >= next_kill) {
       gv.Kill();
       ++kills;
+      {
+        std::lock_guard<std::mutex> lock(counts.mutex);
+        counts.last_kill = Clock::now();
+      }
       std::this_thread::sleep_for(std::chrono::duration<double>(a.down_s));
       const auto back = Clock::now();  // the camera process restarts
       gv.Start();
+      camera_start_s.push_back(Since(back));  // until Aravis discovers it
       // Its first frame present in the stream after the restart (at most 30 s).
       bool rejoined = false;
       while (Since(back) < 30) {
@@ -392,15 +404,16 @@ status_interval_s: 60
   std::lock_guard<std::mutex> lock(counts.mutex);
   fmt::print(
       "soak: {:.1f} min; after {:.1f} min: RSS {:.1f} -> {:.1f} MB ({:+.2f} %), fds {}..{}, threads "
-      "{}..{}; GigE killed {} times, rejoin p50 {:.2f} s, max {:.2f} s, {} not back within 30 s; "
+      "{}..{}; GigE killed {} times, rejoin p50 {:.2f} s, max {:.2f} s (of which the fake camera's "
+      "own start until discoverable p50 {:.2f} s), {} not back within 30 s; "
       "framesets received {}, frames with a surviving camera missing {}, frame-number gaps {}, "
       "publisher dropped {}; subscribers churned {} ({} frames); control {} ok, {} failed; takes "
       "opened {} of {}; daemon {}\n",
       a.minutes, warm_min, samples.empty() ? 0.0 : samples[first].rss_mb,
       samples.empty() ? 0.0 : samples.back().rss_mb, rss_growth, fds_min, fds_max, threads_min,
       threads_max, kills, Percentile(rejoin_s, 0.5),
-      rejoin_s.empty() ? 0.0 : *std::max_element(rejoin_s.begin(), rejoin_s.end()), rejoin_missed,
-      counts.frames, counts.surviving_missing, counts.frame_gaps, counts.dropped_reported,
+      rejoin_s.empty() ? 0.0 : *std::max_element(rejoin_s.begin(), rejoin_s.end()),
+      Percentile(camera_start_s, 0.5), rejoin_missed, counts.frames, counts.surviving_missing, counts.frame_gaps, counts.dropped_reported,
       churn_connects.load(), churn_frames.load(), control_ok.load(), control_failed.load(), opened,
       takes.size(), daemon_died ? "DIED" : "exited cleanly");
   return daemon_died ? 1 : 0;
