@@ -10,6 +10,9 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "body/actor.h"
 #include "core/logging.h"
@@ -445,12 +448,20 @@ nlohmann::json CaptureService::Impl::HandleControl(const nlohmann::json& req) {
   }
   if (!r) throw std::runtime_error("not recording");
   const FramesetRecorderStats s = r->Stop();
+  const std::string dir = r->dir().string();
   std::int64_t dropped = 0;
   for (auto d : s.dropped) dropped += d;
   log->info("recording {} closed: {} framesets, {} frames dropped by the writers",
             r->dir().string(), s.framesets, dropped);
-  return {{"ok", true}, {"dir", r->dir().string()}, {"frames", s.framesets},
-          {"writer_dropped", dropped}};
+  r.reset();
+#if defined(__GLIBC__)
+  // The writers' threads allocated in malloc arenas of their own, which glibc
+  // keeps after the threads end: without giving those pages back, each take
+  // left the daemon 8-30 MB larger until the arenas ran out (bench_soak:
+  // +21 % RSS over 30 minutes with a take every 5; docs/hardening.md).
+  malloc_trim(0);
+#endif
+  return {{"ok", true}, {"dir", dir}, {"frames", s.framesets}, {"writer_dropped", dropped}};
 }
 
 ServiceStatus CaptureService::Impl::service_status() const {
@@ -656,6 +667,7 @@ int CaptureService::Run(std::atomic<bool>& stop) {
     }
     if (r) {
       const FramesetRecorderStats s = r->Stop();
+  const std::string dir = r->dir().string();
       m.log->info("recording {} closed: {} framesets", r->dir().string(), s.framesets);
     }
   }
