@@ -21,7 +21,17 @@ smoke=0
 if [[ "${1:-}" == "--smoke" ]]; then smoke=1; shift; fi
 seconds="${1:-60}"
 shift || true
-build_dir="${STAGECAP_SANITIZE_BUILD_DIR:-$here/build-asan}"
+if [[ $smoke -eq 1 ]]; then
+  # The smoke runs 3000 inputs a harness: at -O0 the build takes half the
+  # time of -O1, which matters more on a clean CI machine than the runs' speed.
+  build_dir="${STAGECAP_FUZZ_SMOKE_BUILD_DIR:-$here/build-fuzz-smoke}"
+  opt="-O0"
+  tests=OFF
+else
+  build_dir="${STAGECAP_SANITIZE_BUILD_DIR:-$here/build-asan}"
+  opt="-O1 -g1"
+  tests=ON
+fi
 jobs="${STAGECAP_JOBS:-$(nproc)}"
 # The harness list is tests/fuzz/CMakeLists.txt's (NAME:library entries).
 mapfile -t all < <(sed -n 's/^  \([a-z_0-9]*\):[a-z]*$/\1/p;s/^  \([a-z_0-9]*\):[a-z]*)$/\1/p' \
@@ -31,12 +41,14 @@ if [[ $# -gt 0 ]]; then harnesses=("$@"); else harnesses=("${all[@]}"); fi
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ missing (scripts/setup.sh --with-test-tools)" >&2; exit 1; }
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
-# The configuration of scripts/test.sh --sanitize address,undefined (same directory).
-export CCACHE_NOHASHDIR=1
+# The configuration of scripts/test.sh --sanitize address,undefined (same
+# directory); the smoke's has no tests and -O0. The cache serves any
+# checkout path (CCACHE_BASEDIR, CCACHE_NOHASHDIR).
+export CCACHE_BASEDIR="$here" CCACHE_NOHASHDIR=1
 if [[ ! -f "$build_dir/build.ninja" ]]; then
   CC=clang CXX=clang++ cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
-    -DSTAGECAP_SANITIZE=address,undefined -DSTAGECAP_FUZZ=ON -DSTAGECAP_BUILD_TESTS=ON "${launcher[@]}"
+    "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$opt -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=$opt -DNDEBUG" \
+    -DSTAGECAP_SANITIZE=address,undefined -DSTAGECAP_FUZZ=ON -DSTAGECAP_BUILD_TESTS=$tests "${launcher[@]}"
 fi
 targets=()
 for h in "${harnesses[@]}"; do targets+=("fuzz_$h"); done

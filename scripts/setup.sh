@@ -106,6 +106,9 @@ if [[ $do_build -eq 1 ]]; then
   launcher=()
   if command -v ccache >/dev/null; then
     launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+    # Paths under the checkout hashed relative to it: a clean clone elsewhere
+    # (CI) reuses the cache.
+    export CCACHE_BASEDIR="$here"
   fi
   cmake -S "$here" -B "$build_dir" -G Ninja -DCMAKE_BUILD_TYPE="$build_type" "${launcher[@]}"
   # 2 cores: do not oversubscribe memory with heavy template code.

@@ -56,9 +56,8 @@ case "$sanitize" in
   *) echo "test.sh: --sanitize: expected address,undefined or thread, got '$sanitize'" >&2; exit 2 ;;
 esac
 # -O1 -g1: a third less compile time than -O2 -g, line numbers in the reports.
-# CCACHE_NOHASHDIR: the cache serves any checkout path (the debug info's
-# working directory is the first one's).
-export CCACHE_NOHASHDIR=1
+# CCACHE_BASEDIR, CCACHE_NOHASHDIR: the cache serves any checkout path.
+export CCACHE_BASEDIR="$here" CCACHE_NOHASHDIR=1
 CC=clang CXX=clang++ cmake -S "$here" -B "$sdir" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
   -DSTAGECAP_SANITIZE="$sanitize" -DSTAGECAP_FUZZ=$fuzz -DSTAGECAP_BUILD_TESTS=ON "${launcher[@]}"

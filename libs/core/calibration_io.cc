@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <sstream>
 
@@ -455,6 +456,15 @@ static std::vector<Camera> ReadOpenCvCalibrationUnchecked(const std::filesystem:
                                                           std::optional<Eigen::Vector2i> fallback_size) {
   const CvContext ctx{path.string()};
   if (!std::filesystem::exists(path)) ctx.Fail("file", "does not exist");
+  {
+    // FileStorage's text formats hold no NUL byte, and OpenCV 4.6's YAML
+    // parser can spin forever on one (found by fuzzing): refused first.
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (const auto nul = bytes.find('\0'); nul != std::string::npos)
+      ctx.Fail("file", fmt::format("binary data (a NUL byte at offset {}): not a YAML, XML or JSON "
+                                   "calibration", nul));
+  }
   cv::FileStorage fs;
   try {
     if (!fs.open(path.string(), cv::FileStorage::READ)) ctx.Fail("file", "cannot open");

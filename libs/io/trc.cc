@@ -62,8 +62,10 @@ TrcData ReadTrc(const std::filesystem::path& path) {
   double scale = 1.0;
   for (size_t i = 0; i < keys.size(); ++i) {
     if (keys[i] == "DataRate") data.data_rate_hz = ParseDouble(values[i]).value_or(0);
-    if (keys[i] == "NumMarkers")
-      num_markers = static_cast<int>(ParseDouble(values[i]).value_or(-1));
+    if (keys[i] == "NumMarkers") {
+      const double n = ParseDouble(values[i]).value_or(-1);
+      num_markers = n >= 0 && n <= 1e6 && n == std::floor(n) ? static_cast<int>(n) : -2;
+    }
     if (keys[i] == "Units") {
       if (values[i] == "mm") {
         scale = 1e-3;
@@ -79,6 +81,7 @@ TrcData ReadTrc(const std::filesystem::path& path) {
     fail(4, "expected 'Frame#', 'Time' and marker names");
   }
   data.marker_names.assign(names.begin() + 2, names.end());
+  if (num_markers == -2) fail(3, "NumMarkers must be a whole number of markers");
   if (num_markers >= 0 && num_markers != static_cast<int>(data.marker_names.size())) {
     fail(4, fmt::format("NumMarkers is {} but {} marker names are listed", num_markers,
                         data.marker_names.size()));
@@ -96,6 +99,8 @@ TrcData ReadTrc(const std::filesystem::path& path) {
     const auto frame = ParseDouble(cells[0]);
     const auto time = ParseDouble(cells[1]);
     if (!frame || !time) fail(line_number, "Frame# and Time must be numbers");
+    if (!(*frame >= 0 && *frame <= 1e9) || *frame != std::floor(*frame))
+      fail(line_number, fmt::format("Frame# must be a whole number in 0..1e9, got {}", *frame));
     data.frame_numbers.push_back(static_cast<int>(*frame));
     data.times_s.push_back(*time);
     std::vector<std::optional<Eigen::Vector3d>> row;

@@ -5,6 +5,8 @@
 // frame).
 #include <cstdlib>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "body/bvh.h"
 #include "fuzz_support.h"
 #include "pipeline/stream_codec.h"
@@ -14,6 +16,12 @@ using namespace stagecap;
 namespace pb = stagecap::stream::v1;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  // protobuf logs every string field with invalid UTF-8 it refuses: noise here.
+  static const bool quiet = [] {
+    google::protobuf::SetLogHandler(nullptr);
+    return true;
+  }();
+  (void)quiet;
   if (size < 2) return 0;
   const std::size_t first = std::min<std::size_t>(size - 2, data[0] | (data[1] << 8));
   pb::StreamMessage header_message, frame_message;
