@@ -49,11 +49,15 @@ foreach(entry IN LISTS STAGECAP_FUZZ_HARNESSES)
   if(STAGECAP_FUZZ)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
     # A fixed number of runs from the seeds, no corpus written back.
-    # A finding's input lands in fuzz/findings/NAME/ of the build.
-    file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz/findings/${name})
+    # libFuzzer adds new inputs to its first corpus directory: one in the
+    # build, never the source tree. A finding's input lands in
+    # fuzz/findings/NAME/ of the build.
+    set(smoke_corpus ${PROJECT_BINARY_DIR}/fuzz/smoke_corpus/${name})
+    file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz/findings/${name} ${smoke_corpus})
     add_test(NAME "fuzz smoke: ${name}"
       COMMAND ${target} -runs=${STAGECAP_FUZZ_RUNS} -seed=1 -max_len=65536 -rss_limit_mb=2048
-              -timeout=20 -artifact_prefix=${PROJECT_BINARY_DIR}/fuzz/findings/${name}/ ${inputs})
+              -timeout=20 -artifact_prefix=${PROJECT_BINARY_DIR}/fuzz/findings/${name}/
+              ${smoke_corpus} ${inputs})
     set_tests_properties("fuzz smoke: ${name}" PROPERTIES LABELS fuzz TIMEOUT 600)
   else()
     target_link_libraries(${target} PRIVATE stagecap_fuzz_replay)
