@@ -20,7 +20,7 @@ stagecap_add_library(NAME core
     triangulation.cc
     yaml_map.cc
   LINK Eigen3::Eigen opencv_core spdlog::spdlog fmt::fmt yaml-cpp
-  PRIVATE_LINK tomlplusplus::tomlplusplus)
+  PRIVATE_LINK tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 stagecap_add_test(NAME core_camera SRCS camera_test.cc DEPS core LINK opencv_calib3d)
 stagecap_add_test(NAME core_calibration_io SRCS calibration_io_test.cc DEPS core)

@@ -8,9 +8,11 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <toml++/toml.h>
+#include <yaml-cpp/yaml.h>
 
 #include "core/logging.h"
 
@@ -464,6 +466,25 @@ static std::vector<Camera> ReadOpenCvCalibrationUnchecked(const std::filesystem:
     if (const auto nul = bytes.find('\0'); nul != std::string::npos)
       ctx.Fail("file", fmt::format("binary data (a NUL byte at offset {}): not a YAML, XML or JSON "
                                    "calibration", nul));
+    // The same parser also spins on some malformed YAML (found by fuzzing):
+    // the text must be YAML (yaml-cpp, OpenCV's "%YAML:1.0" line aside) or
+    // JSON (nlohmann) before OpenCV reads it. XML goes to OpenCV as it is.
+    const size_t first = bytes.find_first_not_of(" \t\r\n");
+    if (first != std::string::npos && bytes[first] == '{') {
+      try {
+        (void)nlohmann::json::parse(bytes);
+      } catch (const nlohmann::json::exception& e) {
+        ctx.Fail("file", fmt::format("invalid JSON: {}", e.what()));
+      }
+    } else if (first == std::string::npos || bytes.compare(first, 5, "<?xml") != 0) {
+      std::string yaml = bytes;
+      if (yaml.rfind("%YAML:", 0) == 0) yaml[0] = '#';  // OpenCV's directive is not YAML's
+      try {
+        (void)YAML::Load(yaml);
+      } catch (const YAML::Exception& e) {
+        ctx.Fail("file", fmt::format("invalid YAML at line {}: {}", e.mark.line + 1, e.msg));
+      }
+    }
   }
   cv::FileStorage fs;
   try {
