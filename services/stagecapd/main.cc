@@ -92,7 +92,13 @@ int main(int argc, char** argv) {
     std::cerr << "stagecapd: give --config FILE or --replay SESSION\n";
     return 2;
   }
-  spdlog::set_level(spdlog::level::from_str(log_level));
+  // Every subsystem's logger (core/logging.h's registry, not spdlog's).
+  try {
+    stagecap::SetLogLevel(stagecap::ParseLogLevel(log_level));
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "stagecapd: --log-level: " << e.what() << "\n";
+    return 2;
+  }
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
   sigemptyset(&sa.sa_mask);

@@ -27,6 +27,7 @@
 #include <sys/resource.h>
 
 #include "io/session.h"
+#include "core/logging.h"
 #include "pipeline/capture_service.h"
 #include "pipeline/subscriber.h"
 // Last: httplib.h brings resolv.h, whose `_res` macro breaks Eigen's headers.
@@ -161,7 +162,7 @@ int main(int argc, char** argv) {
   app.add_flag("--stalled-subscriber", stalled,
                "Also connect a subscriber that never reads (must not change the figures)");
   CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::warn);
+  stagecap::SetLogLevel(spdlog::level::warn);
 
   SessionReader reader(session);
   const double session_fps = reader.info().fps;
