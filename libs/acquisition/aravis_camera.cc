@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
+#include <utility>
+#include <vector>
 
 #include <arv.h>
 #include <fmt/format.h>
@@ -73,6 +75,7 @@ std::string Str(const char* s) { return s ? s : ""; }
 struct AravisCamera::Impl {
   ArvCamera* camera = nullptr;
   ArvStream* stream = nullptr;
+  std::vector<ArvStream*> lost_streams;  // of a lost camera, released with it (DoClose)
   gulong lost_handler = 0;
   std::string device_id;
   bool gv = false;
@@ -106,6 +109,7 @@ AravisCamera::~AravisCamera() {
   } catch (const std::exception& e) {
     GetLogger("acquisition")->warn("camera '{}': close: {}", name(), e.what());
   }
+  if (releasing_.joinable()) releasing_.join();
   delete impl_;
 }
 
@@ -312,7 +316,9 @@ void AravisCamera::DoStart() {
 void AravisCamera::Run() {
   const auto logger = GetLogger("acquisition");
   const TimestampNs loss_ns = SecondsToNs(config_.loss_timeout_s);
-  TimestampNs last_ns = MonotonicNowNs();
+  const TimestampNs start_ns = MonotonicNowNs();
+  TimestampNs last_ns = start_ns;
+  bool first = true;
   while (!stop_.load()) {
     ArvBuffer* buffer = arv_stream_timeout_pop_buffer(impl_->stream, 50'000);  // us
     const TimestampNs now = MonotonicNowNs();
@@ -321,6 +327,10 @@ void AravisCamera::Run() {
         ReportLoss(fmt::format("no frame for {:.1f} s", NsToSeconds(now - last_ns)));
       continue;
     }
+    if (first)
+      logger->debug("camera '{}': first buffer {:.0f} ms after the start, status {}", name(),
+                    (now - start_ns) * 1e-6, static_cast<int>(arv_buffer_get_status(buffer)));
+    first = false;
     last_ns = now;
     FramePtr frame = pool().TryAcquire();
     if (!frame) {
@@ -357,6 +367,15 @@ void AravisCamera::Run() {
 void AravisCamera::DoStop() {
   stop_ = true;
   if (thread_.joinable()) thread_.join();
+  // A lost camera is not asked to stop, and its stream is released with the
+  // camera in DoClose: GigE Vision retries each command for seconds when
+  // nothing answers (a camera that rebooted has stopped anyway, one that is
+  // still there is restarted by the next Start).
+  if (lost()) {
+    GetLogger("acquisition")->debug("camera '{}': lost, not stopping acquisition", name());
+    if (impl_->stream != nullptr) impl_->lost_streams.push_back(std::exchange(impl_->stream, nullptr));
+    return;
+  }
   GError* error = nullptr;
   if (impl_->camera) arv_camera_stop_acquisition(impl_->camera, &error);
   if (error) {
@@ -371,6 +390,20 @@ void AravisCamera::DoClose() {
   if (impl_->lost_handler)
     g_signal_handler_disconnect(arv_camera_get_device(impl_->camera), impl_->lost_handler);
   impl_->lost_handler = 0;
+  if (lost() || !impl_->lost_streams.empty()) {
+    // Nothing answers a lost GigE camera: Aravis retries the stream's and
+    // the device's goodbyes for seconds in their unrefs. Release them aside
+    // (streams before their camera); Aravis objects of different cameras are
+    // independent (the process-wide lock guards the device list, which
+    // releasing does not touch).
+    if (releasing_.joinable()) releasing_.join();
+    releasing_ = std::thread([streams = std::exchange(impl_->lost_streams, {}),
+                              camera = std::exchange(impl_->camera, nullptr)] {
+      for (ArvStream* stream : streams) g_object_unref(stream);
+      g_object_unref(camera);
+    });
+    return;
+  }
   std::lock_guard lock(AravisMutex());
   g_clear_object(&impl_->camera);
 }

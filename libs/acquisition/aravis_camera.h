@@ -18,7 +18,9 @@
 //
 // Loss: a free-running camera that delivers no buffer for
 // StreamConfig::loss_timeout_s, or whose control channel is lost
-// ("control-lost"), is reported lost; its owner reopens it.
+// ("control-lost"), is reported lost; its owner reopens it. A lost camera's
+// Aravis objects are released on a thread of their own (GigE Vision retries
+// its goodbye to an absent camera for seconds), so the reopen does not wait.
 //
 // Threading: as CameraDevice; one acquisition thread per streaming camera.
 // Device discovery and opening are serialized process-wide (Aravis' device
@@ -63,6 +65,7 @@ class AravisCamera : public CameraDevice {
   std::string id_or_serial_;
   Impl* impl_;
   std::thread thread_;
+  std::thread releasing_;  // drops a lost camera's Aravis objects; joined before the next one
   std::atomic<bool> stop_{false};
   bool ptp_enabled_ = false;
 };

@@ -4,6 +4,7 @@
 
 #include "core/logging.h"
 #include "core/options.h"
+#include "core/time.h"
 
 namespace stagecap {
 
@@ -47,9 +48,14 @@ CameraGroup::~CameraGroup() { Stop(); }
 bool CameraGroup::TryStart(int i) {
   CameraDevice& dev = *cameras_[i].device;
   Slot& slot = *slots_[i];
+  const TimestampNs t0 = MonotonicNowNs();
   try {
     dev.Close();
+    const TimestampNs t1 = MonotonicNowNs();
     dev.Open();
+    GetLogger("acquisition")
+        ->debug("camera '{}': (re)start: close {:.0f} ms, open {:.0f} ms", dev.name(),
+                (t1 - t0) * 1e-6, (MonotonicNowNs() - t1) * 1e-6);
     dev.Configure(cameras_[i].config);
     slot.lost = false;
     dev.Start(
@@ -72,6 +78,7 @@ bool CameraGroup::TryStart(int i) {
     slot.last_error = e.what();
     if (slot.status != GroupCameraStatus::kLost) slot.status = GroupCameraStatus::kFailed;
     if (!repeated) GetLogger("acquisition")->error("{}", e.what());
+    else GetLogger("acquisition")->debug("{} (again, {:.0f} ms)", e.what(), (MonotonicNowNs() - t0) * 1e-6);
     return false;
   }
   sync_->SetCameraActive(i, true);
@@ -107,9 +114,15 @@ std::vector<std::string> CameraGroup::Start() {
 void CameraGroup::Watchdog() {
   const auto interval = std::chrono::nanoseconds(SecondsToNs(options_.reconnect_interval_s));
   std::unique_lock lock(mutex_);
+  // Rounds start at most once per interval, counted from the previous
+  // round's start: a GigE attempt on an absent camera already spends about a
+  // second in discovery, and waiting a whole interval after it would double
+  // the time to notice the camera's return. A loss wakes the watchdog at once.
+  auto next_round = std::chrono::steady_clock::now() + interval;
   while (!stopping_) {
-    wake_.wait_for(lock, interval);
+    wake_.wait_until(lock, next_round);
     if (stopping_) break;
+    next_round = std::chrono::steady_clock::now() + interval;
     for (int i = 0; i < num_cameras() && !stopping_; ++i) {
       Slot& slot = *slots_[i];
       if (slot.lost.load() && slot.status == GroupCameraStatus::kStreaming) {

@@ -10,8 +10,9 @@
 // graph, publishing, control and recording). Meanwhile:
 //   - the GigE camera is killed every --kill-every-s and restarted --down-s
 //     later; its rejoin time is from the restart (the camera's process
-//     spawned; it takes a moment to answer discovery) to its first frame
-//     present in the stream;
+//     spawned) to the first frameset in which its view is present again,
+//     split into the camera's own start (until it answers a GVCP discovery,
+//     probed every 5 ms) and the daemon's part after that;
 //   - one subscriber reads everything (counts framesets, frames where a
 //     camera that was never killed is missing, gaps in frame numbers);
 //   - one subscriber connects and disconnects every second;
@@ -29,9 +30,11 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -39,8 +42,12 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
 #include <spawn.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <zmq.hpp>
@@ -59,6 +66,34 @@ namespace {
 namespace fs = std::filesystem;
 namespace pb = stream::v1;
 using Clock = std::chrono::steady_clock;
+
+// The first moment the fake GigE camera answers a GigE Vision discovery
+// (GVCP DISCOVERY_CMD, unicast to 127.0.0.1:3956, asked every 5 ms) before
+// `deadline`; nullopt if it never does. Aravis's own discovery waits a fixed
+// second for answers, too coarse to time a rejoin by.
+std::optional<Clock::time_point> FirstGvcpAnswer(Clock::time_point deadline) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  if (fd < 0) return std::nullopt;
+  sockaddr_in camera{};
+  camera.sin_family = AF_INET;
+  camera.sin_port = htons(3956);
+  camera.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  // GVCP header: key 0x42, flags 0x11 (acknowledge, any address), command
+  // 0x0002 DISCOVERY_CMD, payload length 0, request id 1.
+  const unsigned char discovery[8] = {0x42, 0x11, 0x00, 0x02, 0x00, 0x00, 0x00, 0x01};
+  std::optional<Clock::time_point> answered;
+  while (!answered && Clock::now() < deadline) {
+    (void)::sendto(fd, discovery, sizeof(discovery), 0, reinterpret_cast<sockaddr*>(&camera),
+                   sizeof(camera));
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 5) <= 0) continue;
+    unsigned char ack[512];
+    const ssize_t n = ::recv(fd, ack, sizeof(ack), 0);
+    if (n >= 8 && ack[2] == 0x00 && ack[3] == 0x03) answered = Clock::now();  // DISCOVERY_ACK
+  }
+  ::close(fd);
+  return answered;
+}
 
 double Since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -104,7 +139,8 @@ struct StreamCounts {
   std::mutex mutex;
   std::int64_t frames = 0, frame_gaps = 0, surviving_missing = 0, last_frame = -1;
   std::int64_t dropped_reported = 0;
-  Clock::time_point gige_last_present{};  // the GigE view's last frame present
+  pb::ViewStatus gige_status = pb::VIEW_STATUS_PRESENT;
+  Clock::time_point gige_back{};  // the GigE view's last return to present
   Clock::time_point last_kill{};
   std::int64_t gige_present = 0;
 };
@@ -207,8 +243,15 @@ status_interval_s: 60
                    std::chrono::duration<double>(Clock::now() - counts.last_kill).count());
       }
       counts.surviving_missing += missing;
+      if (f.views_size() > gige_view && f.views(gige_view).status() != counts.gige_status) {
+        counts.gige_status = f.views(gige_view).status();
+        if (counts.gige_status == pb::VIEW_STATUS_PRESENT) counts.gige_back = Clock::now();
+        if (std::getenv("BENCH_SOAK_TRACE"))
+          fmt::print(stderr, "bench_soak: frame {}: GigE view {} ({:.3f} s after the last kill)\n",
+                     f.frame(), pb::ViewStatus_Name(counts.gige_status),
+                     std::chrono::duration<double>(Clock::now() - counts.last_kill).count());
+      }
       if (f.views_size() > gige_view && f.views(gige_view).status() == pb::VIEW_STATUS_PRESENT) {
-        counts.gige_last_present = Clock::now();
         ++counts.gige_present;
       }
     }
@@ -245,7 +288,7 @@ status_interval_s: 60
     }
   });
 
-  std::vector<double> rejoin_s, camera_start_s;
+  std::vector<double> rejoin_s, camera_start_s, daemon_rejoin_s;
   std::vector<fs::path> takes;
   std::vector<std::int64_t> take_frames;
   std::vector<ProcessSample> samples;
@@ -296,21 +339,35 @@ status_interval_s: 60
       }
       std::this_thread::sleep_for(std::chrono::duration<double>(a.down_s));
       const auto back = Clock::now();  // the camera process restarts
-      gv.Start();
-      camera_start_s.push_back(Since(back));  // until Aravis discovers it
+      const auto back_wall = std::chrono::system_clock::now();
+      std::optional<Clock::time_point> answered;
+      std::thread probe([&] { answered = FirstGvcpAnswer(back + std::chrono::seconds(30)); });
+      gv.Start();  // returns once Aravis discovers it
       // Its first frame present in the stream after the restart (at most 30 s).
       bool rejoined = false;
       while (Since(back) < 30) {
         {
           std::lock_guard<std::mutex> lock(counts.mutex);
-          if (counts.gige_last_present > back) {
-            rejoin_s.push_back(std::chrono::duration<double>(counts.gige_last_present - back).count());
+          if (counts.gige_back > back) {
+            rejoin_s.push_back(std::chrono::duration<double>(counts.gige_back - back).count());
             rejoined = true;
             break;
           }
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
+      probe.join();
+      if (answered) {
+        camera_start_s.push_back(std::chrono::duration<double>(*answered - back).count());
+        if (rejoined) daemon_rejoin_s.push_back(rejoin_s.back() - camera_start_s.back());
+      }
+      const auto back_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                               back_wall.time_since_epoch()).count() % 86'400'000;
+      fmt::print(stderr, "bench_soak: GigE restarted at {:02d}:{:02d}:{:02d}.{:03d} UTC: answered "
+                 "discovery after {}, back in the stream after {}\n", back_ms / 3'600'000,
+                 back_ms / 60'000 % 60, back_ms / 1000 % 60, back_ms % 1000,
+                 answered ? fmt::format("{:.3f} s", std::chrono::duration<double>(*answered - back).count()) : "never",
+                 rejoined ? fmt::format("{:.3f} s", rejoin_s.back()) : "never");
       rejoin_missed += !rejoined;
       next_kill += a.kill_every_s;
       continue;
@@ -404,8 +461,10 @@ status_interval_s: 60
   std::lock_guard<std::mutex> lock(counts.mutex);
   fmt::print(
       "soak: {:.1f} min; after {:.1f} min: RSS {:.1f} -> {:.1f} MB ({:+.2f} %), fds {}..{}, threads "
-      "{}..{}; GigE killed {} times, rejoin p50 {:.2f} s, max {:.2f} s (of which the fake camera's "
-      "own start until discoverable p50 {:.2f} s), {} not back within 30 s; "
+      "{}..{}; GigE killed {} times, rejoin p50 {:.2f} s, max {:.2f} s from the restart (the "
+      "camera's own start until it answers discovery p50 {:.2f} s; the daemon's part, from that "
+      "answer to its first frame in the stream, p50 {:.2f} s, max {:.2f} s), {} not back within "
+      "30 s; "
       "framesets received {}, frames with a surviving camera missing {}, frame-number gaps {}, "
       "publisher dropped {}; subscribers churned {} ({} frames); control {} ok, {} failed; takes "
       "opened {} of {}; daemon {}\n",
@@ -413,7 +472,9 @@ status_interval_s: 60
       samples.empty() ? 0.0 : samples.back().rss_mb, rss_growth, fds_min, fds_max, threads_min,
       threads_max, kills, Percentile(rejoin_s, 0.5),
       rejoin_s.empty() ? 0.0 : *std::max_element(rejoin_s.begin(), rejoin_s.end()),
-      Percentile(camera_start_s, 0.5), rejoin_missed, counts.frames, counts.surviving_missing, counts.frame_gaps, counts.dropped_reported,
+      Percentile(camera_start_s, 0.5), Percentile(daemon_rejoin_s, 0.5),
+      daemon_rejoin_s.empty() ? 0.0 : *std::max_element(daemon_rejoin_s.begin(), daemon_rejoin_s.end()),
+      rejoin_missed, counts.frames, counts.surviving_missing, counts.frame_gaps, counts.dropped_reported,
       churn_connects.load(), churn_frames.load(), control_ok.load(), control_failed.load(), opened,
       takes.size(), daemon_died ? "DIED" : "exited cleanly");
   return daemon_died ? 1 : 0;
