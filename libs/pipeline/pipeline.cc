@@ -36,7 +36,7 @@ double MsSince(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 bool PipelineOptions::Check() const {
-  return max_in_flight >= 1 && tracker.Check() && detection_budget_ms >= 0 &&
+  return max_in_flight >= 1 && drop_after_ms >= 0 && tracker.Check() && detection_budget_ms >= 0 &&
          detection_max_stride >= 1 && stale_confidence > 0 && stale_confidence <= 1 &&
          thumbnail_width >= 16;
 }
@@ -198,6 +198,16 @@ bool CapturePipeline::Submit(SyncedFrameset frameset, std::int64_t frame) {
   if (!accepted && options_.when_behind == WhenBehind::kWait) {
     std::unique_lock<std::mutex> lock(graph_->mutex);
     while (!(accepted = graph_->limiter.try_put(job)))
+      graph_->freed.wait_for(lock, std::chrono::milliseconds(1));
+  } else if (!accepted && options_.drop_after_ms > 0) {
+    // Counted from the release (a synchronizer on an injected clock, or
+    // none, counts from now).
+    const TimestampNs now = MonotonicNowNs();
+    const TimestampNs released = job->frameset.emitted_host_ns;
+    const TimestampNs give_up = (released > 0 && released <= now ? released : now) +
+                                static_cast<TimestampNs>(options_.drop_after_ms * 1e6);
+    std::unique_lock<std::mutex> lock(graph_->mutex);
+    while (!(accepted = graph_->limiter.try_put(job)) && MonotonicNowNs() < give_up)
       graph_->freed.wait_for(lock, std::chrono::milliseconds(1));
   }
   if (!accepted) {

@@ -18,10 +18,10 @@
 // previous frameset; detection does not, so the detection of frameset t+1
 // overlaps the tracking of t (with max_in_flight >= 2).
 //
-// Backpressure: with WhenBehind::kDrop, Submit never waits: a frameset that
-// finds no free token is dropped, counted, and Submit returns false (live
-// cameras: the pipeline never queues without bound and never stalls
-// acquisition). kWait blocks Submit until a token frees (replays that must
+// Backpressure: with WhenBehind::kDrop, a frameset that finds no free token
+// waits at most until drop_after_ms after its release by the synchronizer,
+// then is dropped, counted, and Submit returns false (live cameras: the
+// pipeline never queues without bound and never stalls acquisition). kWait blocks Submit until a token frees (replays that must
 // not skip frames; the synchronizer's own bounded queue then absorbs or drops).
 //
 // Frames travel as the synchronizer's pooled handles (never copied); a job
@@ -59,6 +59,13 @@ struct PipelineOptions {
   TrackerOptions tracker;
   int max_in_flight = 2;  // >= 1 framesets inside the graph at once
   WhenBehind when_behind = WhenBehind::kDrop;
+  // kDrop: a frameset that finds no free token waits for one until
+  // drop_after_ms after the synchronizer released it, then is dropped. This
+  // absorbs the bursts the synchronizer releases at once (the framesets that
+  // waited for a camera just declared lost) while bounding the latency a
+  // pipeline that stays behind adds. 0 = drop at once. 100 ms: three frames
+  // at 30 fps.
+  double drop_after_ms = 100;  // >= 0
   // Detections are requested with a crop around the last tracked pose's
   // projection (BlazePose), else without (the detector searches).
   bool roi_from_track = true;

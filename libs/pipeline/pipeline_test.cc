@@ -131,6 +131,7 @@ TEST_CASE("a pipeline that is behind drops whole framesets and accounts for ever
   o.tracker.method = TrackingMethod::kBtDet;
   o.max_in_flight = 1;
   o.when_behind = WhenBehind::kDrop;
+  o.drop_after_ms = 0;  // drop at once
   std::vector<SyncedFrameset> sets;
   for (int f = 0; f < 20; ++f) sets.push_back(MakeFrameset(session, f));
   std::vector<std::int64_t> frames;
@@ -152,6 +153,38 @@ TEST_CASE("a pipeline that is behind drops whole framesets and accounts for ever
   REQUIRE(static_cast<int>(frames.size()) == accepted);
   CHECK(std::is_sorted(frames.begin(), frames.end()));
   CHECK(frames.front() == 0);  // the first always finds the token
+}
+
+TEST_CASE("a burst of framesets is absorbed within drop_after_ms, not dropped", "[pipeline]") {
+  if (!FixturePresent()) return;
+  SessionReader session(FixtureDir());
+  const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
+  const auto& cameras = session.cameras();
+  PipelineOptions o;
+  o.tracker.method = TrackingMethod::kBtDet;
+  o.max_in_flight = 1;
+  o.when_behind = WhenBehind::kDrop;
+  o.drop_after_ms = 60'000;  // far longer than the 6 framesets take
+  std::vector<std::int64_t> frames;
+  std::mutex mutex;
+  CapturePipeline pipeline(actor, cameras, o, SessionDetectors(FixtureDir(), cameras),
+                           [&](const PipelineOutput& out) {
+                             std::lock_guard<std::mutex> lock(mutex);
+                             frames.push_back(out.frame);
+                           });
+  // Released together, as the synchronizer does when a camera is declared lost.
+  std::vector<SyncedFrameset> sets;
+  const TimestampNs released = MonotonicNowNs();
+  for (int f = 0; f < 6; ++f) {
+    sets.push_back(MakeFrameset(session, f));
+    sets.back().emitted_host_ns = released;
+  }
+  for (int f = 0; f < 6; ++f) CHECK(pipeline.Submit(std::move(sets[f]), f));
+  pipeline.Wait();
+  const PipelineStats s = pipeline.stats();
+  CHECK(s.dropped == 0);
+  CHECK(s.accepted == 6);
+  CHECK(frames == std::vector<std::int64_t>{0, 1, 2, 3, 4, 5});
 }
 
 TEST_CASE("missing views and a track that cannot start give outputs, not silence", "[pipeline]") {

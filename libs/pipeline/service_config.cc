@@ -125,6 +125,8 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
     p.Fail("stale_confidence", "must be in (0, 1]");
   c.pipeline.max_in_flight = p.Get("max_in_flight", c.pipeline.max_in_flight);
   if (c.pipeline.max_in_flight < 1) p.Fail("max_in_flight", "must be >= 1");
+  c.pipeline.drop_after_ms = p.Get("drop_after_ms", c.pipeline.drop_after_ms);
+  if (!(c.pipeline.drop_after_ms >= 0)) p.Fail("drop_after_ms", "must be >= 0");
   const std::string behind = p.Get<std::string>("when_behind", "drop");
   if (behind == "drop")
     c.pipeline.when_behind = WhenBehind::kDrop;

@@ -13,7 +13,7 @@
 //                                     # else the generated default actor
 //   pipeline: {method: full, detections: session|blazepose|external|none,
 //              model: full, model_dir: DIR, external_endpoint: tcp://127.0.0.1:5557,
-//              max_in_flight: 2, when_behind: drop|wait, rounds: 2, iterations: 25,
+//              max_in_flight: 2, when_behind: drop|wait, drop_after_ms: 100, rounds: 2, iterations: 25,
 //              detection_offsets: ../config/detection/blazepose_full_offsets.yaml,
 //              detection_budget_ms: <1 frame period for blazepose, else 0 = every frame>,
 //              stale_confidence: 0.7}    # per frame of a reused detection's age

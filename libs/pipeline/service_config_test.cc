@@ -21,7 +21,7 @@ TEST_CASE("service config: a replay expands to the session's cameras", "[config]
   const ServiceConfig c = ParseServiceConfig(
       "studio: {name: t}\n"
       "replay: {session: sim_switch, pacing: consumer}\n"
-      "pipeline: {method: bt_det, detections: session, when_behind: wait, max_in_flight: 3}\n"
+      "pipeline: {method: bt_det, detections: session, when_behind: wait, max_in_flight: 3, drop_after_ms: 50}\n"
       "publish: {endpoint: 'tcp://127.0.0.1:6000', topic: alice}\n"
       "control: {endpoint: ''}\n",
       "mem.yaml", dir.parent_path());
@@ -35,6 +35,7 @@ TEST_CASE("service config: a replay expands to the session's cameras", "[config]
   CHECK(c.pipeline.tracker.method == TrackingMethod::kBtDet);
   CHECK(c.pipeline.when_behind == WhenBehind::kWait);
   CHECK(c.pipeline.max_in_flight == 3);
+  CHECK(c.pipeline.drop_after_ms == 50);
   CHECK(c.topic == "alice");
   CHECK(c.control.endpoint.empty());
 }
@@ -45,6 +46,7 @@ TEST_CASE("service config: bad input is an error naming the file and key", "[con
       {cams + "pipeline: {methd: full}\n", "pipeline.methd"},
       {cams + "pipeline: {method: magic}\n", "unknown method 'magic'"},
       {cams + "pipeline: {detections: psychic}\n", "unknown detections"},
+      {cams + "pipeline: {drop_after_ms: -1}\n", "drop_after_ms"},
       {cams + "pipeline: {max_in_flight: 0}\n", "max_in_flight"},
       {cams + "pipeline: {when_behind: panic}\n", "when_behind"},
       {cams + "publish: {endpoint: 'tcp://0.0.0.0:5555'}\n", "curve_secret_key"},

@@ -145,7 +145,14 @@ struct StreamCounts {
   std::int64_t gige_present = 0;
 };
 
+// SIGINT / SIGTERM end the run early: the daemon is shut down, the fake
+// camera killed and the figures so far printed.
+std::atomic<bool> g_interrupted{false};
+void OnSignal(int) { g_interrupted.store(true); }
+
 int Run(const Args& a) {
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
   if (!FakeGvCameraProcess::FindBinary()) {
     fmt::print(stderr, "bench_soak: arv-fake-gv-camera-0.8 not found (aravis-tools)\n");
     return 1;
@@ -279,10 +286,18 @@ status_interval_s: 60
   std::thread poller([&] {
     while (!stop.load()) {
       try {
+        const auto asked = Clock::now();
         const nlohmann::json r = ControlRequest(control, {{"command", "status"}}, 2000);
-        (r.value("ok", false) ? control_ok : control_failed)++;
-      } catch (const std::exception&) {
+        if (r.value("ok", false)) {
+          ++control_ok;
+        } else {
+          ++control_failed;
+          fmt::print(stderr, "bench_soak: control status failed after {:.2f} s: {}\n", Since(asked),
+                     r.dump());
+        }
+      } catch (const std::exception& e) {
         ++control_failed;
+        fmt::print(stderr, "bench_soak: control status failed: {}\n", e.what());
       }
       std::this_thread::sleep_for(std::chrono::seconds(1));
     }
@@ -329,7 +344,7 @@ status_interval_s: 60
       print_sample(t);
       next_sample += 60;
     }
-    if (t >= total_s) break;
+    if (t >= total_s || g_interrupted.load()) break;
     if (t >= next_kill) {
       gv.Kill();
       ++kills;
@@ -458,9 +473,36 @@ status_interval_s: 60
   }
   if (!samples.empty() && samples[first].rss_mb > 0)
     rss_growth = 100 * (samples.back().rss_mb - samples[first].rss_mb) / samples[first].rss_mb;
+  // Single samples move by +-5 % with what is in flight (a take, the
+  // tracker's buffers); a leak shows in the medians of the first and last
+  // five samples after the warm-up and in the least-squares trend.
+  std::vector<double> after_mb, after_min;
+  for (size_t i = first; i < samples.size(); ++i) {
+    if (!samples[i].alive) continue;
+    after_mb.push_back(samples[i].rss_mb);
+    after_min.push_back(sample_minutes[i]);
+  }
+  const size_t window = std::min<size_t>(5, after_mb.size());
+  const double rss_head =
+      Percentile(std::vector<double>(after_mb.begin(), after_mb.begin() + window), 0.5);
+  const double rss_tail =
+      Percentile(std::vector<double>(after_mb.end() - window, after_mb.end()), 0.5);
+  double trend_mb_per_h = 0;
+  if (after_mb.size() >= 2) {
+    double mt = 0, mr = 0, stt = 0, str = 0;
+    for (size_t i = 0; i < after_mb.size(); ++i) mt += after_min[i], mr += after_mb[i];
+    mt /= after_mb.size();
+    mr /= after_mb.size();
+    for (size_t i = 0; i < after_mb.size(); ++i) {
+      stt += (after_min[i] - mt) * (after_min[i] - mt);
+      str += (after_min[i] - mt) * (after_mb[i] - mr);
+    }
+    if (stt > 0) trend_mb_per_h = 60 * str / stt;
+  }
   std::lock_guard<std::mutex> lock(counts.mutex);
   fmt::print(
-      "soak: {:.1f} min; after {:.1f} min: RSS {:.1f} -> {:.1f} MB ({:+.2f} %), fds {}..{}, threads "
+      "soak: {:.1f} min; after {:.1f} min: RSS {:.1f} -> {:.1f} MB ({:+.2f} %; medians of the first "
+      "and last {} samples {:.1f} -> {:.1f} MB ({:+.2f} %), trend {:+.1f} MB/h), fds {}..{}, threads "
       "{}..{}; GigE killed {} times, rejoin p50 {:.2f} s, max {:.2f} s from the restart (the "
       "camera's own start until it answers discovery p50 {:.2f} s; the daemon's part, from that "
       "answer to its first frame in the stream, p50 {:.2f} s, max {:.2f} s), {} not back within "
@@ -469,7 +511,8 @@ status_interval_s: 60
       "publisher dropped {}; subscribers churned {} ({} frames); control {} ok, {} failed; takes "
       "opened {} of {}; daemon {}\n",
       a.minutes, warm_min, samples.empty() ? 0.0 : samples[first].rss_mb,
-      samples.empty() ? 0.0 : samples.back().rss_mb, rss_growth, fds_min, fds_max, threads_min,
+      samples.empty() ? 0.0 : samples.back().rss_mb, rss_growth, window, rss_head, rss_tail,
+      rss_head > 0 ? 100 * (rss_tail - rss_head) / rss_head : 0.0, trend_mb_per_h, fds_min, fds_max, threads_min,
       threads_max, kills, Percentile(rejoin_s, 0.5),
       rejoin_s.empty() ? 0.0 : *std::max_element(rejoin_s.begin(), rejoin_s.end()),
       Percentile(camera_start_s, 0.5), Percentile(daemon_rejoin_s, 0.5),
