@@ -222,8 +222,25 @@ TEST_CASE("OpenCV FileStorage calibrations import") {
     }
     CHECK_THROWS_WITH(ReadCalibration(dir / "k2x3.yml"),
                       Catch::Contains("camera_matrix") && Catch::Contains("3x3"));
+    // Checked as YAML / JSON before OpenCV's parser (which spins on some
+    // malformed YAML) sees them.
     WriteText(dir / "garbage.yml", "%YAML:1.0\nfoo: [1, 2\n");
-    CHECK_THROWS_WITH(ReadCalibration(dir / "garbage.yml"), Catch::Contains("garbage.yml"));
+    CHECK_THROWS_WITH(ReadCalibration(dir / "garbage.yml"),
+                      Catch::Contains("garbage.yml") && Catch::Contains("invalid YAML at line"));
+    WriteText(dir / "garbage.json", "{\"camera_matrix\": {\"rows\": 3, ");
+    CHECK_THROWS_WITH(ReadCalibration(dir / "garbage.json"),
+                      Catch::Contains("garbage.json") && Catch::Contains("invalid JSON"));
+  }
+  SECTION("JSON as written by OpenCV") {
+    {
+      cv::FileStorage fs((dir / "cam.json").string(), cv::FileStorage::WRITE);
+      fs << "image_width" << 640 << "image_height" << 480 << "camera_matrix" << K
+         << "distortion_coefficients" << D;
+    }
+    const auto cams = ReadCalibration(dir / "cam.json");
+    REQUIRE(cams.size() == 1);
+    CHECK(cams[0].fx == 800);
+    CHECK(cams[0].distortion[0] == -0.2);
   }
 }
 

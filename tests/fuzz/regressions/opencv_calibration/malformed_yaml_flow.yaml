@@ -1,0 +1,7 @@
+0%YAML:1.0
+---
+camera_matrix: !!opencv-matrix
+  rows: [3
+  cols: 3
+  dt: d
+  data: [ 1, 0, 320, 0, 1, 240, 0, 0, 1 ]
