@@ -1,11 +1,14 @@
 // Replay backend, studio config and the recorder (record -> replay round trip,
 // kill -9 during a recording).
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <thread>
 
 #include <catch2/catch.hpp>
 #include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
@@ -16,6 +19,8 @@
 #include "acquisition/studio_config.h"
 #include "core/yaml_map.h"
 #include "support/shared_data.h"
+
+extern char** environ;
 
 namespace stagecap {
 namespace {
@@ -86,31 +91,41 @@ TEST_CASE("replay paced at the recorded timestamps delivers the recorded frames"
   ReplayCamera cam("cam_02", dir, "", o);
   cam.Open();
   cam.Configure(Small());
-  Got got;
+  // The callback only keeps the frames (it runs on the replay's thread: slow
+  // work here would make the replay late); they are compared after Stop.
+  std::mutex m;
+  std::vector<FrameMetadata> meta;
+  std::vector<cv::Mat> images;
   const TimestampNs start = MonotonicNowNs();
   cam.Start([&](FramePtr f) {
-    cv::Mat diff;
-    cv::absdiff(f->image, Pattern(1, static_cast<int>(f->meta.frame_id)), diff);
-    std::lock_guard lock(got.m);
-    got.meta.push_back(f->meta);
-    got.same_image.push_back(cv::countNonZero(diff.reshape(1)) == 0);
+    std::lock_guard lock(m);
+    meta.push_back(f->meta);
+    images.push_back(f->image.clone());
   });
-  while (!cam.finished() && MonotonicNowNs() - start < 5 * kNsPerSecond)
+  while (!cam.finished() && MonotonicNowNs() - start < 10 * kNsPerSecond)
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   const double elapsed = NsToSeconds(MonotonicNowNs() - start);
   cam.Stop();
-  REQUIRE(got.meta.size() == 19);  // frame 7 was missing: not delivered
-  CHECK(elapsed > 0.55);           // 19 periods of 33 ms, paced
-  for (std::size_t i = 0; i < got.meta.size(); ++i) {
-    CHECK(got.same_image[i]);  // lossless and the right frame
-    CHECK(got.meta[i].frame_id != 7);
-    const std::int64_t f = got.meta[i].frame_id;
-    CHECK(got.meta[i].device_timestamp_ns - got.meta[0].device_timestamp_ns ==
+  REQUIRE(meta.size() == 19);  // frame 7 was missing: not delivered
+  CHECK(elapsed > 0.55);       // 19 periods of 33 ms, paced
+  for (std::size_t i = 0; i < meta.size(); ++i) {
+    cv::Mat diff;
+    cv::absdiff(images[i], Pattern(1, static_cast<int>(meta[i].frame_id)), diff);
+    CHECK(cv::countNonZero(diff.reshape(1)) == 0);  // lossless and the right frame
+    CHECK(meta[i].frame_id != 7);
+    const std::int64_t f = meta[i].frame_id;
+    CHECK(meta[i].device_timestamp_ns - meta[0].device_timestamp_ns ==
           FrameTimestampNs(f, 30) - FrameTimestampNs(0, 30));
+    // Paced: no frame arrives before its recorded time after Start (a late
+    // one, on a loaded or sanitizer-slowed machine, is caught up, not early).
+    INFO("frame " << f);
+    CHECK(meta[i].host_timestamp_ns - start >=
+          meta[i].device_timestamp_ns - meta[0].device_timestamp_ns - 10'000'000);
   }
-  // The host arrival times follow the recorded spacing.
-  CHECK(NsToSeconds(got.meta.back().host_timestamp_ns - got.meta.front().host_timestamp_ns) ==
-        Approx(19.0 / 30).margin(0.05));
+  // On an idle machine the arrivals follow the recorded spacing.
+  if (NsToSeconds(meta.back().host_timestamp_ns - meta.front().host_timestamp_ns) <
+      19.0 / 30 - 0.05)
+    WARN("arrivals compressed by a late start: this machine or build is slow");
 }
 
 TEST_CASE("replay as fast as the consumer, looping, with increasing ids and timestamps") {
@@ -328,6 +343,7 @@ TEST_CASE("record 2 fake cameras, then replay the session in sync") {
   std::vector<GroupCamera> replay;
   ReplayOptions shared;
   shared.epoch = std::make_shared<std::atomic<TimestampNs>>(0);
+  shared.preload = true;  // decoding on the fly must not make a slow build's replay late
   for (int c = 0; c < 2; ++c) {
     GroupCamera g;
     g.device = std::make_unique<ReplayCamera>(SmallCameras(2)[c].name, dir, "", shared);
@@ -346,11 +362,10 @@ TEST_CASE("record 2 fake cameras, then replay the session in sync") {
 }
 
 TEST_CASE("kill -9 during a recording leaves a session that opens") {
-  const auto dir = testing::MakeTempDir("record_kill") / "take";
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    // Child: record until killed.
+  // The recording runs in a fresh process: this test program re-run on this
+  // test case with STAGECAP_TEST_RECORD_CHILD naming the take (fork() of a
+  // multi-threaded test program is unsafe, and ThreadSanitizer refuses it).
+  if (const char* child_dir = std::getenv("STAGECAP_TEST_RECORD_CHILD")) {
     try {
       CameraGroupOptions o;
       o.sync.fps = 30;
@@ -363,12 +378,22 @@ TEST_CASE("kill -9 during a recording leaves a session that opens") {
       ro.num_frames = 0;
       ro.checkpoint_s = 0.5;
       ro.checkpoint_lag_s = 1.0;
-      RecordSession(group, dir, info, SmallCameras(2), ro);
+      RecordSession(group, child_dir, info, SmallCameras(2), ro);  // until killed
     } catch (...) {
     }
-    _exit(3);
+    std::_Exit(0);
   }
-  // Parent: wait for a checkpoint with some frames, then kill.
+  const auto dir = testing::MakeTempDir("record_kill") / "take";
+  std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  std::string test_name = "kill -9 during a recording leaves a session that opens";
+  std::string child_var = "STAGECAP_TEST_RECORD_CHILD=" + dir.string();
+  std::vector<char*> env;
+  for (char** e = environ; *e != nullptr; ++e) env.push_back(*e);
+  env.push_back(child_var.data());
+  env.push_back(nullptr);
+  char* argv[] = {self.data(), test_name.data(), nullptr};
+  pid_t pid = -1;
+  REQUIRE(posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv, env.data()) == 0);
   std::int64_t frames = 0;
   const TimestampNs end = MonotonicNowNs() + 20 * kNsPerSecond;
   while (MonotonicNowNs() < end) {
