@@ -120,6 +120,7 @@ struct CaptureService::Impl {
   mutable std::mutex stats_mutex;
   std::vector<double> latencies_ms;        // all
   std::vector<double> interval_latencies;  // since the last status log
+  std::vector<CameraSyncStats> sync_at_last_status;  // the LogStatus thread's only
   double sum_tracker = 0, sum_detection = 0, sum_seg = 0, sum_sog = 0, sum_opt = 0;
   std::int64_t outputs = 0;
   std::atomic<std::int64_t> framesets{0};
@@ -523,6 +524,7 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
   }
   const LatencySummary l = Summarise(lat);
   std::string cams;
+  const SynchronizerStats sync_now = group->sync().stats();
   for (size_t c = 0; c < s.cameras.size(); ++c) {
     const auto& now = s.cameras[c];
     const std::int64_t before = c < previous->size() ? (*previous)[c].stats.delivered : 0;
@@ -531,7 +533,18 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
     cams += fmt::format(" {}={} {:.1f}fps drops {}", now.name, GroupCameraStatusName(now.status),
                         (now.stats.delivered - before) / interval_s,
                         now.stats.dropped_no_buffer - drops_before);
+    // Frames the synchronizer could not place with their frameset (late:
+    // after it was emitted; off-grid: further from the camera's rhythm than
+    // the tolerance), shown when there were any in the interval.
+    if (c < sync_now.cameras.size()) {
+      const CameraSyncStats& sn = sync_now.cameras[c];
+      const CameraSyncStats sb =
+          c < sync_at_last_status.size() ? sync_at_last_status[c] : CameraSyncStats{};
+      if (sn.late > sb.late || sn.off_grid > sb.off_grid)
+        cams += fmt::format(" late {} off-grid {}", sn.late - sb.late, sn.off_grid - sb.off_grid);
+    }
   }
+  sync_at_last_status = sync_now.cameras;
   *previous = s.cameras;
   if (config.vmc) cams += fmt::format("; VMC sent {} (failed {})", s.vmc_sent, s.vmc_errors);
   const PipelineStats ps = pipeline->stats();
