@@ -110,7 +110,7 @@ void FramesetRecorder::Checkpointer() {
   while (!stop_.load()) {
     std::this_thread::sleep_for(std::chrono::duration<double>(options_.checkpoint_s));
     if (stop_.load()) break;
-    std::int64_t on_disk = framesets_;
+    std::int64_t on_disk = framesets_.load();
     for (const auto& w : cameras_) on_disk = std::min<std::int64_t>(on_disk, w->written.load());
     const TimestampNs now = MonotonicNowNs();
     history.emplace_back(now, on_disk);
@@ -128,7 +128,7 @@ void FramesetRecorder::Checkpointer() {
 
 FramesetRecorderStats FramesetRecorder::stats() const {
   FramesetRecorderStats s;
-  s.framesets = framesets_;
+  s.framesets = framesets_.load();
   for (const auto& w : cameras_) {
     s.written.push_back(w->written.load());
     s.dropped.push_back(w->dropped.load());

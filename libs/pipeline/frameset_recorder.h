@@ -59,7 +59,7 @@ class FramesetRecorder {
   double fps_;
   std::unique_ptr<SessionWriter> writer_;
   std::vector<std::unique_ptr<CameraWriter>> cameras_;
-  std::int64_t framesets_ = 0;
+  std::atomic<std::int64_t> framesets_{0};  // pushed; read by the checkpointer and stats()
   TimestampNs first_ns_ = -1;
   std::atomic<bool> stop_{false};
   bool stopped_ = false;
