@@ -45,7 +45,7 @@ case "$sanitize" in
     targets=(stagecap stagecapd test_pipeline test_pipeline_live test_acquisition_sync
       test_acquisition_frame test_acquisition_aravis test_acquisition_gige test_acquisition_v4l2
       test_acquisition_record)
-    selection=(-R "^(pipeline|pipeline_live|acquisition_[a-z0-9]*): |^service: |^fixture: ")
+    selection=(-R "^(pipeline|pipeline_live|acquisition_[a-z0-9]*):|^service: |^fixture: ")
     ;;
   address|undefined|address,undefined|undefined,address)
     sdir="${STAGECAP_SANITIZE_BUILD_DIR:-$here/build-asan}"

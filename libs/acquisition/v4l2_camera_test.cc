@@ -22,17 +22,31 @@ struct Capture {
   std::vector<double> pattern_error;  // mean abs difference to the fake's pattern
 };
 
-void Collect(V4l2Camera& cam, FakeV4l2Device& dev, Capture& cap, double seconds) {
+// Streams until min_frames have arrived (or 10 s), then stops. The callback
+// only keeps the frames (slow work on the camera's thread would make the
+// driver drop frames on a slow build); they are compared after Stop.
+void Collect(V4l2Camera& cam, FakeV4l2Device& dev, Capture& cap, std::size_t min_frames) {
+  std::vector<cv::Mat> images;
   cam.Start([&](FramePtr f) {
-    cv::Mat diff;
-    cv::absdiff(f->image, dev.Pattern(static_cast<std::uint32_t>(f->meta.frame_id)), diff);
-    const cv::Scalar m = cv::mean(diff);
     std::lock_guard lock(cap.m);
     cap.meta.push_back(f->meta);
-    cap.pattern_error.push_back((m[0] + m[1] + m[2]) / 3);
+    images.push_back(f->image.clone());
   });
-  std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(seconds * 1000)));
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::chrono::steady_clock::now() < end) {
+    {
+      std::lock_guard lock(cap.m);
+      if (cap.meta.size() >= min_frames) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   cam.Stop();
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    cv::Mat diff;
+    cv::absdiff(images[i], dev.Pattern(static_cast<std::uint32_t>(cap.meta[i].frame_id)), diff);
+    const cv::Scalar m = cv::mean(diff);
+    cap.pattern_error.push_back((m[0] + m[1] + m[2]) / 3);
+  }
 }
 
 TEST_CASE("V4L2 YUYV: negotiated, controls set, frames converted to the device's pattern") {
@@ -53,9 +67,9 @@ TEST_CASE("V4L2 YUYV: negotiated, controls set, frames converted to the device's
   CHECK(dev->control(V4L2_CID_GAIN) == 40);
   CHECK(dev->fps() == Approx(50));
   Capture cap;
-  Collect(cam, *dev, cap, 0.5);
+  Collect(cam, *dev, cap, 15);
   CHECK(cam.num_device_buffers() == 8);  // the driver granted fewer than asked
-  REQUIRE(cap.meta.size() >= 15);        // 25 expected
+  REQUIRE(cap.meta.size() >= 15);
   for (std::size_t i = 1; i < cap.meta.size(); ++i) {
     CHECK(cap.meta[i].frame_id == cap.meta[i - 1].frame_id + 1);
     CHECK(cap.meta[i].device_timestamp_ns - cap.meta[i - 1].device_timestamp_ns == 20'000'000);
@@ -79,7 +93,7 @@ TEST_CASE("V4L2 MJPEG at 320x240 is decoded by libv4lconvert") {
   config.fps = 30;
   cam.Configure(config);
   Capture cap;
-  Collect(cam, *dev, cap, 0.4);
+  Collect(cam, *dev, cap, 6);
   REQUIRE(cap.meta.size() >= 6);
   for (double e : cap.pattern_error) CHECK(e < 12);
 }
@@ -95,7 +109,7 @@ TEST_CASE("V4L2 frames the driver flags as errors are delivered as incomplete") 
   config.fps = 100;
   cam.Configure(config);
   Capture cap;
-  Collect(cam, *dev, cap, 0.4);
+  Collect(cam, *dev, cap, 20);
   REQUIRE(cap.meta.size() >= 20);
   for (const auto& m : cap.meta)
     CHECK((m.status == CaptureStatus::kIncomplete) == (m.frame_id % 10 == 9));
