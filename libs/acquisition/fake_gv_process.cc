@@ -8,7 +8,7 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -39,18 +39,27 @@ void FakeGvCameraProcess::Start(double timeout_s) {
   if (running()) return;
   const auto binary = FindBinary();
   if (!binary) throw std::runtime_error(fmt::format("{} not found on PATH", kBinary));
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
   std::string b = *binary, i = "-i", ip = "127.0.0.1", s = "-s", serial = "GV01";
   char* argv[] = {b.data(), i.data(), ip.data(), s.data(), serial.data(), nullptr};
-  const int rc = posix_spawn(&pid_, binary->c_str(), &actions, nullptr, argv, environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    pid_ = -1;
-    throw std::runtime_error(fmt::format("cannot start {}: error {}", *binary, rc));
+  // fork + exec rather than posix_spawn, for PR_SET_PDEATHSIG: the camera
+  // dies with the process that started it, even one that aborts (a test
+  // stopped by a sanitizer report), instead of answering on port 3956 for
+  // the next test. The child only makes async-signal-safe calls.
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) throw std::runtime_error(fmt::format("cannot start {}: fork failed", *binary));
+  if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(127);  // the parent is already gone
+    const int null_fd = ::open("/dev/null", O_WRONLY);
+    if (null_fd >= 0) {
+      ::dup2(null_fd, 1);
+      ::dup2(null_fd, 2);
+    }
+    ::execve(b.c_str(), argv, environ);
+    ::_exit(127);
   }
+  pid_ = pid;
   const TimestampNs end = MonotonicNowNs() + SecondsToNs(timeout_s);
   while (MonotonicNowNs() < end) {
     int status = 0;

@@ -5,8 +5,10 @@
 // 3956), so tests using it hold a CTest resource lock.
 //
 // Start spawns it and waits until Aravis discovers it; Kill (SIGKILL) makes
-// the camera disappear mid-stream; the destructor kills and reaps it.
-// Not thread-safe; use from one thread.
+// the camera disappear mid-stream; the destructor kills and reaps it. The
+// camera also dies (SIGKILL) when the thread that started it ends, so a
+// program that aborts leaves no camera behind. Not thread-safe; use from one
+// long-lived thread.
 
 #include <optional>
 #include <string>
