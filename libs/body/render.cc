@@ -95,13 +95,17 @@ void RasterTriangle(const Camera& cam, const ClipVertex v[3], std::uint8_t label
   for (int k = 0; k < 3; ++k) s[k] = cam.ImageFromCam(v[k].p_cam);
   const double area = (s[1] - s[0]).x() * (s[2] - s[0]).y() - (s[1] - s[0]).y() * (s[2] - s[0]).x();
   if (std::abs(area) < 1e-12) return;
+  if (!std::isfinite(area)) return;
   const int W = t->depth.cols, H = t->depth.rows;
-  const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({s[0].x(), s[1].x(), s[2].x()}))));
-  const int x1 =
-      std::min(W - 1, static_cast<int>(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()}))));
-  const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({s[0].y(), s[1].y(), s[2].y()}))));
-  const int y1 =
-      std::min(H - 1, static_cast<int>(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()}))));
+  // The bounding box is clipped to the image in double before it becomes an
+  // int: a vertex just beyond the near plane projects to ~1e12 px (UBSan).
+  auto to_px = [](double v, int lo, int hi) {
+    return static_cast<int>(std::clamp(v, static_cast<double>(lo), static_cast<double>(hi)));
+  };
+  const int x0 = to_px(std::ceil(std::min({s[0].x(), s[1].x(), s[2].x()})), 0, W);
+  const int x1 = to_px(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()})), -1, W - 1);
+  const int y0 = to_px(std::ceil(std::min({s[0].y(), s[1].y(), s[2].y()})), 0, H);
+  const int y1 = to_px(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()})), -1, H - 1);
   if (x0 > x1 || y0 > y1) return;
   const double inv_z[3] = {1.0 / v[0].p_cam.z(), 1.0 / v[1].p_cam.z(), 1.0 / v[2].p_cam.z()};
   const bool want_color = !t->color.empty();

@@ -209,7 +209,12 @@ TEST_CASE("reprojection report: exact data has zero error, a moved camera shows"
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int i = 0; i < 200; ++i) {
-    const Eigen::Vector3d p(u(rng), u(rng), 1 + u(rng));
+    // One draw a statement: the order of a call's arguments is unspecified
+    // (GCC and Clang differ); this is the order GCC gave the test.
+    const double z = 1 + u(rng);
+    const double y = u(rng);
+    const double x = u(rng);
+    const Eigen::Vector3d p(x, y, z);
     for (int c = 0; c < 3; ++c) {
       if (auto uv = cams[c].Project(p)) obs[c].push_back({i, *uv});
     }
