@@ -140,9 +140,20 @@ std::int64_t Synchronizer::SlotLocked(int camera, TimestampNs t, const FrameMeta
     cam.last_raw_id = meta.frame_id;
     const std::int64_t id = meta.frame_id + cam.id_wraps;
     if (!cam.anchored || id <= cam.last_id) {
+      // Ids that went back (a restarted camera) start a numbering of their own.
+      const bool restarted = cam.anchored;
       cam.anchored = true;
       cam.anchor_id = id;
-      cam.anchor_slot = has_emitted_ ? std::max(slot, last_emitted_slot_ + 1) : slot;
+      if (options_.shared_frame_ids && has_group_anchor_ && !restarted) {
+        cam.anchor_slot = group_anchor_slot_ + (id - group_anchor_id_);
+      } else {
+        cam.anchor_slot = has_emitted_ ? std::max(slot, last_emitted_slot_ + 1) : slot;
+        if (!has_group_anchor_) {
+          has_group_anchor_ = true;
+          group_anchor_id_ = id;
+          group_anchor_slot_ = cam.anchor_slot;
+        }
+      }
       cam.join_slot = std::min(cam.join_slot, cam.anchor_slot);
     }
     cam.last_id = id;

@@ -28,7 +28,11 @@
 //    ids wrapping 65535 -> 1 are unwrapped, not reset); matching is then by
 //    frame id, immune to timestamp jitter after the anchor (the anchor frame
 //    itself must be within half a period of its slot, as the first frames after
-//    arming the trigger are).
+//    arming the trigger are). With shared_frame_ids the ids are one numbering
+//    for all cameras (the cameras of a replayed session): a camera's anchor is
+//    then the slot the group's first frame gave that id, so a camera whose
+//    first frame comes after its frameset was emitted loses that frame (late)
+//    instead of running one slot behind the others for the rest of the stream.
 // All frames of one slot form a frameset.
 //
 // Output, strictly in time order: the oldest pending frameset is emitted when
@@ -72,6 +76,7 @@ struct SynchronizerOptions {
   int queue_capacity = 8;              // >= 1 emitted framesets waiting for Pop
   bool estimate_clock_offsets = true;  // false: device clocks are already common (PTP)
   int offset_window = 64;              // >= 1 frames in the sliding-minimum offset filter
+  bool shared_frame_ids = false;       // kFrameId: all cameras number an exposure alike
 
   bool Check() const;
   TimestampNs period_ns() const { return static_cast<TimestampNs>(1e9 / fps); }
@@ -186,6 +191,9 @@ class Synchronizer {
   bool has_epoch_ = false;
   TimestampNs epoch_ns_ = 0;
   std::int64_t last_emitted_slot_ = 0;
+  // shared_frame_ids: the slot of frame id group_anchor_id_ (the group's first anchor).
+  bool has_group_anchor_ = false;
+  std::int64_t group_anchor_id_ = 0, group_anchor_slot_ = 0;
   std::deque<SyncedFrameset> queue_;
   bool has_emitted_ = false;
   std::int64_t sequence_ = 0;

@@ -253,6 +253,58 @@ TEST_CASE("a silent camera: framesets go out at the deadline marked missing, the
   CHECK(sync.stats().incomplete == 2);
 }
 
+TEST_CASE("shared frame ids: a replay camera whose first frame is late stays in step") {
+  // A replayed session: every camera numbers frame k alike and carries the
+  // recorded (common) timestamp; camera 2 delivers its first frame after
+  // frameset 0 went out at the deadline (a decoder stalled under load).
+  auto run = [](bool shared) {
+    TimestampNs now = 0;
+    SynchronizerOptions o;
+    o.fps = 100;  // 10 ms period
+    o.policy = SyncPolicy::kFrameId;
+    o.estimate_clock_offsets = false;
+    o.deadline_periods = 3;
+    o.shared_frame_ids = shared;
+    Synchronizer sync(3, o, [&] { return now; });
+    auto push = [&](int cam, std::int64_t id) {
+      auto f = std::make_shared<FrameBuffer>();
+      f->meta.camera = cam;
+      f->meta.frame_id = id;
+      f->meta.device_timestamp_ns = 1'000'000'000 + id * 10'000'000;
+      f->meta.host_timestamp_ns = now;
+      sync.Push(f);
+    };
+    now = 5'000'000'000;
+    push(0, 0);
+    push(1, 0);
+    now += 40'000'000;  // past frameset 0's deadline
+    sync.Poll();
+    for (std::int64_t id = 0; id < 5; ++id) {
+      if (id > 0) push(0, id), push(1, id);
+      push(2, id);
+      now += 10'000'000;
+    }
+    sync.Flush();
+    std::vector<SyncedFrameset> sets;
+    while (auto fs = sync.Pop(0)) sets.push_back(std::move(*fs));
+    return std::make_pair(sets, sync.stats());
+  };
+  const auto [sets, stats] = run(true);
+  REQUIRE(sets.size() == 5);
+  CHECK(sets[0].views[2] == nullptr);  // not delivered yet: kLost
+  CHECK(stats.cameras[2].late == 1);  // its frame 0: after frameset 0 went out
+  for (std::size_t i = 1; i < sets.size(); ++i) {
+    REQUIRE(sets[i].complete());
+    for (int c = 0; c < 3; ++c)
+      CHECK(sets[i].views[c]->meta.frame_id == static_cast<std::int64_t>(i));
+  }
+  // Anchored on its own, camera 2 runs a slot behind: mixed framesets.
+  const auto [own, own_stats] = run(false);
+  CHECK(own.size() == 6);
+  CHECK(own[1].views[2]->meta.frame_id == 0);
+  CHECK(own[1].views[0]->meta.frame_id == 1);
+}
+
 TEST_CASE("overload drops the oldest framesets and counts them") {
   TimestampNs now = 0;
   SynchronizerOptions o;

@@ -35,15 +35,21 @@ void UseReplaySession(ServiceConfig& config, const std::filesystem::path& sessio
   // consumer-paced replay delivers at irregular host times, which would
   // confuse matching by timestamp).
   config.studio.group.sync.policy = SyncPolicy::kFrameId;
+  // One numbering for all: a camera whose first frame comes late (its
+  // decoder stalled) still joins frame k to frame k of the others.
+  config.studio.group.sync.shared_frame_ids = true;
   // Their recorded timestamps are one clock already (estimating per-camera
   // offsets from the delivery times would place the cameras' first frames in
   // different slots when they decode at different speeds).
   config.studio.group.sync.estimate_clock_offsets = false;
   // As fast as the consumer takes them: a late view is a slow decoder, not a
-  // lost camera; wait for it longer than a live deadline would.
+  // lost camera (a replay camera that fails is marked lost and not waited
+  // for); wait for it longer than a live deadline would. 300 periods (10 s at
+  // 30 fps): CI under load stalled a decoder's first frame for 2.1 s, past
+  // the 60 periods this was.
   if (replay.pacing == ReplayPacing::kConsumer)
     config.studio.group.sync.deadline_periods =
-        std::max(config.studio.group.sync.deadline_periods, 60.0);
+        std::max(config.studio.group.sync.deadline_periods, 300.0);
   for (const Camera& cam : reader.cameras()) {
     CameraConfig c;
     c.name = cam.name;
