@@ -1,4 +1,5 @@
 #include "body/skeleton.h"
+#include "core/random.h"
 
 #include <random>
 
@@ -79,7 +80,7 @@ TEST_CASE("point Jacobians equal central differences to 1e-6 relative") {
     const SkeletonState state = s.ForwardKinematics(q);
     for (int j = 0; j < s.num_joints(); ++j) {
       // The joint centre and a point rigidly attached to the joint.
-      const Eigen::Vector3d local(u(rng), u(rng), u(rng));
+      const Eigen::Vector3d local = DrawVector<3>(u, rng);
       for (const Eigen::Vector3d& q_local : {Eigen::Vector3d::Zero().eval(), local}) {
         const Eigen::Vector3d p = state.world_p[j] + state.world_R[j] * q_local;
         Eigen::Matrix<double, 3, Eigen::Dynamic> J;

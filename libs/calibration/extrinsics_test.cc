@@ -12,6 +12,7 @@
 #include "core/joints.h"
 #include "sim/board_render.h"
 #include "sim/simulator.h"
+#include "core/random.h"
 
 namespace stagecap {
 namespace {
@@ -56,13 +57,15 @@ TEST_CASE("board extrinsics: cameras and floor-board world frame from a board se
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int f = 0; f < 12; ++f) {
-    const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.6 * u(rng), Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(0.6 * u(rng), Eigen::Vector3d::UnitY()) *
-                               Eigen::AngleAxisd(3.1 * u(rng), Eigen::Vector3d::UnitZ()))
+    const Eigen::Vector3d a = DrawVector<3>(u, rng);  // GCC's order: z first
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.6 * a.x(), Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(0.6 * a.y(), Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(3.1 * a.z(), Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix() *
                               flip;
-    poses.emplace_back(
-        r, Eigen::Vector3d(0.3 * u(rng) - 0.35, 0.3 * u(rng) - 0.25, 0.4 + 0.5 * (u(rng) + 1)));
+    const Eigen::Vector3d t = DrawVector<3>(u, rng);
+    poses.emplace_back(r, Eigen::Vector3d(0.3 * t.x() - 0.35, 0.3 * t.y() - 0.25,
+                                          0.4 + 0.5 * (t.z() + 1)));
   }
   std::vector<std::vector<BoardDetection>> det(truth.size());
   for (size_t c = 0; c < truth.size(); ++c) {
@@ -128,8 +131,10 @@ TEST_CASE("points extrinsics: PnP from known scene points") {
   ScenePoints sp;
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-1.5, 1.5), h(0, 2.2);
-  for (int i = 0; i < 12; ++i)
-    sp.world[fmt::format("p{}", i)] = Eigen::Vector3d(u(rng), u(rng), h(rng));
+  for (int i = 0; i < 12; ++i) {
+    const double z = h(rng), y = u(rng), x = u(rng);  // GCC's order (core/random.h)
+    sp.world[fmt::format("p{}", i)] = Eigen::Vector3d(x, y, z);
+  }
   for (const Camera& c : truth) {
     for (const auto& [name, p] : sp.world) {
       const auto uv = c.Project(p);
@@ -171,7 +176,8 @@ TEST_CASE("person extrinsics from simulated joint detections match the truth") {
         const auto uv = truth[c].Project(joints[j]);
         if (!uv || !truth[c].IsInImage(*uv)) continue;
         Eigen::Vector2d d = *uv + Noise(rng, 2.0);
-        if (u01(rng) < 0.02) d += Eigen::Vector2d(60 * u01(rng) - 30, 60 * u01(rng) - 30);
+        if (u01(rng) < 0.02)
+          d += 60 * DrawVector<2>(u01, rng) - Eigen::Vector2d(30, 30);
         det.per_camera[c].push_back({f, j, d, 0.9});
       }
     }

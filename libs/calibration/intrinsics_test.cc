@@ -15,6 +15,7 @@
 #include "core/calibration_io.h"
 #include "sim/board_render.h"
 #include "support/shared_data.h"
+#include "core/random.h"
 
 namespace stagecap {
 namespace {
@@ -134,7 +135,7 @@ TEST_CASE("a view with corrupted corners is rejected as an outlier") {
   auto views = RenderViews(truth, board, 8, 700);
   std::mt19937_64 rng(3);
   std::normal_distribution<double> n(0, 4.0);
-  for (auto& uv : views[3].detection.uv) uv += Eigen::Vector2d(n(rng), n(rng));
+  for (auto& uv : views[3].detection.uv) uv += DrawVector<2>(n, rng);
   const IntrinsicsResult r = CalibrateIntrinsics("cam_01", views, board, {});
   INFO(FormatIntrinsicsReport(r));
   REQUIRE(r.views.size() == 8);

@@ -8,6 +8,7 @@
 #include "core/calibration_io.h"
 #include "core/camera_ring.h"
 #include "support/shared_data.h"
+#include "core/random.h"
 
 namespace stagecap {
 namespace {
@@ -40,7 +41,8 @@ TEST_CASE("the reprojection check finds the axis convention and the error level"
     std::vector<std::optional<Eigen::Vector3d>> row;
     std::vector<Eigen::Vector3d> world;
     for (size_t m = 0; m < trc.marker_names.size(); ++m) {
-      const Eigen::Vector3d p_world(u(rng), 0.5 * u(rng), 1.0 + u(rng));
+      const Eigen::Vector3d d = DrawVector<3>(u, rng);
+      const Eigen::Vector3d p_world(d.x(), 0.5 * d.y(), 1.0 + d.z());
       world.push_back(p_world);
       row.emplace_back(Eigen::Vector3d(p_world.z(), p_world.x(), p_world.y()));
     }
@@ -54,7 +56,7 @@ TEST_CASE("the reprojection check finds the axis convention and the error level"
       for (size_t m = 0; m + 1 < trc.marker_names.size(); ++m) {
         const int k = std::find(names.begin(), names.end(), trc.marker_names[m]) - names.begin();
         const Eigen::Vector2d uv = *cams[c].Project(world[m]);
-        actor.keypoints[k] = {uv + Eigen::Vector2d(noise(rng), noise(rng)), 0.9};
+        actor.keypoints[k] = {uv + DrawVector<2>(noise, rng), 0.9};
         bystander.keypoints[k] = {uv + Eigen::Vector2d(150, 10), 0.9};
       }
       keypoints[c].frames.push_back({bystander, actor});

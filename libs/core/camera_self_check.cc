@@ -56,7 +56,10 @@ CameraSelfCheckReport RunCameraSelfCheck(const CameraSelfCheckOptions& options) 
                                                  options.volume_half_extent_m);
   std::vector<Eigen::Vector3d> points(options.num_points);
   for (auto& p : points) {
-    p = options.ring.look_at_world + Eigen::Vector3d(uniform(rng), uniform(rng), uniform(rng));
+    // One draw a statement: a call's argument order is unspecified (GCC draws the
+    // last first, Clang the first); this is GCC's order, so sessions stay the same.
+    const double z = uniform(rng), y = uniform(rng), x = uniform(rng);
+    p = options.ring.look_at_world + Eigen::Vector3d(x, y, z);
   }
 
   CameraSelfCheckReport report;

@@ -6,6 +6,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "core/camera_ring.h"
+#include "core/random.h"
 
 namespace stagecap {
 namespace {
@@ -35,13 +36,14 @@ RandomScene MakeRandomScene(std::mt19937_64& rng, CameraModel model, int num_poi
   } else {
     c.distortion = {0.1 * u(rng), 0.03 * u(rng), 0.01 * u(rng), 0.005 * u(rng), 0.0};
   }
-  s.rvec = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 2.0;
-  s.tvec = Eigen::Vector3d(u(rng), u(rng), 3.0 + u(rng));
+  s.rvec = DrawVector<3>(u, rng) * 2.0;
+  s.tvec = DrawVector<3>(u, rng) + Eigen::Vector3d(0, 0, 3.0);
   c.cam_from_world = Rigid3d::FromRodrigues(s.rvec, s.tvec);
   const Rigid3d world_from_cam = c.cam_from_world.Inverse();
   for (int i = 0; i < num_points; ++i) {
     const double z = 0.5 + 9.5 * (0.5 + 0.5 * u(rng));
-    const Eigen::Vector3d p_cam(0.7 * z * u(rng), 0.55 * z * u(rng), z);
+    const Eigen::Vector2d xy = DrawVector<2>(u, rng);
+    const Eigen::Vector3d p_cam(0.7 * z * xy.x(), 0.55 * z * xy.y(), z);
     s.points_world.push_back(world_from_cam * p_cam);
   }
   return s;

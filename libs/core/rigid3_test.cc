@@ -1,4 +1,5 @@
 #include "core/rigid3.h"
+#include "core/random.h"
 
 #include <random>
 
@@ -11,11 +12,11 @@ TEST_CASE("Rigid3d composes, inverts and converts Rodrigues vectors") {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int i = 0; i < 200; ++i) {
-    const Eigen::Vector3d r(u(rng) * 1.8, u(rng) * 1.8, u(rng) * 1.8);
-    const Eigen::Vector3d t(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d r = 1.8 * DrawVector<3>(u, rng);
+    const Eigen::Vector3d t = DrawVector<3>(u, rng);
     const Rigid3d a_from_b = Rigid3d::FromRodrigues(r, t);
     CHECK((a_from_b.RotationRodrigues() - r).norm() < 1e-12);
-    const Eigen::Vector3d p(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d p = DrawVector<3>(u, rng);
     CHECK((a_from_b.Inverse() * (a_from_b * p) - p).norm() < 1e-12);
     const Rigid3d b_from_c = Rigid3d::FromRodrigues(-0.5 * t, r);
     CHECK(((a_from_b * b_from_c) * p - a_from_b * (b_from_c * p)).norm() < 1e-12);

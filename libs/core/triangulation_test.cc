@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/camera_ring.h"
+#include "core/random.h"
 
 namespace stagecap {
 namespace {
@@ -16,7 +17,7 @@ TEST_CASE("DLT triangulation recovers points from distorted pixels") {
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-0.8, 0.8);
   for (int i = 0; i < 100; ++i) {
-    const Eigen::Vector3d p = o.look_at_world + Eigen::Vector3d(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d p = o.look_at_world + DrawVector<3>(u, rng);
     std::vector<PointObservation> obs;
     for (const Camera& c : cams) obs.push_back({&c, *c.Project(p), 1.0});
     const auto x = TriangulateDlt(obs);
@@ -38,7 +39,7 @@ TEST_CASE("DLT triangulation with noise stays close") {
   const Eigen::Vector3d p(0.1, -0.2, 1.3);
   std::vector<PointObservation> obs;
   for (const Camera& c : cams) {
-    obs.push_back({&c, *c.Project(p) + Eigen::Vector2d(noise(rng), noise(rng)), 1.0});
+    obs.push_back({&c, *c.Project(p) + DrawVector<2>(noise, rng), 1.0});
   }
   const auto x = TriangulateDlt(obs);
   REQUIRE(x.has_value());

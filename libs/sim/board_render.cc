@@ -89,8 +89,11 @@ std::vector<Rigid3d> RandomBoardPoses(const Camera& camera, const BoardOptions& 
     const double dir = 2 * M_PI * u01(rng);
     const double spin = (u01(rng) - 0.5) * M_PI / 3;
     // Board centre somewhere in the view.
-    const Eigen::Vector2d uv(camera.width * (0.1 + 0.8 * u01(rng)),
-                             camera.height * (0.1 + 0.8 * u01(rng)));
+    // One draw a statement: a call's argument order is unspecified (GCC draws the
+    // last first, Clang the first); this is GCC's order, so sessions stay the same.
+    const double v_frac = u01(rng), u_frac = u01(rng);
+    const Eigen::Vector2d uv(camera.width * (0.1 + 0.8 * u_frac),
+                             camera.height * (0.1 + 0.8 * v_frac));
     const Eigen::Vector2d xn = camera.NormalizedFromImage(uv);
     const Eigen::Vector3d c_cam = Eigen::Vector3d(xn.x(), xn.y(), 1.0).normalized() * dist;
     const Eigen::Matrix3d r =

@@ -107,7 +107,10 @@ cv::Mat GenerateSurfaceTexture(const SurfaceSpec& spec, std::uint64_t seed, int 
                 h = static_cast<int>(size * (0.05 + 0.3 * u01(rng)));
       const int x = static_cast<int>((size - w) * u01(rng)),
                 y = static_cast<int>((size - h) * u01(rng));
-      const cv::Vec3f c(u01(rng), u01(rng), u01(rng));
+      // One draw a statement: a call's argument order is unspecified (GCC draws the
+      // last first, Clang the first); this is GCC's order, so sessions stay the same.
+      const float c2 = u01(rng), c1 = u01(rng), c0 = u01(rng);
+      const cv::Vec3f c(c0, c1, c2);
       cv::rectangle(tex, cv::Rect(x, y, w, h), cv::Scalar(c[0], c[1], c[2]), cv::FILLED);
       if (u01(rng) < 0.3) cv::rectangle(tex, cv::Rect(x, y, w, h), cv::Scalar(0.05, 0.05, 0.05), 2);
     }

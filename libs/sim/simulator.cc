@@ -470,12 +470,16 @@ SimulationStats Simulator::Run(const std::filesystem::path& out, const Simulatio
         Eigen::Vector2d d;
         double conf;
         if (u01(drng) < det.outlier_prob) {
-          d = Eigen::Vector2d(lo.x() - pad.x() + u01(drng) * (hi.x() - lo.x() + 2 * pad.x()),
-                              lo.y() - pad.y() + u01(drng) * (hi.y() - lo.y() + 2 * pad.y()));
+          // One draw a statement: a call's argument order is unspecified (GCC draws the
+          // last first, Clang the first); this is GCC's order, so sessions stay the same.
+          const double fy = u01(drng), fx = u01(drng);
+          d = Eigen::Vector2d(lo.x() - pad.x() + fx * (hi.x() - lo.x() + 2 * pad.x()),
+                              lo.y() - pad.y() + fy * (hi.y() - lo.y() + 2 * pad.y()));
           conf = 0.1 + 0.4 * u01(drng);
         } else {
           const double sigma = det.sigma_px * (visible ? 1.0 : det.occluded_sigma_scale);
-          d = uv + sigma * Eigen::Vector2d(n01(drng), n01(drng));
+          const double ny = n01(drng), nx = n01(drng);  // GCC's order, as above
+          d = uv + sigma * Eigen::Vector2d(nx, ny);
           conf = visible ? std::clamp(0.9 + 0.05 * n01(drng), 0.5, 1.0)
                          : std::clamp(det.occluded_confidence + 0.1 * n01(drng), 0.05, 0.8);
         }

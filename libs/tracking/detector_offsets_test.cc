@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 
 #include "core/camera_ring.h"
+#include "core/random.h"
 
 namespace stagecap {
 namespace {
@@ -22,7 +23,7 @@ TEST_CASE("detector offsets: known offsets recovered from noisy, partly flipped 
   std::normal_distribution<double> n01(0, 1);
   DetectorJointOffsets truth = ZeroDetectorOffsets();
   for (int k = 0; k < kNumCanonicalJoints; ++k)
-    truth[k] = Eigen::Vector3d(0.04 * n01(rng), 0.04 * n01(rng), 0.04 * n01(rng));
+    truth[k] = 0.04 * DrawVector<3>(n01, rng);
   std::vector<Eigen::VectorXd> dofs;
   for (int f = 0; f < 40; ++f) {
     Eigen::VectorXd q = sk.RestPose();
@@ -38,7 +39,7 @@ TEST_CASE("detector offsets: known offsets recovered from noisy, partly flipped 
       for (int k = 0; k < kNumCanonicalJoints; ++k) {
         const auto uv = cams[v].Project(DetectedPoint(sk, s, k, &truth));
         if (!uv) continue;
-        det[v][f].uv[k] = *uv + Eigen::Vector2d(1.5 * n01(rng), 1.5 * n01(rng));
+        det[v][f].uv[k] = *uv + 1.5 * DrawVector<2>(n01, rng);
         if (u01(rng) < 0.05) det[v][f].uv[k] += Eigen::Vector2d(120, -80);  // flips, swaps
         det[v][f].confidence[k] = 0.9;
       }

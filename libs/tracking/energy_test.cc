@@ -7,6 +7,7 @@
 #include "body/actor.h"
 #include "body/render.h"
 #include "core/camera_ring.h"
+#include "core/random.h"
 
 namespace stagecap {
 namespace {
@@ -202,7 +203,7 @@ TEST_CASE("SoG overlap energy: gradient w.r.t. the body's Gaussians equals finit
   SogBody body = actor.sog;
   std::normal_distribution<double> n01(0, 1);
   for (auto& g : body.gaussians) {
-    g.offset_m += 0.02 * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+    g.offset_m += 0.02 * DrawVector<3>(n01, rng);
     g.sigma_m *= 1 + 0.1 * n01(rng);
   }
   for (double softness : {0.0, 0.3}) {
@@ -247,7 +248,7 @@ TEST_CASE("detection energy: gradient equals finite differences, outliers are bo
   ViewDetections det;
   for (int k = 0; k < kNumCanonicalJoints; ++k) {
     det.uv[k] = *cam.Project(st.world_p[sk.CanonicalIndex(static_cast<CanonicalJoint>(k))]) +
-                Eigen::Vector2d(noise(rng), noise(rng));
+                DrawVector<2>(noise, rng);
     det.confidence[k] = 0.3 + 0.7 * (k % 3) / 2.0;
   }
   det.uv[4] += Eigen::Vector2d(300, -200);  // an outlier

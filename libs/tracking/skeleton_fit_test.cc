@@ -1,4 +1,5 @@
 #include "tracking/skeleton_fit.h"
+#include "core/random.h"
 
 #include <random>
 
@@ -64,7 +65,7 @@ TEST_CASE("skeleton fit with noisy, partial targets stays close and respects the
   std::normal_distribution<double> noise(0, 0.01);
   const Eigen::VectorXd truth = RandomPose(sk, rng);
   CanonicalTargets t = TargetsOf(sk, truth);
-  for (auto& target : t) target.p_world += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  for (auto& target : t) target.p_world += DrawVector<3>(noise, rng);
   // Pose2Sim-like: no pelvis, spine, chest, head.
   for (CanonicalJoint j : {CanonicalJoint::kPelvis, CanonicalJoint::kSpine, CanonicalJoint::kChest,
                            CanonicalJoint::kHead})

@@ -15,6 +15,7 @@
 #include "calibration/extrinsics.h"
 #include "core/camera_ring.h"
 #include "core/joints.h"
+#include "core/random.h"
 
 using namespace stagecap;
 
@@ -47,26 +48,27 @@ int main(int argc, char** argv) {
     for (int f = 0; f < frames; ++f) {
       const Eigen::Vector3d body(1.2 * std::cos(f * 0.02), 1.2 * std::sin(f * 0.02), 0);
       for (int j = 0; j < kNumCanonicalJoints; ++j) {
-        const Eigen::Vector3d p = body + Eigen::Vector3d(0.25 * u(rng), 0.25 * u(rng),
-                                                         1.7 * j / (kNumCanonicalJoints - 1.0));
+        const Eigen::Vector2d xy = 0.25 * DrawVector<2>(u, rng);
+        const Eigen::Vector3d p =
+            body + Eigen::Vector3d(xy.x(), xy.y(), 1.7 * j / (kNumCanonicalJoints - 1.0));
         for (int c = 0; c < n; ++c) {
           const auto uv = truth[c].Project(p);
           if (!uv || !truth[c].IsInImage(*uv)) continue;
-          const Eigen::Vector2d d = *uv + 2.0 * Eigen::Vector2d(n01(rng), n01(rng));
+          const Eigen::Vector2d d = *uv + 2.0 * DrawVector<2>(n01, rng);
           obs.push_back({c, static_cast<int>(points.size()), d, 1.0});
           det.per_camera[c].push_back({f, j, d, 0.9});
         }
-        points.push_back(p + 0.02 * Eigen::Vector3d(n01(rng), n01(rng), n01(rng)));
+        points.push_back(p + 0.02 * DrawVector<3>(n01, rng));
       }
     }
     std::vector<Camera> cams = truth;
     for (int c = 1; c < n; ++c) {
       const Eigen::Matrix3d dr =
-          Eigen::AngleAxisd(M_PI / 180, Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized())
+          Eigen::AngleAxisd(M_PI / 180, DrawVector<3>(u, rng).normalized())
               .toRotationMatrix();
       cams[c].cam_from_world = Rigid3d(
           dr * cams[c].cam_from_world.RotationMatrix(),
-          cams[c].cam_from_world.translation + 0.05 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
+          cams[c].cam_from_world.translation + 0.05 * DrawVector<3>(u, rng));
     }
     BundleAdjustmentOptions bo;
     bo.scale_anchor_a = 0;  // the scale gauge (camera 0 fixed fixes the rest)

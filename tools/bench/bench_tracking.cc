@@ -24,6 +24,7 @@
 #include "sim/simulator.h"
 #include "tracking/tracker.h"
 #include "tracking/triangulate.h"
+#include "core/random.h"
 
 using namespace stagecap;
 
@@ -124,7 +125,7 @@ int main(int argc, char** argv) {
         for (int k = 0; k < kNumCanonicalJoints; ++k) {
           const auto uv = cams[c].Project(joints[k]);
           if (!uv) continue;
-          data[f].detections[c].uv[k] = *uv + Eigen::Vector2d(noise(rng), noise(rng));
+          data[f].detections[c].uv[k] = *uv + DrawVector<2>(noise, rng);
           data[f].detections[c].confidence[k] = 1;
         }
       }

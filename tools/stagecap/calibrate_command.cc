@@ -495,11 +495,15 @@ void RunSimulateBoard(const SimBoardArgs& a) {
     const size_t k = (f - 1) % cams.size();
     const Eigen::Vector3d target =
         0.5 * (cams[k].CenterWorld() + cams[(k + 1) % cams.size()].CenterWorld());
-    const Eigen::Vector3d c(0.4 * u(rng), 0.4 * u(rng), 1.0 + 0.4 * u(rng));
+    // One draw a statement: a call's argument order is unspecified (GCC draws the
+    // last first, Clang the first); this is GCC's order, so sessions stay the same.
+    const double cz = u(rng), cy = u(rng), cx = u(rng);
+    const Eigen::Vector3d c(0.4 * cx, 0.4 * cy, 1.0 + 0.4 * cz);
     // Board z (into the board) points away from the cameras.
     Eigen::Vector3d z = (c - target).normalized();
-    z = (Eigen::AngleAxisd(0.45 * u(rng), Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(0.3 * u(rng), z.cross(Eigen::Vector3d::UnitZ()).normalized()) * z)
+    const double tilt = u(rng), pan = u(rng);  // GCC's order, as above
+    z = (Eigen::AngleAxisd(0.45 * pan, Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(0.3 * tilt, z.cross(Eigen::Vector3d::UnitZ()).normalized()) * z)
             .normalized();
     // Board y roughly down (world -z), spun by up to +-30 deg about z.
     Eigen::Vector3d y = -Eigen::Vector3d::UnitZ();
