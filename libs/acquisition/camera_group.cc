@@ -45,9 +45,10 @@ CameraGroup::CameraGroup(std::vector<GroupCamera> cameras, const CameraGroupOpti
 
 CameraGroup::~CameraGroup() { Stop(); }
 
-bool CameraGroup::TryStart(int i) {
+bool CameraGroup::TryStart(int i) { return TryOpen(i) && TryStream(i); }
+
+bool CameraGroup::TryOpen(int i) {
   CameraDevice& dev = *cameras_[i].device;
-  Slot& slot = *slots_[i];
   const TimestampNs t0 = MonotonicNowNs();
   try {
     dev.Close();
@@ -57,6 +58,18 @@ bool CameraGroup::TryStart(int i) {
         ->debug("camera '{}': (re)start: close {:.0f} ms, open {:.0f} ms", dev.name(),
                 (t1 - t0) * 1e-6, (MonotonicNowNs() - t1) * 1e-6);
     dev.Configure(cameras_[i].config);
+  } catch (const std::exception& e) {
+    Failed(i, e.what(), t0);
+    return false;
+  }
+  return true;
+}
+
+bool CameraGroup::TryStream(int i) {
+  CameraDevice& dev = *cameras_[i].device;
+  Slot& slot = *slots_[i];
+  const TimestampNs t0 = MonotonicNowNs();
+  try {
     slot.lost = false;
     dev.Start(
         [this, i](FramePtr frame) {
@@ -69,16 +82,7 @@ bool CameraGroup::TryStart(int i) {
           wake_.notify_all();
         });
   } catch (const std::exception& e) {
-    try {
-      dev.Close();
-    } catch (const std::exception&) {
-    }
-    std::lock_guard lock(mutex_);
-    const bool repeated = slot.last_error == e.what();
-    slot.last_error = e.what();
-    if (slot.status != GroupCameraStatus::kLost) slot.status = GroupCameraStatus::kFailed;
-    if (!repeated) GetLogger("acquisition")->error("{}", e.what());
-    else GetLogger("acquisition")->debug("{} (again, {:.0f} ms)", e.what(), (MonotonicNowNs() - t0) * 1e-6);
+    Failed(i, e.what(), t0);
     return false;
   }
   sync_->SetCameraActive(i, true);
@@ -93,6 +97,22 @@ bool CameraGroup::TryStart(int i) {
   return true;
 }
 
+void CameraGroup::Failed(int i, const std::string& error, TimestampNs t0) {
+  try {
+    cameras_[i].device->Close();
+  } catch (const std::exception&) {
+  }
+  Slot& slot = *slots_[i];
+  std::lock_guard lock(mutex_);
+  const bool repeated = slot.last_error == error;
+  slot.last_error = error;
+  if (slot.status != GroupCameraStatus::kLost) slot.status = GroupCameraStatus::kFailed;
+  if (!repeated)
+    GetLogger("acquisition")->error("{}", error);
+  else
+    GetLogger("acquisition")->debug("{} (again, {:.0f} ms)", error, (MonotonicNowNs() - t0) * 1e-6);
+}
+
 std::vector<std::string> CameraGroup::Start() {
   std::vector<std::string> errors;
   // Cameras not streaming yet are not waited for.
@@ -101,8 +121,14 @@ std::vector<std::string> CameraGroup::Start() {
     std::lock_guard lock(mutex_);
     stopping_ = false;
   }
+  // Every camera opened and configured first, then all started: a slow one
+  // to open (a GigE camera's discovery takes about a second) must not keep
+  // the consumer from popping while the others already stream (the
+  // synchronizer's queue overflowed at every start-up).
+  std::vector<bool> opened(num_cameras(), false);
+  for (int i = 0; i < num_cameras(); ++i) opened[i] = TryOpen(i);
   for (int i = 0; i < num_cameras(); ++i) {
-    if (!TryStart(i)) {
+    if (!opened[i] || !TryStream(i)) {
       std::lock_guard lock(mutex_);
       errors.push_back(slots_[i]->last_error);
     }

@@ -2,7 +2,8 @@
 // CameraGroup: a studio's cameras streaming into one Synchronizer, with
 // per-camera fault isolation and reconnection.
 //
-// Start opens, configures and starts every camera; a camera that fails
+// Start opens and configures every camera, then starts them all (so the
+// first frames of all come close together); a camera that fails
 // (unknown id, unsupported format, unreachable) is reported in the returned
 // errors (each message names the camera) and the others start anyway. Its
 // views are marked lost in the framesets. A watchdog thread retries failed
@@ -69,7 +70,10 @@ class CameraGroup {
 
  private:
   struct Slot;
-  bool TryStart(int i);  // true when streaming
+  bool TryStart(int i);   // TryOpen, then TryStream; true when streaming
+  bool TryOpen(int i);    // Close, Open, Configure
+  bool TryStream(int i);  // Start; marks the camera streaming
+  void Failed(int i, const std::string& error, TimestampNs t0);  // closes, records, logs
   void Watchdog();
 
   std::vector<GroupCamera> cameras_;

@@ -126,6 +126,16 @@ std::int64_t Synchronizer::SlotLocked(int camera, TimestampNs t, const FrameMeta
     cam.join_slot = slot;
   } else {
     slot = std::llround(x - cam.phase);
+    // The camera's next frame id, within 0.9 period of its next slot (a full
+    // period would keep a drifting camera from slipping a slot when its phase
+    // wraps, below):
+    // that slot, whatever the rounding says. A frame whose timestamp came
+    // late (cameras that stamp on a host thread, like Aravis's Fake ones,
+    // when a busy CPU wakes that thread a half period late) would otherwise
+    // take the next slot and leave its own frameset without this view.
+    if (cam.has_last && meta.frame_id != 0 && meta.frame_id == cam.last_frame_id + 1 &&
+        std::abs(x - cam.phase - static_cast<double>(cam.last_slot + 1)) < 0.9)
+      slot = cam.last_slot + 1;
     const double residual = x - static_cast<double>(slot) - cam.phase;
     if (std::abs(residual) > options_.tolerance_periods) ++cam.off_grid;
     cam.phase += 0.1 * residual;
@@ -183,6 +193,7 @@ void Synchronizer::Push(FramePtr frame) {
   if (cam.has_last && slot <= cam.last_slot) slot = cam.last_slot + 1;
   cam.has_last = true;
   cam.last_slot = slot;
+  cam.last_frame_id = frame->meta.frame_id;
 
   if (has_emitted_ && slot <= last_emitted_slot_) {
     ++cam.late;

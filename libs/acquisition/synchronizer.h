@@ -19,7 +19,9 @@
 //    matter (free-running cameras are never in phase): a frame only has to
 //    stay within tolerance of its own camera's rhythm, and a frame further off
 //    than tolerance_periods is still placed in the nearest slot but counted as
-//    off_grid. Phases are kept within half a period of the group's mean, so a
+//    off_grid; a frame carrying the camera's next frame id (last + 1) that is
+//    within a period of the camera's next slot takes that slot (a timestamp
+//    that came late does not split the camera from its frameset). Phases are kept within half a period of the group's mean, so a
 //    camera running slightly fast or slow slips one slot (one missing view)
 //    when it has drifted half a period, instead of splitting framesets.
 //  - SyncPolicy::kFrameId (hardware-triggered cameras): slot = the camera's
@@ -164,7 +166,7 @@ class Synchronizer {
     bool has_phase = false;
     double phase = 0;  // periods
     bool has_last = false;
-    std::int64_t last_slot = 0;
+    std::int64_t last_slot = 0, last_frame_id = 0;
     std::int64_t anchor_slot = 0;
     std::int64_t join_slot = 0;  // first slot after (re)activation
     std::int64_t frames_in = 0, late = 0, off_grid = 0;

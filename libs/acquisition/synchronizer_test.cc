@@ -192,11 +192,15 @@ TEST_CASE("frame-id sync matches triggered cameras despite timestamp jitter beyo
   const Result r = Run(frames, o, s.num_cameras, &truth_of);
   CheckAgainstTruth(frames, r, s.num_cameras, truth_of);
 
-  // The same frames matched by timestamp go wrong somewhere.
+  // The same frames matched by timestamp go wrong somewhere (without frame
+  // ids: with them, the timestamp policy keeps a camera's frames that follow
+  // on in consecutive slots, which absorbs most of this jitter).
   SynchronizerOptions ts = o;
   ts.policy = SyncPolicy::kTimestamp;
+  std::vector<SimFrame> no_ids = frames;
+  for (SimFrame& f : no_ids) f.meta.frame_id = 0;
   std::map<const FrameBuffer*, std::int64_t> truth2;
-  const Result r2 = Run(frames, ts, s.num_cameras, &truth2);
+  const Result r2 = Run(no_ids, ts, s.num_cameras, &truth2);
   int mixed = 0;
   for (const auto& fs : r2.sets) {
     std::set<std::int64_t> ks;
@@ -251,6 +255,43 @@ TEST_CASE("a silent camera: framesets go out at the deadline marked missing, the
   CHECK(fs->complete());
   CHECK(sync.stats().complete == 2);
   CHECK(sync.stats().incomplete == 2);
+}
+
+TEST_CASE("a frame stamped late keeps its slot when its frame id follows on") {
+  // Camera 1 stamps frames on a host thread: frame 5's timestamp is 0.7 of a
+  // period late (its thread woke late), frame 6 is on time again.
+  auto run = [](bool consecutive_ids) {
+    TimestampNs now = 0;
+    SynchronizerOptions o;
+    o.fps = 100;  // 10 ms period
+    o.queue_capacity = 32;
+    Synchronizer sync(2, o, [&] { return now; });
+    auto push = [&](int cam, std::int64_t k, TimestampNs late_ns) {
+      auto f = std::make_shared<FrameBuffer>();
+      f->meta.camera = cam;
+      f->meta.frame_id = consecutive_ids ? 100 + k : 100 + 2 * k;  // even ids: a counter we cannot read
+      f->meta.device_timestamp_ns = 7'000'000'000 + k * 10'000'000 + late_ns;
+      f->meta.host_timestamp_ns = 1'000'000'000 + k * 10'000'000 + late_ns + 1'000'000;
+      now = f->meta.host_timestamp_ns;
+      sync.Push(f);
+    };
+    for (std::int64_t k = 0; k < 10; ++k) {
+      push(0, k, 0);
+      push(1, k, k == 5 ? 7'000'000 : 0);
+    }
+    sync.Flush();
+    int complete = 0, total = 0;
+    while (auto fs = sync.Pop(0)) complete += fs->complete(), ++total;
+    return std::make_pair(complete, total);
+  };
+  const auto [complete, total] = run(true);
+  CHECK(total == 10);
+  CHECK(complete == 10);
+  // Without a usable frame counter the late frame takes the next slot and its
+  // own frameset goes out without it.
+  const auto [complete_ts, total_ts] = run(false);
+  CHECK(complete_ts < 10);
+  CHECK(total_ts >= 10);
 }
 
 TEST_CASE("shared frame ids: a replay camera whose first frame is late stays in step") {
