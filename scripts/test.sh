@@ -44,7 +44,7 @@ case "$sanitize" in
     # The threaded parts: their test programs and the two daemons' binaries.
     targets=(stagecap stagecapd test_pipeline test_pipeline_live test_acquisition_sync
       test_acquisition_frame test_acquisition_aravis test_acquisition_gige test_acquisition_v4l2
-      test_acquisition_record)
+      test_acquisition_record bench_session)
     selection=(-R "^(pipeline|pipeline_live|acquisition_[a-z0-9]*):|^service: |^fixture: ")
     ;;
   address|undefined|address,undefined|undefined,address)
@@ -67,6 +67,10 @@ export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=1:suppression
 export LSAN_OPTIONS="suppressions=$here/tests/sanitizers/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:suppressions=$here/tests/sanitizers/ubsan.supp${UBSAN_OPTIONS:+:$UBSAN_OPTIONS}"
 export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$here/tests/sanitizers/tsan.supp${TSAN_OPTIONS:+:$TSAN_OPTIONS}"
+# The end-to-end scripts stretch their time windows by this factor (the
+# sanitized daemon tracks about 3x (ASan) and 5-15x (TSan) slower).
+case "$sanitize" in thread) scale=8 ;; *) scale=3 ;; esac
+export STAGECAP_TEST_TIME_SCALE="${STAGECAP_TEST_TIME_SCALE:-$scale}"
 cd "$sdir"
 # The fuzz smoke belongs to scripts/fuzz.sh's runs, not to this one.
 ctest --output-on-failure --no-tests=error -j "$jobs" -LE fuzz "${selection[@]}" "$@"

@@ -12,7 +12,11 @@
 # driven for 2 s: the add-on
 # reconnects, reads the header again and rebuilds the armature.
 # Run 2 (4 s): record-to-action keyframes what arrives.
+# STAGECAP_TEST_TIME_SCALE (an integer, default 1; scripts/test.sh sets it
+# for sanitizer builds, whose daemon tracks several times slower) stretches
+# the windows in which frames must arrive.
 set -euo pipefail
+scale="${STAGECAP_TEST_TIME_SCALE:-1}"
 bin="$1"; session="$2"; work="$3"; src="$4"; port="${5:-27755}"
 command -v blender >/dev/null || { echo "SKIPPED: blender is not installed (scripts/setup.sh --with-test-tools)"; exit 0; }
 command -v xvfb-run >/dev/null || { echo "SKIPPED: xvfb-run (Debian xvfb) is not installed: Blender runs timers only in its event loop, which needs a display (scripts/setup.sh --with-test-tools)"; exit 0; }
@@ -48,7 +52,7 @@ config "" > first.yaml
 config "actor: $work/other_actor/actor.yaml" > second.yaml
 
 blender_run() {  # $1 result, $2 seconds, $3 extra
-  timeout 120 xvfb-run -a -s "-screen 0 1024x768x24" blender --factory-startup \
+  timeout $((120 * scale)) xvfb-run -a -s "-screen 0 1024x768x24" blender --factory-startup \
     --python "$src/tests/blender_live_check.py" -- "tcp://127.0.0.1:$port" "$1" "$2" ${3:-} \
     > "$1.log" 2>&1
 }
@@ -61,22 +65,23 @@ wait_for() {  # $1 pattern in live.json.log, $2 seconds
   echo "FAIL: no '$1' from Blender in $2 s"; cat live.json.log; exit 1
 }
 "$bin/stagecapd" --config first.yaml > daemon1.log 2>&1 & d1=$!; pids+=($d1)
-blender_run live.json 90 & b=$!
+blender_run live.json $((90 * scale)) & b=$!
 # Blender takes 2 s to start here, longer on a loaded machine: wait for the
 # armature, let it be driven, restart stagecapd, wait for the rebuild, let
 # it be driven again, then tell the check to finish.
-wait_for "from the stream header" 60
-sleep 2
+wait_for "from the stream header" $((60 * scale))
+sleep $((2 * scale))
 kill -TERM $d1; wait $d1 || true
 "$bin/stagecapd" --config second.yaml > daemon2.log 2>&1 & d2=$!; pids+=($d2)
-wait_for "armature .* rebuilt" 30
-sleep 2
+wait_for "armature .* rebuilt" $((30 * scale))
+sleep $((2 * scale))
 touch live.json.stop
 wait $b || { echo "FAIL: blender"; cat live.json.log; exit 1; }
 grep "stagecap live:" live.json.log || true
-/usr/bin/python3 - live.json <<'PY'
+/usr/bin/python3 - live.json "$scale" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
+scale = int(sys.argv[2])
 s = r["samples"]
 print(f"blender live: {r['frames_applied']} frames applied of {r['frames_received']} received; "
       f"{r['checked_frames']} checked, bone heads within {r['max_head_error_m'] * 1000:.4f} mm "
@@ -88,13 +93,13 @@ assert r["max_head_error_m"] < 0.01, r
 assert r["restarts"] >= 1 and r["rebuilds"] >= 1, r["messages"]
 rises = sum(1 for a, b in zip(s, s[1:]) if b[1] > a[1])
 assert rises >= 5, f"frames did not keep arriving while the loop ran: {s}"
-late = [n for t, n in s if t > s[-1][0] - 1.9]
+late = [n for t, n in s if t > s[-1][0] - 1.9 * scale]
 assert late and late[-1] > late[0], f"no frames after the restart: {s}"
 PY
 kill -TERM $d2; wait $d2 || true
 
 "$bin/stagecapd" --config first.yaml > daemon3.log 2>&1 & d3=$!; pids+=($d3)
-blender_run record.json 4 --record || { echo "FAIL: blender (record)"; cat record.json.log; exit 1; }
+blender_run record.json $((4 * scale)) --record || { echo "FAIL: blender (record)"; cat record.json.log; exit 1; }
 kill -TERM $d3; wait $d3 || true
 /usr/bin/python3 - record.json <<'PY'
 import json, sys

@@ -3,11 +3,13 @@
 
     stream_proxy.py --from tcp://127.0.0.1:A --to tcp://127.0.0.1:B --proto stagecap.proto
 
-Phases (seconds since the first message): [0, 1.5) frames only, headers
-dropped (a subscriber that joined late, or a header lost); [1.5, 3) headers
-and frames claim protocol version 2; [3, 4.5) the stream as it is;
-[4.5, 6) the header's skeleton changed (l_elbow's rest offset 2 cm longer);
-then it stops. Bindings are generated from the .proto with protoc.
+Phases, each at least 1.5 s and 6 frames long (a daemon slowed down by a
+sanitizer still fills every phase): 0 frames only, headers dropped (a
+subscriber that joined late, or a header lost); 1 headers and frames claim
+protocol version 2; 2 the stream as it is; 3 the header's skeleton changed
+(l_elbow's rest offset 2 cm longer); then it stops. Phases 1-3 also last
+until a header has passed (headers repeat about once a second). Bindings are
+generated from the .proto with protoc.
 """
 import argparse
 import importlib
@@ -37,34 +39,40 @@ def main():
     sub.connect(a.src)
     pub = ctx.socket(zmq.PUB)
     pub.bind(a.dst)
-    t0 = None
+    kMinSeconds, kMinFrames, kPhases = 1.5, 6, 4
+    phase, phase_t0, phase_frames, phase_headers = 0, None, 0, 0
     counts = {}
-    while True:
+    while phase < kPhases:
         if not sub.poll(200):
-            if t0 is not None and time.monotonic() - t0 > 6:
-                break
+            if phase_t0 is not None and time.monotonic() - phase_t0 > 30:
+                break  # the stream stopped
             continue
         topic, data = sub.recv_multipart()
         now = time.monotonic()
-        t0 = now if t0 is None else t0
-        t = now - t0
-        if t >= 6:
-            break
+        phase_t0 = now if phase_t0 is None else phase_t0
         m = pb.StreamMessage()
         m.ParseFromString(data)
-        phase = 0 if t < 1.5 else 1 if t < 3 else 2 if t < 4.5 else 3
-        if m.HasField("header"):
+        is_header = m.HasField("header")
+        if (now - phase_t0 >= kMinSeconds and phase_frames >= kMinFrames
+                and (phase == 0 or phase_headers > 0)):
+            phase, phase_t0, phase_frames, phase_headers = phase + 1, now, 0, 0
+            if phase == kPhases:
+                break
+        if is_header:
             if phase == 0:
                 continue
+            phase_headers += 1
             if phase == 1:
                 m.header.protocol_version = 2
             if phase == 3:
                 for j in m.header.joints:
                     if j.name == "l_elbow":
                         j.rest_offset.x -= 0.02
-        elif phase == 1:
-            m.frame.protocol_version = 2
-        key = (phase, "header" if m.HasField("header") else "frame")
+        else:
+            phase_frames += 1
+            if phase == 1:
+                m.frame.protocol_version = 2
+        key = (phase, "header" if is_header else "frame")
         counts[key] = counts.get(key, 0) + 1
         pub.send_multipart([topic, m.SerializeToString()])
     print("stream proxy:", sorted(counts.items()))
