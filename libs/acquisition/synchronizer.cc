@@ -191,6 +191,7 @@ void Synchronizer::Push(FramePtr frame) {
   // Two frames of one camera in a slot (a camera running fast): the later one
   // takes the next slot.
   if (cam.has_last && slot <= cam.last_slot) slot = cam.last_slot + 1;
+  if (cam.has_last) cam.skipped += slot - cam.last_slot - 1;
   cam.has_last = true;
   cam.last_slot = slot;
   cam.last_frame_id = frame->meta.frame_id;
@@ -335,6 +336,7 @@ SynchronizerStats Synchronizer::stats() const {
     const CameraState& cam = cameras_[c];
     s.cameras[c].frames_in = cam.frames_in;
     s.cameras[c].late = cam.late;
+    s.cameras[c].skipped = cam.skipped;
     s.cameras[c].off_grid = cam.off_grid;
     s.cameras[c].phase_periods = cam.phase;
     s.cameras[c].offset_ns = cam.offset_ns;

@@ -103,6 +103,10 @@ struct CameraSyncStats {
   std::int64_t frames_in = 0;
   std::int64_t late = 0;      // arrived after their frameset was emitted
   std::int64_t off_grid = 0;  // further than tolerance from the camera\'s phase
+  // Slots between two consecutive frames of the camera while it was active:
+  // exposures it delivered no frame for (it dropped them, or a software
+  // camera skipped a period), so its views there are missing.
+  std::int64_t skipped = 0;
   double phase_periods = 0;   // tracked phase relative to the grid
   TimestampNs offset_ns = 0;  // current host - device offset estimate
   double drift_ppm = 0;       // offset change rate since (re)activation
@@ -169,7 +173,7 @@ class Synchronizer {
     std::int64_t last_slot = 0, last_frame_id = 0;
     std::int64_t anchor_slot = 0;
     std::int64_t join_slot = 0;  // first slot after (re)activation
-    std::int64_t frames_in = 0, late = 0, off_grid = 0;
+    std::int64_t frames_in = 0, late = 0, off_grid = 0, skipped = 0;
   };
 
   TimestampNs CommonTimeLocked(CameraState& cam, const FrameMetadata& meta);

@@ -294,6 +294,32 @@ TEST_CASE("a frame stamped late keeps its slot when its frame id follows on") {
   CHECK(total_ts >= 10);
 }
 
+TEST_CASE("slots a camera delivered no frame for are counted as skipped") {
+  TimestampNs now = 0;
+  SynchronizerOptions o;
+  o.fps = 100;
+  o.queue_capacity = 32;
+  Synchronizer sync(2, o, [&] { return now; });
+  for (std::int64_t k = 0; k < 10; ++k) {
+    for (int cam = 0; cam < 2; ++cam) {
+      if (cam == 1 && (k == 3 || k == 6 || k == 7)) continue;  // camera 1 drops three
+      auto f = std::make_shared<FrameBuffer>();
+      f->meta.camera = cam;
+      f->meta.frame_id = 1 + k;  // the camera's counter counts the dropped ones too
+      f->meta.device_timestamp_ns = 3'000'000'000 + k * 10'000'000;
+      f->meta.host_timestamp_ns = 1'000'000'000 + k * 10'000'000 + 500'000;
+      now = f->meta.host_timestamp_ns;
+      sync.Push(f);
+    }
+  }
+  sync.Flush();
+  int missing = 0;
+  while (auto fs = sync.Pop(0)) missing += fs->status[1] == ViewStatus::kMissing;
+  CHECK(missing == 3);
+  CHECK(sync.stats().cameras[1].skipped == 3);
+  CHECK(sync.stats().cameras[0].skipped == 0);
+}
+
 TEST_CASE("shared frame ids: a replay camera whose first frame is late stays in step") {
   // A replayed session: every camera numbers frame k alike and carries the
   // recorded (common) timestamp; camera 2 delivers its first frame after

@@ -84,7 +84,9 @@ nlohmann::json ServiceStatus::ToJson() const {
   j["cpu_s"] = cpu_s;
   j["streaming_after_s"] = streaming_after_s;
   nlohmann::json cams = nlohmann::json::array();
-  for (const GroupCameraState& c : cameras) {
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    const GroupCameraState& c = cameras[i];
+    const CameraSyncStats sync = i < camera_sync.size() ? camera_sync[i] : CameraSyncStats{};
     cams.push_back({{"name", c.name},
                     {"status", GroupCameraStatusName(c.status)},
                     {"delivered", c.stats.delivered},
@@ -92,7 +94,11 @@ nlohmann::json ServiceStatus::ToJson() const {
                     {"incomplete", c.stats.incomplete},
                     {"losses", c.stats.losses},
                     {"reconnects", c.reconnects},
-                    {"last_error", c.last_error}});
+                    {"last_error", c.last_error},
+                    {"sync", {{"frames_in", sync.frames_in},
+                              {"late", sync.late},
+                              {"off_grid", sync.off_grid},
+                              {"skipped", sync.skipped}}}});
   }
   j["cameras"] = cams;
   return j;
@@ -481,6 +487,7 @@ ServiceStatus CaptureService::Impl::service_status() const {
   s.sync_incomplete = ss.incomplete;
   s.sync_dropped = ss.dropped_overload;
   for (const CameraSyncStats& c : ss.cameras) s.sync_late += c.late;
+  s.camera_sync = ss.cameras;
   s.cameras = group->status();
   {
     std::lock_guard<std::mutex> lock(publisher_mutex);
@@ -535,13 +542,15 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
                         now.stats.dropped_no_buffer - drops_before);
     // Frames the synchronizer could not place with their frameset (late:
     // after it was emitted; off-grid: further from the camera's rhythm than
-    // the tolerance), shown when there were any in the interval.
+    // the tolerance) and slots the camera delivered no frame for (skipped),
+    // shown when there were any in the interval.
     if (c < sync_now.cameras.size()) {
       const CameraSyncStats& sn = sync_now.cameras[c];
       const CameraSyncStats sb =
           c < sync_at_last_status.size() ? sync_at_last_status[c] : CameraSyncStats{};
-      if (sn.late > sb.late || sn.off_grid > sb.off_grid)
-        cams += fmt::format(" late {} off-grid {}", sn.late - sb.late, sn.off_grid - sb.off_grid);
+      if (sn.late > sb.late || sn.off_grid > sb.off_grid || sn.skipped > sb.skipped)
+        cams += fmt::format(" late {} off-grid {} skipped {}", sn.late - sb.late,
+                            sn.off_grid - sb.off_grid, sn.skipped - sb.skipped);
     }
   }
   sync_at_last_status = sync_now.cameras;

@@ -49,6 +49,7 @@ struct ServiceStatus {
   std::int64_t searching = 0;  // messages without a pose
   std::int64_t sync_incomplete = 0, sync_dropped = 0, sync_late = 0;
   std::vector<GroupCameraState> cameras;
+  std::vector<CameraSyncStats> camera_sync;  // per camera, the synchronizer's counts
   LatencySummary latency;  // capture -> publish, all messages so far
   double mean_tracker_ms = 0, mean_detection_ms = 0, mean_segmentation_ms = 0,
          mean_image_sog_ms = 0, mean_optimisation_ms = 0;

@@ -138,6 +138,7 @@ struct Args {
 struct StreamCounts {
   std::mutex mutex;
   std::int64_t frames = 0, frame_gaps = 0, surviving_missing = 0, last_frame = -1;
+  std::int64_t surviving_missing_views = 0;
   std::int64_t dropped_reported = 0;
   pb::ViewStatus gige_status = pb::VIEW_STATUS_PRESENT;
   Clock::time_point gige_back{};  // the GigE view's last return to present
@@ -244,6 +245,7 @@ status_interval_s: 60
       for (int v = 0; v < std::min(f.views_size(), gige_view); ++v) {
         if (f.views(v).status() == pb::VIEW_STATUS_PRESENT) continue;
         missing = true;
+        ++counts.surviving_missing_views;
         // Which camera, when, and how long after the last GigE kill.
         fmt::print(stderr, "bench_soak: frame {}: cam_0{} {} ({:.1f} s after the last kill)\n",
                    f.frame(), v + 1, f.views(v).status() == pb::VIEW_STATUS_LOST ? "lost" : "missing",
@@ -283,6 +285,8 @@ status_interval_s: 60
   stalled.connect(publish);
   // Control every second.
   std::atomic<std::int64_t> control_ok{0}, control_failed{0};
+  std::mutex last_status_mutex;
+  nlohmann::json last_status;  // the daemon's last status reply
   std::thread poller([&] {
     while (!stop.load()) {
       try {
@@ -290,6 +294,8 @@ status_interval_s: 60
         const nlohmann::json r = ControlRequest(control, {{"command", "status"}}, 2000);
         if (r.value("ok", false)) {
           ++control_ok;
+          std::lock_guard<std::mutex> lock(last_status_mutex);
+          last_status = r;
         } else {
           ++control_failed;
           fmt::print(stderr, "bench_soak: control status failed after {:.2f} s: {}\n", Since(asked),
@@ -499,6 +505,19 @@ status_interval_s: 60
     }
     if (stt > 0) trend_mb_per_h = 60 * str / stt;
   }
+  // Missing views of the surviving cameras that the cameras themselves
+  // caused: slots a camera delivered no frame for (the synchronizer's
+  // per-camera "skipped", from the daemon's last status; Aravis' Fake cameras
+  // skip a period when their thread wakes a period late).
+  std::int64_t skipped = 0;
+  {
+    std::lock_guard<std::mutex> lock(last_status_mutex);
+    if (last_status.contains("status")) {
+      const auto& cams = last_status["status"]["cameras"];
+      for (size_t c = 0; c < cams.size() && static_cast<int>(c) < gige_view; ++c)
+        skipped += cams[c]["sync"].value("skipped", std::int64_t{0});
+    }
+  }
   std::lock_guard<std::mutex> lock(counts.mutex);
   fmt::print(
       "soak: {:.1f} min; after {:.1f} min: RSS {:.1f} -> {:.1f} MB ({:+.2f} %; medians of the first "
@@ -507,7 +526,8 @@ status_interval_s: 60
       "camera's own start until it answers discovery p50 {:.2f} s; the daemon's part, from that "
       "answer to its first frame in the stream, p50 {:.2f} s, max {:.2f} s), {} not back within "
       "30 s; "
-      "framesets received {}, frames with a surviving camera missing {}, frame-number gaps {}, "
+      "framesets received {}, frames with a surviving camera missing {} ({} views; slots those "
+      "cameras delivered no frame for, by the daemon's count: {}), frame-number gaps {}, "
       "publisher dropped {}; subscribers churned {} ({} frames); control {} ok, {} failed; takes "
       "opened {} of {}; daemon {}\n",
       a.minutes, warm_min, samples.empty() ? 0.0 : samples[first].rss_mb,
@@ -517,7 +537,8 @@ status_interval_s: 60
       rejoin_s.empty() ? 0.0 : *std::max_element(rejoin_s.begin(), rejoin_s.end()),
       Percentile(camera_start_s, 0.5), Percentile(daemon_rejoin_s, 0.5),
       daemon_rejoin_s.empty() ? 0.0 : *std::max_element(daemon_rejoin_s.begin(), daemon_rejoin_s.end()),
-      rejoin_missed, counts.frames, counts.surviving_missing, counts.frame_gaps, counts.dropped_reported,
+      rejoin_missed, counts.frames, counts.surviving_missing, counts.surviving_missing_views, skipped,
+      counts.frame_gaps, counts.dropped_reported,
       churn_connects.load(), churn_frames.load(), control_ok.load(), control_failed.load(), opened,
       takes.size(), daemon_died ? "DIED" : "exited cleanly");
   return daemon_died ? 1 : 0;
