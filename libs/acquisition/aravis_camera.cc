@@ -79,6 +79,9 @@ struct AravisCamera::Impl {
   gulong lost_handler = 0;
   std::string device_id;
   bool gv = false;
+  // The GigE camera's IP address when it was last open (kept across Close):
+  // a reopen asks that address first (unicast), before a discovery.
+  std::string last_address;
 };
 
 std::vector<CameraInfo> ListAravisCameras(bool include_fake) {
@@ -130,7 +133,27 @@ void AravisCamera::DoOpen() {
   const bool fake = id_or_serial_.rfind("Fake", 0) == 0;
   if (fake) EnableFakeLocked();
   std::string id;
-  if (!fake) {
+  ArvCamera* cam = nullptr;
+  GError* error = nullptr;
+  if (!fake && !impl_->last_address.empty()) {
+    // A camera that was open (reconnecting): its last address answers a
+    // unicast request as soon as the camera is up, where a discovery waits
+    // Aravis' fixed second for broadcast replies (docs/hardening.md, soak).
+    cam = arv_camera_new(impl_->last_address.c_str(), &error);
+    g_clear_error(&error);
+    if (cam != nullptr) {
+      // The serial it had when it was last open (another camera may have
+      // taken the address meanwhile).
+      const std::string serial = Str(arv_camera_get_device_serial_number(cam, nullptr));
+      if (!serial.empty() && serial == info_.serial) {
+        id = impl_->device_id;
+      } else {
+        g_object_unref(cam);
+        cam = nullptr;
+      }
+    }
+  }
+  if (cam == nullptr && !fake) {
     arv_update_device_list();
     std::vector<std::string> known;
     for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
@@ -142,11 +165,10 @@ void AravisCamera::DoOpen() {
       Fail(fmt::format(
           "Aravis camera '{}' not found (connected: {})", id_or_serial_,
           known.empty() ? std::string("none") : fmt::format("{}", fmt::join(known, ", "))));
-  } else {
+  } else if (cam == nullptr) {
     id = id_or_serial_;
   }
-  GError* error = nullptr;
-  ArvCamera* cam = arv_camera_new(id.c_str(), &error);
+  if (cam == nullptr) cam = arv_camera_new(id.c_str(), &error);
   if (cam == nullptr || error != nullptr) {
     if (cam) g_object_unref(cam);
     if (error == nullptr) Fail(fmt::format("cannot open Aravis camera '{}'", id));
@@ -155,6 +177,17 @@ void AravisCamera::DoOpen() {
   impl_->camera = cam;
   impl_->device_id = id;
   impl_->gv = arv_camera_is_gv_device(cam);
+  if (impl_->gv) {
+    GSocketAddress* socket_address =
+        arv_gv_device_get_device_address(ARV_GV_DEVICE(arv_camera_get_device(cam)));
+    if (socket_address != nullptr && G_IS_INET_SOCKET_ADDRESS(socket_address)) {
+      GInetAddress* address =
+          g_inet_socket_address_get_address(G_INET_SOCKET_ADDRESS(socket_address));
+      gchar* text = g_inet_address_to_string(address);
+      impl_->last_address = text ? text : "";
+      g_free(text);
+    }
+  }
   info_.backend = "aravis";
   info_.id = id;
   info_.serial = Str(arv_camera_get_device_serial_number(cam, nullptr));
