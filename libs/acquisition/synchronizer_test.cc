@@ -64,6 +64,17 @@ std::vector<SimFrame> Simulate(const Studio& s) {
   return frames;
 }
 
+// One frame as a camera hands it over (device_ns 0: no device clock).
+std::shared_ptr<FrameBuffer> TestFrame(int camera, std::int64_t frame_id, TimestampNs device_ns,
+                                       TimestampNs host_ns) {
+  auto f = std::make_shared<FrameBuffer>();
+  f->meta.camera = camera;
+  f->meta.frame_id = frame_id;
+  f->meta.device_timestamp_ns = device_ns;
+  f->meta.host_timestamp_ns = host_ns;
+  return f;
+}
+
 struct Result {
   std::vector<SyncedFrameset> sets;
   SynchronizerStats stats;
@@ -218,12 +229,8 @@ TEST_CASE("a silent camera: framesets go out at the deadline marked missing, the
   o.deadline_periods = 3;
   Synchronizer sync(2, o, [&] { return now; });
   auto push = [&](int cam, std::int64_t id, TimestampNs t) {
-    auto f = std::make_shared<FrameBuffer>();
-    f->meta.camera = cam;
-    f->meta.frame_id = id;
-    f->meta.host_timestamp_ns = t;
     now = t;
-    sync.Push(f);
+    sync.Push(TestFrame(cam, id, 0, t));
   };
   push(0, 0, 1'000'000'000);
   push(1, 0, 1'000'500'000);
@@ -267,13 +274,10 @@ TEST_CASE("a frame stamped late keeps its slot when its frame id follows on") {
     o.queue_capacity = 32;
     Synchronizer sync(2, o, [&] { return now; });
     auto push = [&](int cam, std::int64_t k, TimestampNs late_ns) {
-      auto f = std::make_shared<FrameBuffer>();
-      f->meta.camera = cam;
-      f->meta.frame_id = consecutive_ids ? 100 + k : 100 + 2 * k;  // even ids: a counter we cannot read
-      f->meta.device_timestamp_ns = 7'000'000'000 + k * 10'000'000 + late_ns;
-      f->meta.host_timestamp_ns = 1'000'000'000 + k * 10'000'000 + late_ns + 1'000'000;
-      now = f->meta.host_timestamp_ns;
-      sync.Push(f);
+      // Even ids only: a counter that does not count frames.
+      const std::int64_t id = consecutive_ids ? 100 + k : 100 + 2 * k;
+      now = 1'000'000'000 + k * 10'000'000 + late_ns + 1'000'000;
+      sync.Push(TestFrame(cam, id, 7'000'000'000 + k * 10'000'000 + late_ns, now));
     };
     for (std::int64_t k = 0; k < 10; ++k) {
       push(0, k, 0);
@@ -303,13 +307,9 @@ TEST_CASE("slots a camera delivered no frame for are counted as skipped") {
   for (std::int64_t k = 0; k < 10; ++k) {
     for (int cam = 0; cam < 2; ++cam) {
       if (cam == 1 && (k == 3 || k == 6 || k == 7)) continue;  // camera 1 drops three
-      auto f = std::make_shared<FrameBuffer>();
-      f->meta.camera = cam;
-      f->meta.frame_id = 1 + k;  // the camera's counter counts the dropped ones too
-      f->meta.device_timestamp_ns = 3'000'000'000 + k * 10'000'000;
-      f->meta.host_timestamp_ns = 1'000'000'000 + k * 10'000'000 + 500'000;
-      now = f->meta.host_timestamp_ns;
-      sync.Push(f);
+      // The camera's counter counts the dropped ones too.
+      now = 1'000'000'000 + k * 10'000'000 + 500'000;
+      sync.Push(TestFrame(cam, 1 + k, 3'000'000'000 + k * 10'000'000, now));
     }
   }
   sync.Flush();
@@ -334,12 +334,7 @@ TEST_CASE("shared frame ids: a replay camera whose first frame is late stays in 
     o.shared_frame_ids = shared;
     Synchronizer sync(3, o, [&] { return now; });
     auto push = [&](int cam, std::int64_t id) {
-      auto f = std::make_shared<FrameBuffer>();
-      f->meta.camera = cam;
-      f->meta.frame_id = id;
-      f->meta.device_timestamp_ns = 1'000'000'000 + id * 10'000'000;
-      f->meta.host_timestamp_ns = now;
-      sync.Push(f);
+      sync.Push(TestFrame(cam, id, 1'000'000'000 + id * 10'000'000, now));
     };
     now = 5'000'000'000;
     push(0, 0);
