@@ -101,11 +101,15 @@ kill -TERM $d2; wait $d2 || true
 "$bin/stagecapd" --config first.yaml > daemon3.log 2>&1 & d3=$!; pids+=($d3)
 blender_run record.json $((4 * scale)) --record || { echo "FAIL: blender (record)"; cat record.json.log; exit 1; }
 kill -TERM $d3; wait $d3 || true
-/usr/bin/python3 - record.json <<'PY'
+/usr/bin/python3 - record.json "$scale" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
 a = r.get("action")
 print(f"blender record: action {a}")
-assert a and a["fcurves"] > 0 and a["keyframes"] >= 10, r
+# Keys by the stream's frame number (the 30-frame replay loops, so a frame
+# number seen twice is keyed once): at least 10 in 4 s, 5 when a sanitizer
+# build's daemon sends a few frames a second.
+need = 10 if int(sys.argv[2]) == 1 else 5
+assert a and a["fcurves"] > 0 and need <= a["keyframes"] <= r["frames_applied"], r
 PY
 echo "blender live e2e: PASSED"

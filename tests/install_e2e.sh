@@ -198,6 +198,15 @@ if ! unshare --mount --map-root-user true 2>/dev/null; then
   echo "SKIPPED: unshare --mount is not permitted here: cannot hide the build tree"
   exit 0
 fi
+# A sanitizer build's options name suppression files in the source tree,
+# which is hidden below: the files go along in the work directory.
+for var in ASAN_OPTIONS LSAN_OPTIONS UBSAN_OPTIONS TSAN_OPTIONS; do
+  value="${!var:-}"
+  [[ "$value" == *"suppressions=$src/"* ]] || continue
+  mkdir -p "$work/sanitizers"
+  cp "$src"/tests/sanitizers/*.supp "$work/sanitizers/"
+  export "$var=${value//suppressions=$src\/tests\/sanitizers\//suppressions=$work/sanitizers/}"
+done
 unshare --mount --map-root-user --propagation private bash "$work/run.sh" "$usr" "$etc" "$work" \
   "$port" "$models" "$build" "$src" 1 "$etc_error"
 echo "install e2e ($mode): PASSED"

@@ -127,11 +127,11 @@ status_interval_s: 1
       killed = true;
     }
   });
+  REQUIRE(killed);
+  REQUIRE(r.lost_views.size() == 3);  // (empty when nothing was received)
   std::cout << "gige kill: framesets " << s.framesets << ", published " << s.published
             << ", received " << r.frames << ", views lost per camera " << r.lost_views[0] << " "
             << r.lost_views[1] << " " << r.lost_views[2] << "\n";
-  REQUIRE(killed);
-  REQUIRE(r.lost_views.size() == 3);
   CHECK(s.framesets > 100);                      // ~6 s at 30 fps: the stream did not stop
   CHECK(r.lost_views[0] > 30);                   // the killed camera's views are marked
   CHECK(r.lost_views[1] < r.lost_views[0] / 4);  // the others keep delivering

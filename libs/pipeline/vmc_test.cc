@@ -1,5 +1,6 @@
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <thread>
 
@@ -192,10 +193,22 @@ int Collect(const char* path, const char* types, lo_arg** argv, int argc, lo_mes
   std::vector<float> f;
   std::vector<int> i;
   std::string name;
+  // liblo's arguments point into the message, 4-byte aligned as OSC is, but
+  // lo_arg is a union with 8-byte members: read them by bytes, not through
+  // the union (UBSan: misaligned member access).
   for (int k = 0; k < argc; ++k) {
-    if (types[k] == 'f') f.push_back(argv[k]->f);
-    if (types[k] == 'i') i.push_back(argv[k]->i);
-    if (types[k] == 's') name = &argv[k]->s;
+    const char* bytes = reinterpret_cast<const char*>(argv[k]);
+    if (types[k] == 'f') {
+      float v;
+      std::memcpy(&v, bytes, sizeof v);
+      f.push_back(v);
+    }
+    if (types[k] == 'i') {
+      std::int32_t v;
+      std::memcpy(&v, bytes, sizeof v);
+      i.push_back(v);
+    }
+    if (types[k] == 's') name = bytes;
   }
   r->floats.push_back(f);
   r->ints.push_back(i);
