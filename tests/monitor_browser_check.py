@@ -101,13 +101,20 @@ def main():
         print(f"monitor page: {len(imgs)} camera panels with images {widths} px wide", flush=True)
         first = [urllib.request.urlopen(i.get_attribute("src")).read() for i in imgs]
         seq0 = [i.get_attribute("data-seq") for i in imgs]
-        time.sleep(1.5)
-        seq1 = [i.get_attribute("data-seq") for i in imgs]
+        # New thumbnails within 1.5 s (longer for a sanitizer build's daemon,
+        # STAGECAP_TEST_TIME_SCALE, which publishes a frame every second or two).
+        wait_s = 1.5 * float(os.environ.get("STAGECAP_TEST_TIME_SCALE", "1"))
+        t1 = time.time()
+        while True:
+            time.sleep(min(1.5, wait_s))
+            seq1 = [i.get_attribute("data-seq") for i in imgs]
+            if all(s0 != s1 for s0, s1 in zip(seq0, seq1)) or time.time() - t1 >= wait_s:
+                break
         second = [urllib.request.urlopen(i.get_attribute("src")).read() for i in imgs]
         if any(s0 == s1 for s0, s1 in zip(seq0, seq1)):
             fail(f"thumbnails did not change: sequences {seq0} -> {seq1}")
         if any(x == y for x, y in zip(first, second)):
-            fail("a camera's image bytes did not change in 1.5 s")
+            fail(f"a camera's image bytes did not change in {wait_s:.1f} s")
         print(f"monitor page: thumbnails changed (sequence {seq0[0]} -> {seq1[0]}, bytes differ)",
               flush=True)
 

@@ -8,6 +8,9 @@
 #
 #   vmc_e2e.sh BIN_DIR SESSION WORK_DIR SOURCE_DIR [PORT_BASE]
 set -euo pipefail
+# STAGECAP_TEST_TIME_SCALE (integer, default 1; scripts/test.sh sets it for
+# sanitizer builds): the receivers' idle timeouts stretch by it.
+scale="${STAGECAP_TEST_TIME_SCALE:-1}"
 bin="$1"; session="$2"; work="$3"; src="$4"; port="${5:-27655}"
 osc_daemon=$((port + 1)); osc_bridge=$((port + 2))
 if ! command -v oscdump >/dev/null; then
@@ -34,8 +37,8 @@ write_config 127.0.0.1
 oscdump -L "$osc_daemon" > dump_daemon.txt 2> oscdump_daemon.log & pids+=($!)
 oscdump -L "$osc_bridge" > dump_bridge.txt 2> oscdump_bridge.log & pids+=($!)
 "$bin/stagecap" vmc --endpoint "tcp://127.0.0.1:$port" --to "127.0.0.1:$osc_bridge" \
-  --idle-timeout 4 > bridge.log 2>&1 & bridge=$!
-"$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --idle-timeout 4 \
+  --idle-timeout $((4 * scale)) > bridge.log 2>&1 & bridge=$!
+"$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --idle-timeout $((4 * scale)) \
   --quiet > sub.log 2>&1 & sub=$!
 sleep 1  # subscribers and receivers up before the first frame
 "$bin/stagecapd" --config daemon.yaml > daemon.log 2>&1 || { echo "FAIL: stagecapd"; cat daemon.log; exit 1; }
@@ -49,7 +52,7 @@ grep -q "$frames frames received (0 searching), $frames sent" bridge.log || { ec
 
 # An unknown VMC host: the daemon says so, keeps tracking and publishing.
 write_config no-such-host.invalid
-"$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl unknown_host.jsonl --idle-timeout 4 \
+"$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl unknown_host.jsonl --idle-timeout $((4 * scale)) \
   --quiet > sub2.log 2>&1 & sub=$!
 sleep 1
 "$bin/stagecapd" --config daemon.yaml > daemon_unknown.log 2>&1 || { echo "FAIL: stagecapd stopped on an unknown VMC host"; cat daemon_unknown.log; exit 1; }
@@ -85,7 +88,7 @@ oscdump -L "$osc_bridge" > dump_proxy.txt 2> /dev/null & pids+=($!)
 /usr/bin/python3 "$src/tests/stream_proxy.py" --from "tcp://127.0.0.1:$port" \
   --to "tcp://127.0.0.1:$proxy_port" --proto "$src/proto/stagecap.proto" > proxy.log 2>&1 & proxy=$!
 "$bin/stagecap" vmc --endpoint "tcp://127.0.0.1:$proxy_port" --to "127.0.0.1:$osc_bridge" \
-  --idle-timeout 3 > bridge_broken.log 2>&1 & bridge=$!
+  --idle-timeout $((3 * scale)) > bridge_broken.log 2>&1 & bridge=$!
 sleep 1
 "$bin/stagecapd" --config loop.yaml > daemon_loop.log 2>&1 & daemon=$!; pids+=($daemon)
 wait $proxy || { echo "FAIL: proxy"; cat proxy.log; exit 1; }

@@ -356,16 +356,20 @@ void RegisterStreamCommands(CLI::App& app) {
   auto ctl_endpoint = std::make_shared<std::string>("tcp://127.0.0.1:5556");
   auto ctl_command = std::make_shared<std::string>();
   auto ctl_dir = std::make_shared<std::string>();
+  auto ctl_timeout_ms = std::make_shared<int>(2000);
   CLI::App* c = app.add_subcommand("ctl", "Send a command to stagecapd's control socket");
   c->add_option("--endpoint", *ctl_endpoint, "Control endpoint")->capture_default_str();
   c->add_option("command", *ctl_command,
                 "status | start_recording | stop_recording | reset | shutdown")
       ->required();
   c->add_option("--dir", *ctl_dir, "Session directory (start_recording)");
+  c->add_option("--timeout-ms", *ctl_timeout_ms, "How long to wait for the reply")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   c->callback([=] {
     nlohmann::json req = {{"command", *ctl_command}};
     if (!ctl_dir->empty()) req["dir"] = *ctl_dir;
-    const nlohmann::json reply = ControlRequest(*ctl_endpoint, req);
+    const nlohmann::json reply = ControlRequest(*ctl_endpoint, req, *ctl_timeout_ms);
     fmt::print("{}\n", reply.dump(2));
     if (!reply.value("ok", false)) SetExitCode(1);
   });
