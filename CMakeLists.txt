@@ -33,6 +33,18 @@ if(STAGECAP_SANITIZE)
     -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${STAGECAP_SANITIZE})
 endif()
+# CTest TIMEOUTs are multiplied by this (tests/CMakeLists.txt): a sanitized
+# daemon tracks about 3x (ASan) and 5-15x (TSan) slower. Same factors as
+# STAGECAP_TEST_TIME_SCALE in scripts/test.sh.
+if(STAGECAP_SANITIZE MATCHES "thread")
+  set(_stagecap_timeout_scale 8)
+elseif(STAGECAP_SANITIZE)
+  set(_stagecap_timeout_scale 3)
+else()
+  set(_stagecap_timeout_scale 1)
+endif()
+set(STAGECAP_TEST_TIMEOUT_SCALE ${_stagecap_timeout_scale} CACHE STRING
+  "Factor on every test's CTest TIMEOUT (default: 8 under TSan, 3 under ASan/UBSan, else 1)")
 # libFuzzer harnesses (tests/fuzz, scripts/fuzz.sh): Clang only; every target
 # gets the fuzzer's coverage instrumentation. Off: the same harnesses are
 # built as plain programs that replay their seed and regression inputs.

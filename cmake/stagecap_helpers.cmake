@@ -78,3 +78,20 @@ function(stagecap_add_test)
     PROPERTIES LABELS "${ARG_LABELS}" SKIP_REGULAR_EXPRESSION "SKIPPED:" ${extra}
     DISCOVERY_TIMEOUT 30)
 endfunction()
+
+# Multiplies the TIMEOUT of every test added so far in the calling directory
+# by STAGECAP_TEST_TIMEOUT_SCALE (sanitizer builds run several times slower).
+# Call at the end of a directory's CMakeLists.txt.
+function(stagecap_scale_test_timeouts)
+  if(NOT STAGECAP_TEST_TIMEOUT_SCALE OR STAGECAP_TEST_TIMEOUT_SCALE EQUAL 1)
+    return()
+  endif()
+  get_property(tests DIRECTORY PROPERTY TESTS)
+  foreach(t IN LISTS tests)
+    get_test_property("${t}" TIMEOUT seconds)
+    if(seconds)
+      math(EXPR seconds "${seconds} * ${STAGECAP_TEST_TIMEOUT_SCALE}")
+      set_tests_properties("${t}" PROPERTIES TIMEOUT ${seconds})
+    endif()
+  endforeach()
+endfunction()

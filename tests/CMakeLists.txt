@@ -292,3 +292,6 @@ add_test(NAME "cli: calibrate report reprojects the rendered boards with the tru
     -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_exit.cmake)
 set_tests_properties("cli: calibrate report reprojects the rendered boards with the true cameras"
   PROPERTIES FIXTURES_REQUIRED calib_boards)
+
+# Sanitizer builds: every TIMEOUT above times STAGECAP_TEST_TIMEOUT_SCALE.
+stagecap_scale_test_timeouts()

@@ -10,6 +10,10 @@ bin="$1"; session="$2"; work="$3"; src="$4"; port="${5:-25755}"
 det=$((port + 2))
 rm -rf "$work"; mkdir -p "$work"; cd "$work"
 frames=$(awk '/^num_frames:/ {print $2}' "$session/session.yaml")
+scale="${STAGECAP_TEST_TIME_SCALE:-1}"  # sanitizer builds: longer idle timeout
+# A failure must not leave the subscriber or the pusher behind (CTest waits
+# for every process holding the test's output).
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
 cat > daemon.yaml <<YAML
 studio: {name: external}
 replay: {session: $session, pacing: consumer}
@@ -18,7 +22,7 @@ pipeline: {method: bt_det, detections: external, external_endpoint: 'tcp://127.0
 publish: {endpoint: 'tcp://127.0.0.1:$port'}
 control: {endpoint: ''}
 YAML
-"$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --idle-timeout 8 \
+"$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --idle-timeout $((8 * scale)) \
   --quiet > sub.log 2>&1 &
 sub_pid=$!
 /usr/bin/python3 "$src/tools/python/push_detections.py" --endpoint "tcp://127.0.0.1:$det" \

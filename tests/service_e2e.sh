@@ -11,8 +11,17 @@
 # offline one (same inputs, same tracker), the Python subscriber decodes all
 # frames with the 19 joints, malformed control requests get error replies,
 # and the BVH has one frame per tracked frame.
+#
+# STAGECAP_TEST_TIME_SCALE (integer, default 1; scripts/test.sh sets it for
+# sanitizer builds) stretches the subscribers' idle timeouts and the control
+# requests' reply timeout.
 set -euo pipefail
 bin="$1"; session="$2"; work="$3"; src="$4"; method="${5:-full}"; port="${6:-25655}"
+scale="${STAGECAP_TEST_TIME_SCALE:-1}"
+idle=$((8 * scale)); ctl_ms=$((2000 * scale))
+# A failure must not leave the subscribers or the daemon behind: CTest waits
+# for every process holding the test's output, and they would hold its ports.
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
 ctl=$((port + 1))
 rm -rf "$work"; mkdir -p "$work"; cd "$work"
 frames=$(awk '/^num_frames:/ {print $2}' "$session/session.yaml")
@@ -28,24 +37,24 @@ status_interval_s: 2
 exit_at_end: false
 YAML
 "$bin/stagecap" sub --endpoint "tcp://127.0.0.1:$port" --jsonl streamed.jsonl --bvh streamed.bvh \
-  --idle-timeout 8 --quiet > sub.log 2>&1 &
+  --idle-timeout $idle --quiet > sub.log 2>&1 &
 sub_pid=$!
 /usr/bin/python3 "$src/tools/python/stagecap_subscribe.py" --endpoint "tcp://127.0.0.1:$port" \
-  --idle-timeout 8 --json py.json > py.log 2>&1 &
+  --idle-timeout $idle --json py.json > py.log 2>&1 &
 py_pid=$!
 sleep 1  # both subscribers connected before the first frame
 "$bin/stagecapd" --config daemon.yaml > daemon.log 2>&1 &
 d_pid=$!
 # Control while it runs: a malformed request is answered with an error.
 sleep 1.5
-"$bin/stagecap" ctl --endpoint "tcp://127.0.0.1:$ctl" fly > ctl_bad.json 2>&1 && {
+"$bin/stagecap" ctl --timeout-ms $ctl_ms --endpoint "tcp://127.0.0.1:$ctl" fly > ctl_bad.json 2>&1 && {
   echo "FAIL: unknown control command accepted"; exit 1; } || true
 grep -q "unknown command 'fly'" ctl_bad.json || { echo "FAIL: no error reply"; cat ctl_bad.json; exit 1; }
-"$bin/stagecap" ctl --endpoint "tcp://127.0.0.1:$ctl" status > ctl_status.json
+"$bin/stagecap" ctl --timeout-ms $ctl_ms --endpoint "tcp://127.0.0.1:$ctl" status > ctl_status.json
 grep -q '"ok": true' ctl_status.json || { echo "FAIL: status"; cat ctl_status.json; exit 1; }
 wait $sub_pid || { echo "FAIL: stagecap sub"; cat sub.log; exit 1; }
 wait $py_pid || { echo "FAIL: python subscriber"; cat py.log; exit 1; }
-"$bin/stagecap" ctl --endpoint "tcp://127.0.0.1:$ctl" shutdown > ctl_shutdown.json
+"$bin/stagecap" ctl --timeout-ms $ctl_ms --endpoint "tcp://127.0.0.1:$ctl" shutdown > ctl_shutdown.json
 wait $d_pid || { echo "FAIL: stagecapd exited with $?"; cat daemon.log; exit 1; }
 cat sub.log
 tail -2 daemon.log
