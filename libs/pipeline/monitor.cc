@@ -1,7 +1,5 @@
 #include "pipeline/monitor.h"
 
-#include <httplib.h>
-
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -14,6 +12,7 @@
 #include <thread>
 
 #include <fmt/format.h>
+#include <httplib.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -75,17 +74,21 @@ nlohmann::json Vec(const pb::Vec3& v) {
 // Material label -> BGRA overlay colour (background transparent).
 cv::Vec4b LabelColour(std::uint8_t label) {
   static const cv::Vec4b kPalette[] = {
-      {0, 0, 0, 0},         {80, 120, 230, 150}, {40, 200, 230, 150}, {230, 120, 40, 150},
-      {60, 200, 60, 150},   {200, 60, 200, 150}, {200, 200, 60, 150}, {60, 60, 200, 150}};
+      {0, 0, 0, 0},       {80, 120, 230, 150}, {40, 200, 230, 150}, {230, 120, 40, 150},
+      {60, 200, 60, 150}, {200, 60, 200, 150}, {200, 200, 60, 150}, {60, 60, 200, 150}};
   return label == 0 ? kPalette[0] : kPalette[1 + (label - 1) % 7];
 }
 
 const char* ViewStatusText(pb::ViewStatus s) {
   switch (s) {
-    case pb::VIEW_STATUS_PRESENT: return "present";
-    case pb::VIEW_STATUS_MISSING: return "missing";
-    case pb::VIEW_STATUS_LOST: return "lost";
-    default: return "unknown";
+    case pb::VIEW_STATUS_PRESENT:
+      return "present";
+    case pb::VIEW_STATUS_MISSING:
+      return "missing";
+    case pb::VIEW_STATUS_LOST:
+      return "lost";
+    default:
+      return "unknown";
   }
 }
 
@@ -97,8 +100,7 @@ std::string Event(const char* name, const nlohmann::json& data) {
 
 bool IsLoopbackListen(const std::string& listen) {
   const std::string host = SplitListen(listen).first;
-  return host == "127.0.0.1" || host == "localhost" || host == "::1" ||
-         host.rfind("127.", 0) == 0;
+  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
 }
 
 struct MonitorServer::Impl {
@@ -115,7 +117,7 @@ struct MonitorServer::Impl {
   mutable std::mutex mutex;
   std::condition_variable changed;
   bool stopping = false;
-  std::string frame_event;   // the newest "frame" event
+  std::string frame_event;  // the newest "frame" event
   std::int64_t frame_seq = 0;
   TimestampNs last_frame_event_ns = 0;
   std::vector<cv::Mat> pending_images, pending_labels;  // thumbnails to encode
@@ -174,8 +176,12 @@ struct MonitorServer::Impl {
       jpeg.resize(std::max(jpeg.size(), j.size()));
       png.resize(std::max(png.size(), p.size()));
       for (size_t v = 0; v < j.size(); ++v) {
-        if (!j[v].empty()) jpeg[v] = std::move(j[v]);
-        png[v] = std::move(p[v]);  // empty: no labels this time (not the full method)
+        // A view without an image in this frameset (missing, late) keeps its
+        // last thumbnail and labels together: a page told that view v has
+        // labels must still find them when it asks.
+        if (j[v].empty()) continue;
+        jpeg[v] = std::move(j[v]);
+        png[v] = std::move(p[v]);  // empty: no labels with this image (not the full method)
       }
       thumb_detections = std::move(detections);
       thumb_frame = frame;
@@ -245,7 +251,8 @@ struct MonitorServer::Impl {
     auto pct = [&](double q) {
       return lat.empty() ? 0.0 : lat[std::min(lat.size() - 1, static_cast<size_t>(q * lat.size()))];
     };
-    return {{"rate_msg_s", lat.size() / 5.0}, {"latency_p50_ms", pct(0.5)},
+    return {{"rate_msg_s", lat.size() / 5.0},
+            {"latency_p50_ms", pct(0.5)},
             {"latency_p99_ms", pct(0.99)}};
   }
 
@@ -341,14 +348,16 @@ MonitorServer::MonitorServer(const MonitorOptions& options, const pb::StreamHead
   ThrowIfInvalid(options, "MonitorOptions");
   const auto [host, port] = SplitListen(options.listen);
   if (!IsLoopbackListen(options.listen) && options.token.empty())
-    throw std::invalid_argument(fmt::format(
-        "monitor.listen '{}' is not a loopback address: it requires monitor.token", options.listen));
+    throw std::invalid_argument(
+        fmt::format("monitor.listen '{}' is not a loopback address: it requires monitor.token",
+                    options.listen));
   m.options = options;
   m.cameras = cameras;
   m.control = std::move(control);
   m.status = std::move(status);
   nlohmann::json joints = nlohmann::json::array();
-  for (const pb::JointInfo& j : h.joints()) joints.push_back({{"name", j.name()}, {"parent", j.parent()}});
+  for (const pb::JointInfo& j : h.joints())
+    joints.push_back({{"name", j.name()}, {"parent", j.parent()}});
   nlohmann::json cams = nlohmann::json::array();
   for (const Camera& c : cameras) {
     const Eigen::Vector3d centre = c.CenterWorld();
@@ -359,18 +368,21 @@ MonitorServer::MonitorServer(const MonitorOptions& options, const pb::StreamHead
                     {"centre", {centre.x(), centre.y(), centre.z()}},
                     {"ahead", {ahead.x(), ahead.y(), ahead.z()}}});
   }
-  m.header = {{"actor", h.actor()},      {"joints", joints},
-              {"canonical", h.canonical_joints()}, {"cameras", cams},
-              {"method", h.method()},    {"fps", h.nominal_fps()},
-              {"version", h.stagecap_version()}, {"source", h.source()},
+  m.header = {{"actor", h.actor()},
+              {"joints", joints},
+              {"canonical", h.canonical_joints()},
+              {"cameras", cams},
+              {"method", h.method()},
+              {"fps", h.nominal_fps()},
+              {"version", h.stagecap_version()},
+              {"source", h.source()},
               {"thumbnail_width", options.thumbnail_width}};
   m.Routes();
   const bool bound = port == 0 ? (m.port = m.server.bind_to_any_port(host)) > 0
                                : m.server.bind_to_port(host, port);
   if (!bound)
-    throw std::runtime_error(
-        fmt::format("monitor: cannot listen on {} (address in use or not this machine's)",
-                    options.listen));
+    throw std::runtime_error(fmt::format(
+        "monitor: cannot listen on {} (address in use or not this machine's)", options.listen));
   if (port != 0) m.port = port;
   m.server_thread = std::thread([&m] { m.server.listen_after_bind(); });
   // httplib's stop() does nothing before the accept loop runs (it would then
@@ -422,19 +434,19 @@ void MonitorServer::Publish(const pb::SkeletonFrame& f, const PipelineOutput& ou
     if (v >= static_cast<int>(out.views.size())) return dets;
     const ViewDetections& d = out.views[v].detections;
     for (int k = 0; k < kNumCanonicalJoints; ++k)
-      dets.push_back(d.confidence[k] > 0 ? nlohmann::json{Round(d.uv[k].x(), 0.1),
-                                                          Round(d.uv[k].y(), 0.1),
-                                                          Round(d.confidence[k], 0.01)}
-                                         : nlohmann::json());
+      dets.push_back(d.confidence[k] > 0
+                         ? nlohmann::json{Round(d.uv[k].x(), 0.1), Round(d.uv[k].y(), 0.1),
+                                          Round(d.confidence[k], 0.01)}
+                         : nlohmann::json());
     return dets;
   };
   std::string event;
   if (frame_due) {
     nlohmann::json j;
     j["frame"] = f.frame();
-    j["state"] = f.state() == pb::TRACKING_STATE_TRACKING       ? "tracking"
+    j["state"] = f.state() == pb::TRACKING_STATE_TRACKING      ? "tracking"
                  : f.state() == pb::TRACKING_STATE_INITIALISED ? "initialised"
-                                                                 : "searching";
+                                                               : "searching";
     j["t"] = f.timestamp_ns() * 1e-9;
     j["latency_ms"] = Round(f.latency_ms(), 0.1);
     j["dropped"] = f.dropped_framesets();

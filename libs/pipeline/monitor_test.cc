@@ -1,17 +1,16 @@
 #include "pipeline/monitor.h"
 
-#include <httplib.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <atomic>
 #include <chrono>
 #include <mutex>
 #include <thread>
 
 #include <catch2/catch.hpp>
+#include <httplib.h>
+#include <netinet/in.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include "core/camera_ring.h"
 #include "pipeline/stream_codec.h"
@@ -40,11 +39,14 @@ struct Fixture {
           requests.push_back(req);
           return nlohmann::json{{"ok", true}};
         },
-        [] { return nlohmann::json{{"published", 3}}; });
+        [] {
+          return nlohmann::json{{"published", 3}};
+        });
   }
 
-  // A tracked frame whose neck is at (x, 0.1, 1.5), with thumbnails.
-  void Publish(double x, bool thumbnails) {
+  // A tracked frame whose neck is at (x, 0.1, 1.5), with thumbnails (but none
+  // for view `no_image`, as for a view missing from the frameset).
+  void Publish(double x, bool thumbnails, int no_image = -1) {
     PipelineOutput out;
     out.frame = static_cast<std::int64_t>(x * 1000);
     out.state = TrackState::kTracking;
@@ -53,11 +55,12 @@ struct Fixture {
     out.dofs = d;
     out.canonical = sk.CanonicalPositions(sk.ForwardKinematics(d));
     out.views.resize(cameras.size());
-    for (auto& v : out.views) {
+    for (size_t i = 0; i < out.views.size(); ++i) {
+      PipelineViewOutput& v = out.views[i];
       v.status = ViewStatus::kPresent;
       v.detections.uv[3] = {320, 100};
       v.detections.confidence[3] = 0.9;
-      if (thumbnails) {
+      if (thumbnails && static_cast<int>(i) != no_image) {
         v.thumbnail = cv::Mat(240, 320, CV_8UC3, cv::Scalar(40, 90, 200));
         v.thumbnail_labels = cv::Mat(240, 320, CV_8U, cv::Scalar(3));
       }
@@ -118,8 +121,9 @@ TEST_CASE("monitor: a token is required off loopback and checked on every reques
       Catch::Contains("cannot listen"));
 }
 
-TEST_CASE("monitor: events carry the header, frames (the neck) and thumbnails, a stalled client "
-          "does not stop them") {
+TEST_CASE(
+    "monitor: events carry the header, frames (the neck) and thumbnails, a stalled client "
+    "does not stop them") {
   Fixture f;
   CHECK_FALSE(f.server->WantThumbnails());  // nobody watching
   // A client that connects and never reads, with a tiny receive buffer.
@@ -167,8 +171,8 @@ TEST_CASE("monitor: events carry the header, frames (the neck) and thumbnails, a
   const size_t last = received.rfind("event: frame");
   REQUIRE(last != std::string::npos);
   const size_t data = received.find("data: ", last);
-  const nlohmann::json frame = nlohmann::json::parse(
-      received.substr(data + 6, received.find('\n', data) - data - 6));
+  const nlohmann::json frame =
+      nlohmann::json::parse(received.substr(data + 6, received.find('\n', data) - data - 6));
   const int n = static_cast<int>(frame["frame"].get<std::int64_t>());
   CHECK(n >= 800);  // frames kept coming to the reading client to the end
   Eigen::VectorXd d = f.sk.RestPose();
@@ -194,6 +198,36 @@ TEST_CASE("monitor: events carry the header, frames (the neck) and thumbnails, a
   CHECK(labels.channels() == 4);
   CHECK(labels.at<cv::Vec4b>(10, 10)[3] > 0);  // label 3 (shirt) is drawn
   CHECK(f.server->bytes_sent() > 0);
+}
+
+TEST_CASE("monitor: a view missing from a frameset keeps its thumbnail and labels together") {
+  Fixture f;
+  std::atomic<bool> done{false};
+  std::thread reader([&] {
+    httplib::Client cli("127.0.0.1", f.server->port());
+    cli.Get("/events", [&](const char*, size_t) { return !done.load(); });
+  });
+  for (int i = 0; i < 100 && f.server->clients() < 1; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  REQUIRE(f.server->clients() == 1);
+  auto encoded = [&](std::int64_t n) {
+    for (int i = 0; i < 100 && f.server->thumbnails_encoded() < n; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    return f.server->thumbnails_encoded() >= n;
+  };
+  f.Publish(0.1, true);
+  REQUIRE(encoded(1));
+  // The next thumbnails lack view 1: a page told (by the first thumbs event)
+  // that view 1 has labels must still get them, with the image they belong to.
+  f.Publish(0.2, true, /*no_image=*/1);
+  REQUIRE(encoded(2));
+  httplib::Client cli("127.0.0.1", f.server->port());
+  CHECK(cli.Get("/labels/1.png")->status == 200);
+  CHECK(cli.Get("/thumb/1.jpg")->status == 200);
+  CHECK(cli.Get("/labels/0.png")->status == 200);
+  done = true;
+  f.Publish(0.3, false);  // one more event, so the reader's callback returns
+  reader.join();
 }
 
 }  // namespace
