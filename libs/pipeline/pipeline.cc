@@ -346,6 +346,11 @@ void CapturePipeline::TrackJob(Job& job) {
     out.segmentation_ms = r.ms_segmentation;
     out.image_sog_ms = r.ms_image_sog;
     out.optimisation_ms = r.ms_optimisation;
+    Log()->debug(
+        "frame {}: tracker {:.1f} ms ({}{} rounds, {} prior samples, cut levels {}; segmentation "
+        "{:.1f} ms summed over views, optimisation {:.1f} ms)",
+        job.frame, MsSince(t0), r.initialised_now ? "initialised, " : "", r.rounds,
+        r.prior_samples, r.cut_levels, r.ms_segmentation, r.ms_optimisation);
     std::lock_guard<std::mutex> lock(last_pose_->mutex);
     last_pose_->valid = true;
     last_pose_->joints = out.canonical;

@@ -219,9 +219,13 @@ int main(int argc, char** argv) {
       }
       std::atomic<bool> stop{false}, done{false};
       std::int64_t received = 0;
+      std::vector<std::pair<double, std::int64_t>> frame_latency;  // (ms, frame) as received
       std::thread reader_thread([&] {
         while (!done.load())
-          if (auto m = sub.Receive(50); m && m->has_frame()) ++received;
+          if (auto m = sub.Receive(50); m && m->has_frame()) {
+            ++received;
+            frame_latency.emplace_back(m->frame().latency_ms(), m->frame().frame());
+          }
       });
       rusage r0{}, r1{};
       getrusage(RUSAGE_SELF, &r0);
@@ -256,6 +260,13 @@ int main(int argc, char** argv) {
                             s.detector_runs, s.detections_reused, s.mean_detection_age_frames)
               : "");
       if (!monitor_note.empty()) fmt::print("        monitor: {}\n", monitor_note);
+      // Where the tail of the latency is: the slowest frames as the subscriber saw them.
+      std::sort(frame_latency.rbegin(), frame_latency.rend());
+      std::string slowest;
+      for (size_t i = 0; i < std::min<size_t>(5, frame_latency.size()); ++i)
+        slowest += fmt::format("{}frame {} {:.0f} ms", i ? ", " : "", frame_latency[i].second,
+                               frame_latency[i].first);
+      if (!slowest.empty()) fmt::print("        slowest: {}\n", slowest);
       std::fflush(stdout);
     }
   }
