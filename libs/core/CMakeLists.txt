@@ -15,6 +15,7 @@ stagecap_add_library(NAME core
     camera_self_check.cc
     logging.cc
     install_layout.cc
+    malloc_tuning.cc
     options.cc
     rigid3.cc
     triangulation.cc

@@ -24,6 +24,10 @@ namespace flow = oneapi::tbb::flow;
 
 namespace {
 
+// Weight of a new measurement in the running means that tell whether the
+// tracker keeps up (PipelineOptions::drop_after_ms): about the last 5 framesets.
+constexpr double kLoadWeight = 0.2;
+
 std::shared_ptr<spdlog::logger> Log() {
   static auto log = GetLogger("pipeline");
   return log;
@@ -194,12 +198,23 @@ bool CapturePipeline::Submit(SyncedFrameset frameset, std::int64_t frame) {
   job->detection_age.assign(nv, -1);
   job->pending.store(nv);
   job->frameset = std::move(frameset);
+  // The interval on the host clock (a replay's own timestamps need not be
+  // the pace it is played at).
+  const TimestampNs arrived = job->out.capture_host_ns;
+  if (last_submit_timestamp_ns_ >= 0 && arrived > last_submit_timestamp_ns_) {
+    const double ms = (arrived - last_submit_timestamp_ns_) * 1e-6;
+    interval_ms_mean_ =
+        interval_ms_mean_ > 0 ? (1 - kLoadWeight) * interval_ms_mean_ + kLoadWeight * ms : ms;
+  }
+  last_submit_timestamp_ns_ = arrived;
+  // Behind for good: the tracker alone takes longer than the framesets come.
+  const bool keeping_up = !(interval_ms_mean_ > 0 && tracker_ms_mean_.load() > interval_ms_mean_);
   bool accepted = graph_->limiter.try_put(job);
   if (!accepted && options_.when_behind == WhenBehind::kWait) {
     std::unique_lock<std::mutex> lock(graph_->mutex);
     while (!(accepted = graph_->limiter.try_put(job)))
       graph_->freed.wait_for(lock, std::chrono::milliseconds(1));
-  } else if (!accepted && options_.drop_after_ms > 0) {
+  } else if (!accepted && options_.drop_after_ms > 0 && keeping_up) {
     // Counted from the release (a synchronizer on an injected clock, or
     // none, counts from now).
     const TimestampNs now = MonotonicNowNs();
@@ -373,6 +388,9 @@ void CapturePipeline::TrackJob(Job& job) {
   // The pooled buffers go back to their cameras now.
   job.frameset.views.clear();
   out.tracker_ms = MsSince(t0);
+  const double mean = tracker_ms_mean_.load();
+  tracker_ms_mean_.store(mean > 0 ? (1 - kLoadWeight) * mean + kLoadWeight * out.tracker_ms
+                                  : out.tracker_ms);
 }
 
 void CapturePipeline::Output(Job& job) {

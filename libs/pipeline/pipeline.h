@@ -62,9 +62,12 @@ struct PipelineOptions {
   // kDrop: a frameset that finds no free token waits for one until
   // drop_after_ms after the synchronizer released it, then is dropped. This
   // absorbs the bursts the synchronizer releases at once (the framesets that
-  // waited for a camera just declared lost) while bounding the latency a
-  // pipeline that stays behind adds. 0 = drop at once. 100 ms: three frames
-  // at 30 fps.
+  // waited for a camera just declared lost). 0 = drop at once. 100 ms: three
+  // frames at 30 fps. It applies only while the tracker keeps up: when its
+  // recent time per frameset exceeds the interval between framesets (the
+  // pipeline is behind for good, not in a burst), a frameset without a free
+  // token is dropped at once, since waiting would only add latency (60 fps
+  // on 4 VGA views here: p50 133 -> 33 ms, and more framesets published).
   double drop_after_ms = 100;  // >= 0
   // Detections are requested with a crop around the last tracked pose's
   // projection (BlazePose), else without (the detector searches).
@@ -176,6 +179,13 @@ class CapturePipeline {
   std::unique_ptr<Graph> graph_;
   std::int64_t next_index_ = 0;
   TimestampNs first_timestamp_ns_ = -1;
+  // Whether the tracker keeps up (drop_after_ms): running means (weight
+  // kLoadWeight) of its ms per frameset and of the ms between the framesets'
+  // capture host times; 0 before the first. The interval is Submit's, the
+  // tracker time the tracker node's.
+  TimestampNs last_submit_timestamp_ns_ = -1;
+  double interval_ms_mean_ = 0;
+  std::atomic<double> tracker_ms_mean_{0};
   // The last tracked pose's canonical joints, for the detectors' crops.
   struct LastPose;
   std::unique_ptr<LastPose> last_pose_;

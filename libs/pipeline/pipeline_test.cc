@@ -172,12 +172,17 @@ TEST_CASE("a burst of framesets is absorbed within drop_after_ms, not dropped", 
                              std::lock_guard<std::mutex> lock(mutex);
                              frames.push_back(out.frame);
                            });
-  // Released together, as the synchronizer does when a camera is declared lost.
+  // Released together, as the synchronizer does when a camera is declared
+  // lost: captured a period apart (10 fps: a tracker that keeps up even on a
+  // loaded machine), held back, released at once.
   std::vector<SyncedFrameset> sets;
   const TimestampNs released = MonotonicNowNs();
   for (int f = 0; f < 6; ++f) {
     sets.push_back(MakeFrameset(session, f));
     sets.back().emitted_host_ns = released;
+    for (FramePtr& v : sets.back().views)
+      v->meta.host_timestamp_ns =
+          released - (6 - f) * 100'000'000LL;
   }
   for (int f = 0; f < 6; ++f) CHECK(pipeline.Submit(std::move(sets[f]), f));
   pipeline.Wait();
@@ -185,6 +190,39 @@ TEST_CASE("a burst of framesets is absorbed within drop_after_ms, not dropped", 
   CHECK(s.dropped == 0);
   CHECK(s.accepted == 6);
   CHECK(frames == std::vector<std::int64_t>{0, 1, 2, 3, 4, 5});
+}
+
+TEST_CASE("a tracker behind for good drops at once instead of waiting drop_after_ms",
+          "[pipeline]") {
+  if (!FixturePresent()) return;
+  SessionReader session(FixtureDir());
+  const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
+  const auto& cameras = session.cameras();
+  PipelineOptions o;
+  o.tracker.method = TrackingMethod::kBtDet;
+  o.max_in_flight = 1;
+  o.when_behind = WhenBehind::kDrop;
+  o.drop_after_ms = 60'000;  // a burst would wait this long for a token
+  CapturePipeline pipeline(actor, cameras, o, SessionDetectors(FixtureDir(), cameras),
+                           [](const PipelineOutput&) {});
+  // Captured 1 ms apart (1000 fps): far faster than any tracker, so once it
+  // has tracked a frameset it is behind for good, and waiting for a token
+  // would only add latency: framesets that find none are dropped.
+  const TimestampNs t0 = MonotonicNowNs();
+  int accepted = 0;
+  for (int f = 0; f < 12; ++f) {
+    SyncedFrameset fs = MakeFrameset(session, f);
+    for (FramePtr& v : fs.views)
+      v->meta.host_timestamp_ns = t0 + f * 1'000'000LL;
+    fs.emitted_host_ns = MonotonicNowNs();
+    accepted += pipeline.Submit(std::move(fs), f);
+  }
+  pipeline.Wait();
+  const PipelineStats s = pipeline.stats();
+  CHECK(s.accepted == accepted);
+  CHECK(s.dropped == 12 - accepted);
+  CHECK(s.dropped > 0);  // with drop_after_ms alone every one would have waited its turn
+  CHECK(s.completed == accepted);
 }
 
 TEST_CASE("missing views and a track that cannot start give outputs, not silence", "[pipeline]") {

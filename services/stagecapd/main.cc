@@ -22,13 +22,11 @@
 #include <cstdlib>
 #include <iostream>
 #include <thread>
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
 
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include "core/malloc_tuning.h"
 #include "core/install_layout.h"
 #include "core/logging.h"
 #include "core/version.h"
@@ -44,22 +42,10 @@ void OnSignal(int) {
   g_stop.store(true);
 }
 
-// glibc gives threads malloc arenas of their own, up to 8 per core, and keeps
-// their pages after the threads end: every recording's writer threads left
-// the daemon larger (bench_soak, a take every 5 minutes: +21 % RSS over 30
-// minutes; with at most max(4, cores) arenas it stays flat). An explicit
-// MALLOC_ARENA_MAX in the environment wins.
-void LimitMallocArenas() {
-#if defined(__GLIBC__)
-  if (std::getenv("MALLOC_ARENA_MAX") != nullptr) return;
-  mallopt(M_ARENA_MAX, std::max(4, static_cast<int>(std::thread::hardware_concurrency())));
-#endif
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  LimitMallocArenas();
+  const std::string malloc_tuning = stagecap::TuneMallocForFrames();  // before any thread
   CLI::App app{"stagecapd: real-time markerless motion capture daemon"};
   std::string config_path, replay, pacing, method, publish, control, monitor, log_level = "info";
   bool version = false;
@@ -107,6 +93,7 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
 
   auto log = stagecap::GetLogger("stagecapd");
+  if (!malloc_tuning.empty()) log->debug("malloc: {}", malloc_tuning);
   try {
     stagecap::ServiceConfig config;
     std::optional<std::filesystem::path> replay_session;

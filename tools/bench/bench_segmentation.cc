@@ -16,6 +16,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/malloc_tuning.h"
 #include "bench_util.h"
 #include "segmentation/pose_prior.h"
 #include "segmentation/segmenter.h"
@@ -26,6 +27,7 @@ using namespace stagecap;
 using bench::Ms;
 
 int main(int argc, char** argv) {
+  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
   CLI::App app{"bench_segmentation: ms per view of the material segmentation"};
   std::string scenario_name = "stage_lights", size = "640x480";
   int frames = 20;

@@ -26,6 +26,7 @@
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
 
+#include "core/malloc_tuning.h"
 #include "io/session.h"
 #include "core/logging.h"
 #include "pipeline/capture_service.h"
@@ -122,9 +123,11 @@ double streaming_wall_of(double wall, const CaptureService& service) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
   CLI::App app{"bench_service: stagecapd throughput and latency on a replayed session"};
   std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
   int max_in_flight = 2;
+  double drop_after_ms = -1;
   bool stalled = false, decode = false, no_smoothing = false, stalled_monitor = false;
   int monitor_clients = -1;
   std::string detections = "session";
@@ -134,6 +137,9 @@ int main(int argc, char** argv) {
   app.add_option("--pacing", pacings, "Comma-separated: max, or a frame rate")
       ->capture_default_str();
   app.add_option("--max-in-flight", max_in_flight, "Framesets in the graph")->capture_default_str();
+  app.add_option("--drop-after-ms", drop_after_ms,
+                 "Paced runs: how long a frameset may wait for a free token before it is dropped "
+                 "(default: the service's)");
   app.add_option("--detections", detections,
                  "session (the session's detections/) | lite | full (in-process BlazePose, the "
                  "detection schedule's budget = one frame)")
@@ -199,6 +205,7 @@ int main(int argc, char** argv) {
         c.pipeline.stale_confidence = stale_confidence;
       }
       c.pipeline.max_in_flight = max_in_flight;
+      if (drop_after_ms >= 0) c.pipeline.drop_after_ms = drop_after_ms;
       c.publish.endpoint = fmt::format("tcp://127.0.0.1:{}", port++);
       c.control.endpoint.clear();
       c.status_interval_s = 1e6;
@@ -260,6 +267,23 @@ int main(int argc, char** argv) {
                             s.detector_runs, s.detections_reused, s.mean_detection_age_frames)
               : "");
       if (!monitor_note.empty()) fmt::print("        monitor: {}\n", monitor_note);
+      // The start-up's share of the tail: the same percentiles over the frames
+      // after the first second of the stream (the first frame starts the
+      // track, and the few behind it wait for it).
+      if (!frame_latency.empty()) {
+        std::int64_t first = frame_latency.front().second;
+        for (const auto& fl : frame_latency) first = std::min(first, fl.second);
+        std::vector<double> steady;
+        for (const auto& [ms, frame] : frame_latency)
+          if (frame >= first + static_cast<std::int64_t>(std::lround(session_fps))) steady.push_back(ms);
+        std::sort(steady.begin(), steady.end());
+        auto pct = [&](double q) {
+          return steady.empty() ? 0.0 : steady[std::min(steady.size() - 1,
+                                                        static_cast<size_t>(q * steady.size()))];
+        };
+        fmt::print("        after the first second ({} frames): latency p50 {:.1f} ms, p99 {:.1f} ms\n",
+                   steady.size(), pct(0.5), pct(0.99));
+      }
       // Where the tail of the latency is: the slowest frames as the subscriber saw them.
       std::sort(frame_latency.rbegin(), frame_latency.rend());
       std::string slowest;

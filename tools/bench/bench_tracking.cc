@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 #include <sys/resource.h>
 
+#include "core/malloc_tuning.h"
 #include "bench_util.h"
 #include "sim/simulator.h"
 #include "tracking/tracker.h"
@@ -47,6 +48,7 @@ double ProcessCpuSeconds() {
 }
 
 int main(int argc, char** argv) {
+  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
   CLI::App app{"bench_tracking: frames per second of each tracking method, split by stage"};
   std::string scenario_name = "stage_lights", size = "640x480",
               methods = "full,bt_det,bt,triangulate";

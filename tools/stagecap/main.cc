@@ -2,6 +2,7 @@
 #include <exception>
 #include <iostream>
 
+#include "core/malloc_tuning.h"
 #include "core/logging.h"
 #include "tools/stagecap/commands.h"
 
@@ -14,6 +15,7 @@ int ExitCode() { return exit_code; }
 }  // namespace stagecap::cli
 
 int main(int argc, char** argv) {
+  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
   CLI::App app{"stagecap: markerless multi-camera motion capture"};
   app.require_subcommand(1);
   std::string log_level = "info";
