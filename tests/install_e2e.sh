@@ -164,8 +164,10 @@ if /usr/bin/python3 -c "import zmq, google.protobuf" 2>/dev/null && command -v p
   pids+=($py_pid)
 fi
 sleep 1
-"$bin/stagecapd" --config replay-demo.yaml --replay session --publish "tcp://127.0.0.1:$port" \
-  --control "" --monitor "127.0.0.1:0" > daemon.log 2>&1 || { cat daemon.log; fail "installed stagecapd"; }
+# Consumer-paced (the example paces at the session's rate and drops when
+# behind, as live): every frameset must arrive for the count below.
+"$bin/stagecapd" --config replay-demo.yaml --replay session --pacing consumer \
+  --publish "tcp://127.0.0.1:$port" --control "" --monitor "127.0.0.1:0" > daemon.log 2>&1 || { cat daemon.log; fail "installed stagecapd"; }
 wait $sub_pid || { cat sub.log; fail "stagecap sub"; }
 grep -q "published 8, dropped 0" daemon.log || { cat daemon.log; fail "daemon accounting"; }
 grep -q "web monitor on http://127.0.0.1:" daemon.log || { cat daemon.log; fail "no web monitor"; }

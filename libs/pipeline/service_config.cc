@@ -47,9 +47,14 @@ void UseReplaySession(ServiceConfig& config, const std::filesystem::path& sessio
   // for); wait for it longer than a live deadline would. 300 periods (10 s at
   // 30 fps): CI under load stalled a decoder's first frame for 2.1 s, past
   // the 60 periods this was.
-  if (replay.pacing == ReplayPacing::kConsumer)
+  // And never drop: a consumer-paced replay hands the next frameset over as
+  // soon as the last is taken, so dropping would discard frames as fast as
+  // they decode (60 frames of the demo: 57 dropped).
+  if (replay.pacing == ReplayPacing::kConsumer) {
     config.studio.group.sync.deadline_periods =
         std::max(config.studio.group.sync.deadline_periods, 300.0);
+    config.pipeline.when_behind = WhenBehind::kWait;
+  }
   for (const Camera& cam : reader.cameras()) {
     CameraConfig c;
     c.name = cam.name;

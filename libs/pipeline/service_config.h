@@ -86,7 +86,8 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
                                  const std::optional<std::filesystem::path>& replay_session = {});
 
 // Makes `config` replay `session` (cameras, calibration, fps from the
-// session; pacing etc. from `replay`). Throws std::runtime_error naming the
+// session; pacing etc. from `replay`; consumer pacing also sets
+// pipeline.when_behind to wait). Throws std::runtime_error naming the
 // session when it cannot be read.
 void UseReplaySession(ServiceConfig& config, const std::filesystem::path& session,
                       const ReplayOptions& replay);

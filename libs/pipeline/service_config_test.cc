@@ -38,6 +38,19 @@ TEST_CASE("service config: a replay expands to the session's cameras", "[config]
   CHECK(c.pipeline.drop_after_ms == 50);
   CHECK(c.topic == "alice");
   CHECK(c.control.endpoint.empty());
+  // Paced at the recorded rate, the live policy holds; consumer-paced, a
+  // replay never drops (it would discard frames as fast as they decode).
+  const std::string paced =
+      "studio: {name: t}\n"
+      "replay: {session: sim_switch, pacing: PACING}\n"
+      "pipeline: {method: full, when_behind: drop}\n";
+  auto with = [&](const std::string& pacing) {
+    std::string y = paced;
+    y.replace(y.find("PACING"), 6, pacing);
+    return ParseServiceConfig(y, "mem.yaml", dir.parent_path());
+  };
+  CHECK(with("recorded").pipeline.when_behind == WhenBehind::kDrop);
+  CHECK(with("consumer").pipeline.when_behind == WhenBehind::kWait);
 }
 
 TEST_CASE("service config: bad input is an error naming the file and key", "[config]") {

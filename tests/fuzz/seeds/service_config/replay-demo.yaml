@@ -4,15 +4,17 @@
 # --replay with its own build directory.)
 studio: {name: replay_demo}
 # Every camera of the session, its calibration, frame rate and actor.
-# pacing: recorded = real time at the recorded timestamps, dropping framesets
-# when the pipeline falls behind (as with live cameras); consumer = as fast as
-# the pipeline takes them, nothing dropped (with when_behind: wait).
-replay: {session: ../build/demo/stage_lights, pacing: consumer, loop: false, preload: true}
+# pacing: recorded = real time at the recorded timestamps (the session's 30
+# fps), dropping whole framesets when the pipeline falls behind, as with live
+# cameras; consumer = as fast as the pipeline takes them, nothing dropped
+# (with when_behind: wait; `stagecapd --pacing consumer` for a replay that
+# must match offline tracking frame for frame).
+replay: {session: ../build/demo/stage_lights, pacing: recorded, loop: false, preload: true}
 pipeline:
   method: full            # bt | bt_det | full
   detections: session     # the session's detections/ (blazepose: in-process BlazePose)
   max_in_flight: 2        # framesets inside the flow graph at once
-  when_behind: wait       # replay: never drop (live configs use drop)
+  when_behind: drop       # the live policy: drop whole framesets, counted, never queue
   rounds: 2               # at most; rounds 2.. only when the fit moved a joint >= next_round_shift_m
   next_round_shift_m: 0.03
   iterations: 15
