@@ -388,9 +388,13 @@ void CapturePipeline::TrackJob(Job& job) {
   // The pooled buffers go back to their cameras now.
   job.frameset.views.clear();
   out.tracker_ms = MsSince(t0);
-  const double mean = tracker_ms_mean_.load();
-  tracker_ms_mean_.store(mean > 0 ? (1 - kLoadWeight) * mean + kLoadWeight * out.tracker_ms
-                                  : out.tracker_ms);
+  // The frame that starts the track (a fit from scratch, fresh appearance
+  // models: about 3x a tracked frame) says nothing about keeping up.
+  if (out.state != TrackState::kInitialised) {
+    const double mean = tracker_ms_mean_.load();
+    tracker_ms_mean_.store(mean > 0 ? (1 - kLoadWeight) * mean + kLoadWeight * out.tracker_ms
+                                    : out.tracker_ms);
+  }
 }
 
 void CapturePipeline::Output(Job& job) {
