@@ -12,13 +12,14 @@
 
 namespace stagecap {
 
-std::string TuneMallocForFrames() {
+std::string TuneMallocForFrames(bool frame_buffers) {
 #if defined(__GLIBC__)
   std::string done;
   if (std::getenv("MALLOC_ARENA_MAX") == nullptr) {
     const int arenas = std::max(4, static_cast<int>(std::thread::hardware_concurrency()));
     if (mallopt(M_ARENA_MAX, arenas) == 1) done += fmt::format("arenas <= {}", arenas);
   }
+  if (!frame_buffers) return done;
   const bool tunables = std::getenv("GLIBC_TUNABLES") != nullptr;
   constexpr int kMmapThreshold = 32 << 20;   // glibc's maximum on 64-bit
   constexpr int kTrimThreshold = 128 << 20;  // free heap top kept for the next frame

@@ -17,5 +17,11 @@ struct FeatureOptions {
 
 // bgr: CV_8UC3. Returns CV_32FC3 of [s sin h, s cos h, s], s in [0, 1].
 cv::Mat ComputeFeatures(const cv::Mat& bgr, const FeatureOptions& options = {});
+// The same floats into three planes: component c of pixel (x, y) at
+// planes[c * plane_stride + y * bgr.cols + x] (no intermediate image; the
+// segmenter's layout). planes: 3 * plane_stride floats, plane_stride >=
+// bgr.total(); not owned.
+void ComputeFeaturePlanes(const cv::Mat& bgr, const FeatureOptions& options, float* planes,
+                          size_t plane_stride);
 
 }  // namespace stagecap

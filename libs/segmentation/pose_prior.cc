@@ -223,7 +223,7 @@ PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const
       cv::resize(shares[l], up, cv::Size(fx1 - fx0, fy1 - fy0), sx, sy, cv::INTER_LINEAR);
     }
     const cv::Rect inside = prior.roi - cv::Point(fx0, fy0);
-    prior.h[l] = up(inside).clone();
+    prior.h[l] = up(inside);  // a view of its own upsampled map: no copy
   }
   return prior;
 }

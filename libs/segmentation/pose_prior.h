@@ -67,7 +67,8 @@ struct PriorSamples {
 
 // H_l inside a box of the image. roi: full-resolution pixels (empty: no
 // foreground probability anywhere); h[l]: CV_32F of roi.size(), in [0, 1],
-// summing to 1 per pixel; outside roi H_0 = 1 and every other H_l = 0.
+// summing to 1 per pixel (each may be a view into a larger buffer: read it
+// by rows); outside roi H_0 = 1 and every other H_l = 0.
 struct PosePrior {
   cv::Size image_size;
   cv::Rect roi;

@@ -366,6 +366,25 @@ TEST_CASE("features are invariant to brightness (scaling the image by 0.5)") {
   CHECK(cv::norm(f.at<cv::Vec3f>(0, 0) - f.at<cv::Vec3f>(0, 1)) > 1.0);
 }
 
+TEST_CASE("feature planes are the same floats as the feature image") {
+  cv::Mat img(37, 53, CV_8UC3);  // odd sizes; a view with a row stride of its own
+  cv::RNG rng(7);
+  rng.fill(img, cv::RNG::UNIFORM, 0, 256);
+  img(cv::Rect(0, 0, 5, 5)).setTo(cv::Scalar(3, 3, 3));  // dark: Phi = 0
+  const cv::Mat view = img(cv::Rect(4, 3, 41, 29));
+  const cv::Mat f = ComputeFeatures(view);
+  const size_t stride = view.total() + 11;
+  std::vector<float> planes(3 * stride, -1.0f);
+  ComputeFeaturePlanes(view, FeatureOptions{}, planes.data(), stride);
+  int differ = 0;
+  for (int y = 0; y < view.rows; ++y)
+    for (int x = 0; x < view.cols; ++x)
+      for (int c = 0; c < 3; ++c)
+        differ += planes[c * stride + y * view.cols + x] != f.at<cv::Vec3f>(y, x)[c];
+  CHECK(differ == 0);
+  CHECK(planes[stride - 1] == -1.0f);  // nothing written past a plane
+}
+
 // Without spread every sample is the predicted pose, so H_l is exactly the
 // indicator of the predicted pose's label map (at resolution 1, no
 // resampling); with spread the shares stay a distribution.

@@ -414,12 +414,6 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     img = blurred;
   }
   const cv::Mat raw = image(roi);
-  cv::Mat colour_features;
-  if (o.rgb_features) {
-    img.convertTo(colour_features, CV_32FC3, 1.0 / 255);
-  } else {
-    colour_features = ComputeFeatures(img, o.features);
-  }
   const int W = roi.width, H = roi.height, N = W * H;
   // Feature planes (4 x N, plane c at c * N): Phi and, fourth, the brightness
   // relative to the ROI's median, w log(V / median V). Invariant to a global
@@ -440,16 +434,18 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     // V takes 256 values: w log(V / median) from a table (the same floats).
     std::array<float, 258> relative{};
     for (int i = 1; i < 258; ++i) relative[i] = w * std::log(static_cast<float>(i) / median);
-    for (int y = 0; y < H; ++y) {
-      const cv::Vec3f* c = colour_features.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < W; ++x) {
-        const int p = y * W + x;
-        fp[p] = c[x][0];
-        fp[N + p] = c[x][1];
-        fp[2 * N + p] = c[x][2];
-        fp[3 * N + p] = relative[static_cast<int>(v[p])];
+    if (o.rgb_features) {
+      cv::Mat rgb;
+      img.convertTo(rgb, CV_32FC3, 1.0 / 255);
+      for (int y = 0; y < H; ++y) {
+        const cv::Vec3f* c = rgb.ptr<cv::Vec3f>(y);
+        for (int x = 0; x < W; ++x)
+          for (int k = 0; k < 3; ++k) fp[static_cast<size_t>(k) * N + y * W + x] = c[x][k];
       }
+    } else {  // Phi straight into its planes
+      ComputeFeaturePlanes(img, o.features, fp.data(), N);
     }
+    for (int p = 0; p < N; ++p) fp[3 * static_cast<size_t>(N) + p] = relative[static_cast<int>(v[p])];
   }
   result.ms_features = MsSince(t0);
 

@@ -45,7 +45,7 @@ void OnSignal(int) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string malloc_tuning = stagecap::TuneMallocForFrames();  // before any thread
+  const std::string malloc_tuning = stagecap::TuneMallocForFrames(/*frame_buffers=*/false);  // before any thread
   CLI::App app{"stagecapd: real-time markerless motion capture daemon"};
   std::string config_path, replay, pacing, method, publish, control, monitor, log_level = "info";
   bool version = false;

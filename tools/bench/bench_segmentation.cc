@@ -27,7 +27,7 @@ using namespace stagecap;
 using bench::Ms;
 
 int main(int argc, char** argv) {
-  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
+  stagecap::TuneMallocForFrames(/*frame_buffers=*/true);  // as the CLI: no page faults per frame
   CLI::App app{"bench_segmentation: ms per view of the material segmentation"};
   std::string scenario_name = "stage_lights", size = "640x480";
   int frames = 20;

@@ -123,7 +123,7 @@ double streaming_wall_of(double wall, const CaptureService& service) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
+  stagecap::TuneMallocForFrames(/*frame_buffers=*/false);  // as stagecapd
   CLI::App app{"bench_service: stagecapd throughput and latency on a replayed session"};
   std::string session, methods = "bt,bt_det,full", pacings = "max,30,60";
   int max_in_flight = 2;

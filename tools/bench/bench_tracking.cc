@@ -48,7 +48,7 @@ double ProcessCpuSeconds() {
 }
 
 int main(int argc, char** argv) {
-  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
+  stagecap::TuneMallocForFrames(/*frame_buffers=*/true);  // as the CLI: no page faults per frame
   CLI::App app{"bench_tracking: frames per second of each tracking method, split by stage"};
   std::string scenario_name = "stage_lights", size = "640x480",
               methods = "full,bt_det,bt,triangulate";

@@ -15,7 +15,7 @@ int ExitCode() { return exit_code; }
 }  // namespace stagecap::cli
 
 int main(int argc, char** argv) {
-  stagecap::TuneMallocForFrames();  // as stagecapd: no page faults per frame
+  stagecap::TuneMallocForFrames(/*frame_buffers=*/false);  // as stagecapd (record and sub run for hours)
   CLI::App app{"stagecap: markerless multi-camera motion capture"};
   app.require_subcommand(1);
   std::string log_level = "info";
