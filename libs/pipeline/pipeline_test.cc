@@ -208,14 +208,17 @@ TEST_CASE("a tracker behind for good drops at once instead of waiting drop_after
   // Captured 1 ms apart (1000 fps): far faster than any tracker, so once it
   // has tracked a frameset it is behind for good, and waiting for a token
   // would only add latency: framesets that find none are dropped.
+  // Read first, then submitted back to back (decoding is not what is timed).
   const TimestampNs t0 = MonotonicNowNs();
+  std::vector<SyncedFrameset> sets;
+  for (int f = 0; f < 12; ++f) {
+    sets.push_back(MakeFrameset(session, f));
+    for (FramePtr& v : sets.back().views) v->meta.host_timestamp_ns = t0 + f * 1'000'000LL;
+  }
   int accepted = 0;
   for (int f = 0; f < 12; ++f) {
-    SyncedFrameset fs = MakeFrameset(session, f);
-    for (FramePtr& v : fs.views)
-      v->meta.host_timestamp_ns = t0 + f * 1'000'000LL;
-    fs.emitted_host_ns = MonotonicNowNs();
-    accepted += pipeline.Submit(std::move(fs), f);
+    sets[f].emitted_host_ns = MonotonicNowNs();
+    accepted += pipeline.Submit(std::move(sets[f]), f);
   }
   pipeline.Wait();
   const PipelineStats s = pipeline.stats();
