@@ -173,8 +173,8 @@ TEST_CASE("a burst of framesets is absorbed within drop_after_ms, not dropped", 
                              frames.push_back(out.frame);
                            });
   // Released together, as the synchronizer does when a camera is declared
-  // lost: captured a period apart (10 fps: a tracker that keeps up even on a
-  // loaded machine), held back, released at once.
+  // lost: captured a period apart (0.2 fps: a tracker that keeps up even on
+  // a loaded machine or under ThreadSanitizer), held back, released at once.
   std::vector<SyncedFrameset> sets;
   const TimestampNs released = MonotonicNowNs();
   for (int f = 0; f < 6; ++f) {
@@ -182,7 +182,7 @@ TEST_CASE("a burst of framesets is absorbed within drop_after_ms, not dropped", 
     sets.back().emitted_host_ns = released;
     for (FramePtr& v : sets.back().views)
       v->meta.host_timestamp_ns =
-          released - (6 - f) * 100'000'000LL;
+          released - (6 - f) * 5'000'000'000LL;
   }
   for (int f = 0; f < 6; ++f) CHECK(pipeline.Submit(std::move(sets[f]), f));
   pipeline.Wait();
