@@ -43,6 +43,22 @@ SyncedFrameset MakeFrameset(SessionReader& session, std::int64_t f) {
   return fs;
 }
 
+// Every view of `fs` captured at host time t_ns.
+void SetCaptureTime(SyncedFrameset& fs, TimestampNs t_ns) {
+  for (FramePtr& v : fs.views) v->meta.host_timestamp_ns = t_ns;
+}
+
+// The live policy on a one-token graph (bt_det): a frameset that finds the
+// token taken waits at most drop_after_ms.
+PipelineOptions LiveDropOptions(double drop_after_ms) {
+  PipelineOptions o;
+  o.tracker.method = TrackingMethod::kBtDet;
+  o.max_in_flight = 1;
+  o.when_behind = WhenBehind::kDrop;
+  o.drop_after_ms = drop_after_ms;
+  return o;
+}
+
 CapturePipeline::DetectorFactory SessionDetectors(const fs::path& dir,
                                                   const std::vector<Camera>& cameras) {
   return [dir, cameras](int view) {
@@ -127,11 +143,7 @@ TEST_CASE("a pipeline that is behind drops whole framesets and accounts for ever
   SessionReader session(FixtureDir());
   const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
   const auto& cameras = session.cameras();
-  PipelineOptions o;
-  o.tracker.method = TrackingMethod::kBtDet;
-  o.max_in_flight = 1;
-  o.when_behind = WhenBehind::kDrop;
-  o.drop_after_ms = 0;  // drop at once
+  const PipelineOptions o = LiveDropOptions(/*drop_after_ms=*/0);  // drop at once
   std::vector<SyncedFrameset> sets;
   for (int f = 0; f < 20; ++f) sets.push_back(MakeFrameset(session, f));
   std::vector<std::int64_t> frames;
@@ -160,11 +172,7 @@ TEST_CASE("a burst of framesets is absorbed within drop_after_ms, not dropped", 
   SessionReader session(FixtureDir());
   const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
   const auto& cameras = session.cameras();
-  PipelineOptions o;
-  o.tracker.method = TrackingMethod::kBtDet;
-  o.max_in_flight = 1;
-  o.when_behind = WhenBehind::kDrop;
-  o.drop_after_ms = 60'000;  // far longer than the 6 framesets take
+  const PipelineOptions o = LiveDropOptions(60'000);  // far longer than the 6 framesets take
   std::vector<std::int64_t> frames;
   std::mutex mutex;
   CapturePipeline pipeline(actor, cameras, o, SessionDetectors(FixtureDir(), cameras),
@@ -180,9 +188,7 @@ TEST_CASE("a burst of framesets is absorbed within drop_after_ms, not dropped", 
   for (int f = 0; f < 6; ++f) {
     sets.push_back(MakeFrameset(session, f));
     sets.back().emitted_host_ns = released;
-    for (FramePtr& v : sets.back().views)
-      v->meta.host_timestamp_ns =
-          released - (6 - f) * 5'000'000'000LL;
+    SetCaptureTime(sets.back(), released - (6 - f) * 5'000'000'000LL);
   }
   for (int f = 0; f < 6; ++f) CHECK(pipeline.Submit(std::move(sets[f]), f));
   pipeline.Wait();
@@ -198,11 +204,7 @@ TEST_CASE("a tracker behind for good drops at once instead of waiting drop_after
   SessionReader session(FixtureDir());
   const Actor actor = LoadActor(FixtureDir() / "actor/actor.yaml");
   const auto& cameras = session.cameras();
-  PipelineOptions o;
-  o.tracker.method = TrackingMethod::kBtDet;
-  o.max_in_flight = 1;
-  o.when_behind = WhenBehind::kDrop;
-  o.drop_after_ms = 60'000;  // a burst would wait this long for a token
+  const PipelineOptions o = LiveDropOptions(60'000);  // a burst would wait this long for a token
   CapturePipeline pipeline(actor, cameras, o, SessionDetectors(FixtureDir(), cameras),
                            [](const PipelineOutput&) {});
   // Captured 1 ms apart (1000 fps): far faster than any tracker, so once it
@@ -213,7 +215,7 @@ TEST_CASE("a tracker behind for good drops at once instead of waiting drop_after
   std::vector<SyncedFrameset> sets;
   for (int f = 0; f < 12; ++f) {
     sets.push_back(MakeFrameset(session, f));
-    for (FramePtr& v : sets.back().views) v->meta.host_timestamp_ns = t0 + f * 1'000'000LL;
+    SetCaptureTime(sets.back(), t0 + f * 1'000'000LL);
   }
   int accepted = 0;
   for (int f = 0; f < 12; ++f) {
