@@ -288,6 +288,72 @@ STAGECAP_SIMD_CLONES void WhitenedNorm2(const float* d, int stride, int D, const
   }
 }
 
+// q[t] = |U (f_t - mu)|^2 for D known at compile time, 8 pixels at a time
+// with every centred feature of the block in a register: each multiply-add
+// of U d reads one factor entry instead of loading and storing a row of
+// partial sums (WhitenedNorm2's layout), 2x faster here. The same operations
+// in the same order per pixel as WhitenedNorm2 (the same floats, FMA where
+// the clone has it for both). Inlined into the cloned callers below, so it
+// takes their instruction set.
+using Float8 = float __attribute__((vector_size(32)));
+template <int D>
+[[gnu::always_inline]] inline void BlockedWhitenedNorm2(const float* f, int stride, const float* mu,
+                                                        const float* U, int n, float* q) {
+  int t = 0;
+  for (; t + 8 <= n; t += 8) {
+    Float8 d[D];
+    for (int c = 0; c < D; ++c) {
+      Float8 v;
+      __builtin_memcpy(&v, f + static_cast<size_t>(c) * stride + t, sizeof(v));
+      d[c] = v - mu[c];
+    }
+    Float8 acc = {};
+    for (int i = 0; i < D; ++i) {
+      Float8 row = U[i * D + i] * d[i];
+      for (int j = i + 1; j < D; ++j) row += U[i * D + j] * d[j];
+      acc += row * row;
+    }
+    __builtin_memcpy(q + t, &acc, sizeof(acc));
+  }
+  for (; t < n; ++t) {  // the last pixels, the same operations one at a time
+    float d[D];
+    for (int c = 0; c < D; ++c) d[c] = f[static_cast<size_t>(c) * stride + t] - mu[c];
+    float acc = 0.0f;
+    for (int i = 0; i < D; ++i) {
+      float row = U[i * D + i] * d[i];
+      for (int j = i + 1; j < D; ++j) row += U[i * D + j] * d[j];
+      acc += row * row;
+    }
+    q[t] = acc;
+  }
+}
+
+// BlockedWhitenedNorm2 for the dimensions the segmenter has (4: the
+// materials; 4 + materials: the background's augmented features); false
+// for any other D (the caller takes the general path).
+[[gnu::always_inline]] inline bool BlockedWhitenedNorm2For(const float* f, int stride, int D,
+                                                           const float* mu, const float* U, int n,
+                                                           float* q) {
+  switch (D) {
+#define STAGECAP_BLOCKED_CASE(K)                     \
+  case K:                                            \
+    BlockedWhitenedNorm2<K>(f, stride, mu, U, n, q); \
+    return true;
+    STAGECAP_BLOCKED_CASE(4)
+    STAGECAP_BLOCKED_CASE(5)
+    STAGECAP_BLOCKED_CASE(6)
+    STAGECAP_BLOCKED_CASE(7)
+    STAGECAP_BLOCKED_CASE(8)
+    STAGECAP_BLOCKED_CASE(9)
+    STAGECAP_BLOCKED_CASE(10)
+    STAGECAP_BLOCKED_CASE(11)
+    STAGECAP_BLOCKED_CASE(12)
+#undef STAGECAP_BLOCKED_CASE
+    default:
+      return false;
+  }
+}
+
 // out[t] = sqrt(|U (f_t - mu)|^2) over a chunk of n pixels of D feature
 // planes (plane c at f + c * stride): centring, WhitenedNorm2 and the root
 // in one cloned function (the centring and the roots are vectorised too).
@@ -298,13 +364,15 @@ STAGECAP_SIMD_CLONES void WhitenedDistance(const float* f, int stride, int D, co
   float* centred = scratch;
   float* q = scratch + static_cast<size_t>(D) * chunk;
   float* row = q + chunk;
-  for (int c = 0; c < D; ++c) {
-    const float* fc = f + static_cast<size_t>(c) * stride;
-    float* d = centred + static_cast<size_t>(c) * chunk;
-    const float m = mu[c];
-    for (int t = 0; t < n; ++t) d[t] = fc[t] - m;
+  if (!BlockedWhitenedNorm2For(f, stride, D, mu, U, n, q)) {
+    for (int c = 0; c < D; ++c) {
+      const float* fc = f + static_cast<size_t>(c) * stride;
+      float* d = centred + static_cast<size_t>(c) * chunk;
+      const float m = mu[c];
+      for (int t = 0; t < n; ++t) d[t] = fc[t] - m;
+    }
+    WhitenedNorm2(centred, chunk, D, U, n, q, row);
   }
-  WhitenedNorm2(centred, chunk, D, U, n, q, row);
   for (int t = 0; t < n; ++t) out[t] = std::sqrt(std::max(0.0f, q[t]));
 }
 
@@ -317,13 +385,15 @@ STAGECAP_SIMD_CLONES void SmallestWhitenedNorm2(const float* f, int stride, int 
   float* row = q + chunk;
   for (int t = 0; t < n; ++t) best[t] = std::numeric_limits<float>::infinity();
   for (int k = 0; k < K; ++k) {
-    for (int c = 0; c < D; ++c) {
-      const float* fc = f + static_cast<size_t>(c) * stride;
-      float* d = centred + static_cast<size_t>(c) * chunk;
-      const float m = means[k * D + c];
-      for (int t = 0; t < n; ++t) d[t] = fc[t] - m;
+    if (!BlockedWhitenedNorm2For(f, stride, D, means + k * D, factors[k], n, q)) {
+      for (int c = 0; c < D; ++c) {
+        const float* fc = f + static_cast<size_t>(c) * stride;
+        float* d = centred + static_cast<size_t>(c) * chunk;
+        const float m = means[k * D + c];
+        for (int t = 0; t < n; ++t) d[t] = fc[t] - m;
+      }
+      WhitenedNorm2(centred, chunk, D, factors[k], n, q, row);
     }
-    WhitenedNorm2(centred, chunk, D, factors[k], n, q, row);
     for (int t = 0; t < n; ++t) best[t] = std::min(best[t], q[t]);
   }
 }
@@ -647,7 +717,9 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
 
   // Energy: data Ep x Ea, contrast-sensitive Potts.
   t0 = std::chrono::steady_clock::now();
-  GridEnergy E;
+  // The buffers of the last call are rewritten in place (every element is
+  // written below: no zeroing, no allocation once they have grown).
+  GridEnergy& E = energy_;
   E.width = W;
   E.height = H;
   E.num_labels = L;
@@ -680,29 +752,35 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   E.span_begin = span_begin;
   E.span_end = span_end;
   // Contrast: squared colour differences of the 8-bit neighbours (exact
-  // integers), sigma^2 their mean.
+  // integers, summed as integers), sigma^2 their mean.
   E.horizontal.resize(static_cast<size_t>(H) * std::max(0, W - 1));
   E.vertical.resize(static_cast<size_t>(std::max(0, H - 1)) * W);
-  double sum2 = 0;
-  auto diff2 = [](const cv::Vec3b& a, const cv::Vec3b& b) {
-    const int d0 = a[0] - b[0], d1 = a[1] - b[1], d2 = a[2] - b[2];
-    return static_cast<float>(d0 * d0 + d1 * d1 + d2 * d2);
-  };
+  std::int64_t sum2_int = 0;
   for (int y = 0; y < H; ++y) {
-    const cv::Vec3b* r0 = raw.ptr<cv::Vec3b>(y);
-    const cv::Vec3b* r1 = y + 1 < H ? raw.ptr<cv::Vec3b>(y + 1) : nullptr;
+    const std::uint8_t* r0 = raw.ptr<std::uint8_t>(y);
+    float* hz = W > 1 ? &E.horizontal[static_cast<size_t>(y) * (W - 1)] : nullptr;
+    std::int32_t row_sum = 0;  // at most 3 x 255^2 x 2W: fits
     for (int x = 0; x + 1 < W; ++x) {
-      const float d = diff2(r0[x], r0[x + 1]);
-      E.horizontal[y * (W - 1) + x] = d;
-      sum2 += d;
+      const int d0 = r0[3 * x] - r0[3 * x + 3], d1 = r0[3 * x + 1] - r0[3 * x + 4],
+                d2 = r0[3 * x + 2] - r0[3 * x + 5];
+      const int d = d0 * d0 + d1 * d1 + d2 * d2;
+      hz[x] = static_cast<float>(d);
+      row_sum += d;
     }
-    if (r1 == nullptr) continue;
-    for (int x = 0; x < W; ++x) {
-      const float d = diff2(r0[x], r1[x]);
-      E.vertical[y * W + x] = d;
-      sum2 += d;
+    if (y + 1 < H) {
+      const std::uint8_t* r1 = raw.ptr<std::uint8_t>(y + 1);
+      float* vt = &E.vertical[static_cast<size_t>(y) * W];
+      for (int x = 0; x < W; ++x) {
+        const int d0 = r0[3 * x] - r1[3 * x], d1 = r0[3 * x + 1] - r1[3 * x + 1],
+                  d2 = r0[3 * x + 2] - r1[3 * x + 2];
+        const int d = d0 * d0 + d1 * d1 + d2 * d2;
+        vt[x] = static_cast<float>(d);
+        row_sum += d;
+      }
     }
+    sum2_int += row_sum;
   }
+  const double sum2 = static_cast<double>(sum2_int);  // the same value the doubles summed
   const size_t count = E.horizontal.size() + E.vertical.size();
   const float inv2s2 =
       static_cast<float>(1.0 / (2.0 * std::max(1e-6, sum2 / std::max<size_t>(1, count))));
@@ -737,8 +815,12 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
 
   // Quality signals.
   SegmentationQuality& qs = result.quality;
-  qs.area.assign(L, 0);
-  for (int p = 0; p < N; ++p) qs.area[gc.labels[p]] += 1;
+  {
+    std::array<int, 256> count{};  // labels are bytes
+    for (int p = 0; p < N; ++p) ++count[gc.labels[p]];
+    qs.area.assign(L, 0);
+    for (int l = 0; l < L; ++l) qs.area[l] = count[l];
+  }
   qs.area[0] += image.total() - N;
   qs.area_change.assign(L, 0);
   for (int l = 0; l < L; ++l) {
@@ -750,12 +832,15 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
   int inter = 0, uni = 0;
   for (int y = 0; y < H; ++y) {
     const float* h0 = h[0].ptr<float>(y);
+    const std::uint8_t* lab = &gc.labels[static_cast<size_t>(y) * W];
+    int row_inter = 0, row_uni = 0;  // branch-free: the compiler vectorises the row
     for (int x = 0; x < W; ++x) {
-      const bool seg = gc.labels[y * W + x] != 0;
-      const bool pri = h0[x] < 0.5f;
-      inter += seg && pri;
-      uni += seg || pri;
+      const int seg = lab[x] != 0, pri = h0[x] < 0.5f;
+      row_inter += seg & pri;
+      row_uni += seg | pri;
     }
+    inter += row_inter;
+    uni += row_uni;
   }
   qs.prior_iou = uni > 0 ? static_cast<double>(inter) / uni : 1.0;
   qs.energy_per_pixel = gc.energy / N;

@@ -194,6 +194,7 @@ class MaterialSegmenter {
   std::vector<float> feature_planes_, brightness_, distances_;
   std::vector<int> sample_pixels_, span_begin_, span_end_;
   std::vector<cv::Mat> support_;  // per material: where the prior allows it
+  GridEnergy energy_;             // the cut's energy over the ROI, rebuilt every call
 };
 
 }  // namespace stagecap

@@ -101,6 +101,17 @@ int main(int argc, char** argv) {
           t.Reset(160, 120, false, true);
           RenderMesh(cam160, actor.View(low, true), light, &t);
         }));
+    // The pose prior's path: vertices projected once, labels only, into the
+    // body's box (RasterizeMeshLabels, what RenderPosePrior runs per sample).
+    ProjectedVertices pv;
+    if (ProjectMeshVertices(cam160, low.vertices, &pv)) {
+      row("prior's label raster 160x120, reduced mesh, projected", TimeMs(repeat * 10, [&] {
+            t.Reset(160, 120, false, true);
+            RasterizeMeshLabels(cam160, actor.View(low, true), pv, cv::Point(0, 0), &t);
+          }));
+      row("prior's vertex projection 160x120, reduced mesh",
+          TimeMs(repeat * 10, [&] { ProjectMeshVertices(cam160, low.vertices, &pv); }));
+    }
   }
   row("colour+labels 640x480, full mesh, textured", TimeMs(std::max(1, repeat / 10), [&] {
         t.Reset(640, 480, true, true);
