@@ -418,6 +418,56 @@ GridEnergy CoarsenGridEnergy(const GridEnergy& E) {
 
 namespace {
 
+// The band of CoarseToFine: the span pixels whose window of radius `rad`
+// (a (2 rad + 1)^2 square) holds more than one label of `labels`, and per
+// label l the band pixels whose window holds l and where l is allowed. The
+// window's labels are the bits of Mask (label l: bit l mod the bits; with
+// more labels than bits every label may expand over the whole band): bytes
+// for up to 8 labels, so a vector register ORs 16 or 32 pixels at a time.
+template <typename Mask>
+void CollectBand(const GridEnergy& E, const std::vector<std::uint8_t>& labels, int rad,
+                 std::vector<int>* band, std::vector<std::vector<int>>* allowed) {
+  const int W = E.width, H = E.height, N = W * H, L = E.num_labels;
+  constexpr int kBits = 8 * sizeof(Mask);
+  const bool label_sets = L <= kBits;
+  thread_local std::vector<Mask> bits, rows;  // kept between calls: no allocation once grown
+  bits.resize(N);
+  rows.assign(N, 0);
+  for (int p = 0; p < N; ++p) bits[p] = static_cast<Mask>(Mask{1} << (labels[p] % kBits));
+  for (int y = 0; y < H; ++y) {  // OR over each row's window
+    const Mask* b = &bits[static_cast<size_t>(y) * W];
+    Mask* t = &rows[static_cast<size_t>(y) * W];
+    for (int k = -rad; k <= rad; ++k) {
+      const int x0 = std::max(0, -k), x1 = std::min(W, W - k);
+      for (int x = x0; x < x1; ++x) t[x] |= b[x + k];
+    }
+  }
+  // Then over each column's, only where the band can be (the spans).
+  for (int y = 0; y < H; ++y) {
+    const RowSpan span = SpanOf(E, y);
+    if (span.begin >= span.end) continue;
+    Mask* b = &bits[static_cast<size_t>(y) * W];
+    std::fill(b + span.begin, b + span.end, Mask{0});
+    for (int yy = std::max(0, y - rad); yy <= std::min(H - 1, y + rad); ++yy) {
+      const Mask* t = &rows[static_cast<size_t>(yy) * W];
+      for (int x = span.begin; x < span.end; ++x) b[x] |= t[x];
+    }
+  }
+  for (int y = 0; y < H; ++y) {
+    const RowSpan span = SpanOf(E, y);
+    for (int x = span.begin; x < span.end; ++x) {
+      const int p = y * W + x;
+      const unsigned m = bits[p];
+      if ((m & (m - 1)) == 0) continue;  // one label in the window
+      band->push_back(p);
+      const float* d = &E.data[static_cast<size_t>(p) * L];
+      for (int l = 0; l < L; ++l) {
+        if ((!label_sets || (m >> l) & 1u) && d[l] < kForbiddenCost) (*allowed)[l].push_back(p);
+      }
+    }
+  }
+}
+
 // One level of the multilevel banded cut (GraphCutOptions::coarse_levels).
 GraphCutResult CoarseToFine(const GridEnergy& E, const GraphCutOptions& o) {
   const int W = E.width, H = E.height, N = W * H, L = E.num_labels;
@@ -438,41 +488,12 @@ GraphCutResult CoarseToFine(const GridEnergy& E, const GraphCutOptions& o) {
   // pixels whose window holds alpha: labels move by a few pixels from the
   // coarse solution, not across a region of a third label.
   const int rad = o.band_px + 1;
-  // The window's labels as bits (above 32 labels, modulo 32: every label
-  // may then expand over the whole band).
-  const bool label_sets = L <= 32;
-  std::vector<std::uint32_t> bits(N), rows(N, 0);
-  for (int p = 0; p < N; ++p) bits[p] = 1u << (r.labels[p] % 32);
-  for (int y = 0; y < H; ++y) {  // OR over each row's window
-    const std::uint32_t* b = &bits[static_cast<size_t>(y) * W];
-    std::uint32_t* t = &rows[static_cast<size_t>(y) * W];
-    for (int k = -rad; k <= rad; ++k) {
-      const int x0 = std::max(0, -k), x1 = std::min(W, W - k);
-      for (int x = x0; x < x1; ++x) t[x] |= b[x + k];
-    }
-  }
-  std::fill(bits.begin(), bits.end(), 0u);
-  for (int y = 0; y < H; ++y) {  // then over each column's
-    std::uint32_t* b = &bits[static_cast<size_t>(y) * W];
-    for (int yy = std::max(0, y - rad); yy <= std::min(H - 1, y + rad); ++yy) {
-      const std::uint32_t* t = &rows[static_cast<size_t>(yy) * W];
-      for (int x = 0; x < W; ++x) b[x] |= t[x];
-    }
-  }
   std::vector<int> band;
   std::vector<std::vector<int>> allowed(L);
-  for (int y = 0; y < H; ++y) {
-    const RowSpan span = SpanOf(E, y);
-    for (int x = span.begin; x < span.end; ++x) {
-      const int p = y * W + x;
-      const std::uint32_t m = bits[p];
-      if ((m & (m - 1)) == 0) continue;  // one label in the window
-      band.push_back(p);
-      const float* d = &E.data[static_cast<size_t>(p) * L];
-      for (int l = 0; l < L; ++l) {
-        if ((!label_sets || (m >> l) & 1u) && d[l] < kForbiddenCost) allowed[l].push_back(p);
-      }
-    }
+  if (L <= 8) {
+    CollectBand<std::uint8_t>(E, r.labels, rad, &band, &allowed);
+  } else {
+    CollectBand<std::uint32_t>(E, r.labels, rad, &band, &allowed);
   }
   r.band_pixels = static_cast<int>(band.size());
   r.free_pixels = r.band_pixels + coarse.free_pixels;

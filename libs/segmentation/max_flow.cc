@@ -14,11 +14,14 @@ void BoundedDegreeMaxFlow::Reset(int n) {
   arc_rev_.resize(static_cast<size_t>(n) * kMaxDegree);
   arc_cap_.resize(static_cast<size_t>(n) * kMaxDegree);
   terminal_.assign(n, 0.0f);
+  // Solve sets every node's tree, parent, time stamp, distance and active
+  // flag before it reads them: sized here, not filled twice. tree_ is filled
+  // so that InSourceSet before any Solve says source side.
   tree_.assign(n, kFree);
-  parent_.assign(n, kNone);
-  ts_.assign(n, 0);
-  dist_.assign(n, 0);
-  active_flag_.assign(n, 0);
+  parent_.resize(n);
+  ts_.resize(n);
+  dist_.resize(n);
+  active_flag_.resize(n);
   active_.clear();
   orphans_.clear();
   active_head_ = 0;
