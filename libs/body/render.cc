@@ -239,6 +239,20 @@ bool ProjectMeshVertices(const Camera& cam, const Eigen::Matrix3Xd& V, Projected
   return true;
 }
 
+namespace {
+
+// std::ceil / std::floor of v as an int, for |v| < 2^31 (the same integer).
+int CeilToInt(double v) {
+  const int i = static_cast<int>(v);  // toward zero
+  return i + (static_cast<double>(i) < v);
+}
+int FloorToInt(double v) {
+  const int i = static_cast<int>(v);
+  return i - (static_cast<double>(i) > v);
+}
+
+}  // namespace
+
 void RasterizeMeshLabels(const Camera& cam, const MeshView& mesh, const ProjectedVertices& pv,
                          cv::Point origin, RenderTarget* t) {
   STAGECAP_CHECK(mesh.vertices_world != nullptr && mesh.faces != nullptr &&
@@ -268,14 +282,17 @@ void RasterizeMeshLabels(const Camera& cam, const MeshView& mesh, const Projecte
     const double area =
         (s[1] - s[0]).x() * (s[2] - s[0]).y() - (s[1] - s[0]).y() * (s[2] - s[0]).x();
     if (std::abs(area) < 1e-12) continue;
-    const int x0 =
-        std::max(ox, static_cast<int>(std::ceil(std::min({s[0].x(), s[1].x(), s[2].x()}))));
-    const int x1 =
-        std::min(ox1, static_cast<int>(std::floor(std::max({s[0].x(), s[1].x(), s[2].x()}))));
-    const int y0 =
-        std::max(oy, static_cast<int>(std::ceil(std::min({s[0].y(), s[1].y(), s[2].y()}))));
-    const int y1 =
-        std::min(oy1, static_cast<int>(std::floor(std::max({s[0].y(), s[1].y(), s[2].y()}))));
+    // The box of pixel centres, max(ox, ceil(min x)) as ceil(max(ox, min x))
+    // (the same integer), clamped in double first (far vertices), rounded by
+    // integer conversion (baseline x86-64 has no rounding instruction).
+    const int x0 = CeilToInt(std::clamp(std::min({s[0].x(), s[1].x(), s[2].x()}),
+                                        static_cast<double>(ox), static_cast<double>(ox1 + 1)));
+    const int x1 = FloorToInt(std::clamp(std::max({s[0].x(), s[1].x(), s[2].x()}),
+                                         static_cast<double>(ox - 1), static_cast<double>(ox1)));
+    const int y0 = CeilToInt(std::clamp(std::min({s[0].y(), s[1].y(), s[2].y()}),
+                                        static_cast<double>(oy), static_cast<double>(oy1 + 1)));
+    const int y1 = FloorToInt(std::clamp(std::max({s[0].y(), s[1].y(), s[2].y()}),
+                                         static_cast<double>(oy - 1), static_cast<double>(oy1)));
     if (x0 > x1 || y0 > y1) continue;
     const double iz[3] = {inv_z[idx[0]], inv_z[idx[1]], inv_z[idx[2]]};
     const double inv_area = 1.0 / area;
