@@ -587,8 +587,14 @@ SegmentationResult MaterialSegmenter::SegmentAtFullResolution(const cv::Mat& ima
     std::vector<int>& pix = sample_pixels_;
     pix.clear();
     const cv::Rect box = l == 0 ? cv::Rect(0, 0, W, H) : label_box[l];
-    double peak = 0;
-    if (box.area() > 0) cv::minMaxLoc(h[l](box), nullptr, &peak);
+    float peak_f = 0.0f;  // cv::minMaxLoc's maximum (0 for an empty box) without the locations
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      const float* hp = h[l].ptr<float>(y);
+      float m = peak_f;
+      for (int x = box.x; x < box.x + box.width; ++x) m = std::max(m, hp[x]);
+      peak_f = m;
+    }
+    const double peak = peak_f;
     const float t = static_cast<float>(std::min(o.confident_prior, 0.7 * peak));
     if (peak <= 0.05) return pix;
     // Every step-th pixel of X_l in raster order: counted first (a loop
