@@ -165,6 +165,12 @@ CapturePipeline::CapturePipeline(const Actor& actor, const std::vector<Camera>& 
   }
   tracker_ = std::make_unique<PoseTracker>(actor_, cameras_, options_.tracker);
   workers_ = std::make_unique<Workers>();
+  if (options_.warm_up) {
+    // In the workers' arena: its threads are the ones the frames will use.
+    double ms = 0;
+    workers_->arena.execute([&] { ms = tracker_->WarmUp(); });
+    Log()->info("tracker warmed up on a synthetic frame in {:.0f} ms", ms);
+  }
   // Built inside the arena: a flow graph spawns its tasks into the arena it
   // was created in, whoever calls try_put.
   workers_->arena.execute([&] {
@@ -317,7 +323,7 @@ void CapturePipeline::TrackJob(Job& job) {
     out.detection_ms = std::max(out.detection_ms, job.detection_ms[v]);
   }
   if (reset_.exchange(false)) {
-    tracker_ = std::make_unique<PoseTracker>(actor_, cameras_, options_.tracker);
+    tracker_->Reset();  // a new tracker's state, its buffers kept
     std::lock_guard<std::mutex> lock(last_pose_->mutex);
     last_pose_->valid = false;
     Log()->info("tracking reset at frame {}: re-initialising from detections", job.frame);

@@ -72,6 +72,11 @@ struct PipelineOptions {
   // Detections are requested with a crop around the last tracked pose's
   // projection (BlazePose), else without (the detector searches).
   bool roi_from_track = true;
+  // Before the first frameset: one tracker frame on a synthetic view of the
+  // actor, then forgotten (PoseTracker::WarmUp). The first real frame then
+  // skips the heap growth, page faults and first-call set-ups that made it
+  // the stream's latency tail (docs/service.md); costs one frame at start.
+  bool warm_up = true;
   // Detection budget per view and frame (detection/schedule.h): when a
   // view's detector takes longer, it runs every k-th frame and the frames in
   // between reuse its last detection with the confidence scaled by

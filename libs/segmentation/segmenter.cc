@@ -52,6 +52,12 @@ MaterialSegmenter::MaterialSegmenter(int num_labels, const SegmenterOptions& opt
   ThrowIfInvalid(options_, "SegmenterOptions");
 }
 
+void MaterialSegmenter::ResetModels() {
+  models_.assign(num_labels_, AppearanceModel{});
+  background_.clear();
+  previous_area_.assign(num_labels_, -1);
+}
+
 void MaterialSegmenter::SetGraphCutOptions(const GraphCutOptions& options) {
   ThrowIfInvalid(options, "GraphCutOptions");
   options_.graph_cut = options;

@@ -174,6 +174,9 @@ class MaterialSegmenter {
   // models()[0] summarises the background (mean and covariance of all its
   // samples); background_mixture() holds the components its distance uses.
   const std::vector<AppearanceModel>& models() const { return models_; }
+  // Forgets what frames taught it (appearance models, previous areas), as a
+  // new segmenter with the same options; keeps its buffers.
+  void ResetModels();
   // The graph cut's options for the next calls (e.g. the tracker's exact
   // cut in frames without detections); checked.
   void SetGraphCutOptions(const GraphCutOptions& options);

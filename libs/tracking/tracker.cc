@@ -13,6 +13,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "body/render.h"
 #include "core/logging.h"
 #include "core/options.h"
 #include "tracking/lbfgs.h"
@@ -248,8 +249,98 @@ PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
       previous_area_(cameras.size()) {
   ThrowIfInvalid(options_, "TrackerOptions");
   RefineActorSogForTracking(&actor_, options_);
+  initial_sog_ = actor_.sog;
   for (size_t v = 0; v < cameras.size(); ++v)
     segmenters_.push_back(std::make_unique<MaterialSegmenter>(num_labels_, options_.segmenter));
+}
+
+void PoseTracker::Reset() {
+  const size_t V = cameras_.size();
+  actor_.sog = initial_sog_;
+  for (auto& s : segmenters_) {
+    s->ResetModels();
+    s->SetGraphCutOptions(options_.segmenter.graph_cut);
+  }
+  w_s_.assign(V, 1.0);
+  view_ms_.assign(V, 0.0);
+  usual_iou_.assign(V, -1.0);
+  usual_change_.assign(V, 0.0);
+  previous_area_.assign(V, {});
+  colors_learned_ = false;
+  disagreement_frames_ = 0;
+  history_.clear();
+  frame_ = 0;
+}
+
+namespace {
+
+// The point nearest to every camera's optical axis (least squares), where
+// a studio's cameras look; nullopt when the axes are parallel.
+std::optional<Eigen::Vector3d> WhereCamerasLook(const std::vector<Camera>& cameras) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const Camera& c : cameras) {
+    const Eigen::Vector3d centre = c.CenterWorld();
+    const Eigen::Vector3d axis =
+        c.cam_from_world.RotationMatrix().transpose() * Eigen::Vector3d::UnitZ();
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - axis * axis.transpose();
+    A += P;
+    b += P * centre;
+  }
+  Eigen::FullPivLU<Eigen::Matrix3d> lu(A);
+  if (cameras.size() < 2 || lu.rank() < 3) return std::nullopt;
+  return Eigen::Vector3d(lu.solve(b));
+}
+
+}  // namespace
+
+double PoseTracker::WarmUp() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Skeleton& sk = actor_.skeleton;
+  // The rest pose (standing), its root moved horizontally to where the
+  // cameras look (world z is up, SPEC.md).
+  Eigen::VectorXd q = sk.RestPose();
+  if (const auto target = WhereCamerasLook(cameras_)) {
+    const SkeletonState rest = sk.ForwardKinematics(q);
+    const Eigen::Vector3d shift = *target - rest.world_p[0];
+    for (int d = 0; d < sk.num_dofs(); ++d) {  // the root's x and y (z: the standing height)
+      const Dof& dof = sk.dofs()[d];
+      if (dof.joint != 0) continue;
+      if (dof.type == DofType::kTx) q(d) = shift.x();
+      if (dof.type == DofType::kTy) q(d) = shift.y();
+    }
+  }
+  const SkeletonState state = sk.ForwardKinematics(q);
+  TrackerInput in;
+  PosedMesh posed;
+  actor_.PoseMesh(state, &posed);
+  Lighting light;
+  for (const Camera& cam : cameras_) {
+    RenderTarget target;
+    target.Reset(cam.width, cam.height, true, false);
+    RenderMesh(cam, actor_.View(posed), light, &target);
+    cv::Mat bgr;
+    target.color.convertTo(bgr, CV_8UC3, 255.0);
+    in.images.push_back(bgr);
+    ViewDetections det;
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      const auto uv = cam.Project(DetectedPoint(sk, state, k, nullptr));
+      if (!uv || uv->x() < 0 || uv->y() < 0 || uv->x() >= cam.width || uv->y() >= cam.height)
+        continue;
+      det.uv[k] = *uv;
+      det.confidence[k] = 1.0;
+    }
+    in.detections.push_back(det);
+  }
+  warming_up_ = true;
+  try {
+    Track(in);
+  } catch (const std::exception& e) {
+    GetLogger("tracking")->debug("warm-up frame failed (no harm done): {}", e.what());
+  }
+  warming_up_ = false;
+  Reset();
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
 PoseTracker::~PoseTracker() = default;
@@ -295,8 +386,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     }
     const SkeletonFitResult fit = FitSkeletonFromScratch(actor_.skeleton, targets);
     GetLogger("tracking")
-        ->info("track started from {} triangulated joints (fit RMS {:.1f} mm)", n,
-               1000 * fit.rms_m);
+        ->log(warming_up_ ? spdlog::level::debug : spdlog::level::info,
+              "track started from {} triangulated joints (fit RMS {:.1f} mm)", n, 1000 * fit.rms_m);
     history_ = {fit.dofs};
     result.initialised_now = true;
   }

@@ -129,7 +129,17 @@ struct TrackerOptions {
   ImageSogOptions image_sog;
   SogEnergyOptions sog;
   SegmenterOptions segmenter;
-  PosePriorOptions prior;                // round 1 (around the prediction)
+  // Round 1's prior (around the prediction): 12 poses in antithetic pairs
+  // where the prediction was fitted to detections (guided). Against 16, all
+  // joints: stage_lights simulated 1.47 / 1.46 cm, harsh 2.82 / 2.78,
+  // BlazePose 2.94 / 3.00 and 3.67 / 3.75, for a fifth less segmentation
+  // (docs/tracking.md). `stagecap segment` keeps PosePriorOptions' 16 (its
+  // prior is centred on a noisy pose, not on a fit to detections).
+  PosePriorOptions prior = [] {
+    PosePriorOptions p;
+    p.samples = 12;
+    return p;
+  }();
   // The prior in a frame with detections in fewer than 2 views (nothing to
   // triangulate: the labels alone carry the pose): this many independent
   // draws, as SPEC.md's method has it. Without any detections full drifted
@@ -223,6 +233,18 @@ class PoseTracker {
 
   // Starts (or restarts) the track at a known pose.
   void Initialize(const Eigen::VectorXd& dofs);
+  // Forgets the track and everything learned from frames (appearance
+  // models, adaptive weights, learned colours): the state of a new tracker,
+  // with the buffers kept.
+  void Reset();
+  // One Track on a synthetic frame, then Reset: the actor rendered standing
+  // where the cameras look, its joints projected as detections. What stays
+  // is what that frame warmed: the heap it grew, the caches, the code pages,
+  // the thread pools and the libraries' first-call set-ups, so the first
+  // real frame costs a steady frame plus the start of the track (measured in
+  // docs/service.md). Returns the frame's wall time (ms); a failure is
+  // logged at debug level and only leaves the tracker reset.
+  double WarmUp();
   bool initialised() const { return !history_.empty(); }
 
   // One frame. Without a track it initialises from the detections (robust
@@ -232,6 +254,7 @@ class PoseTracker {
 
  private:
   Actor actor_;
+  SogBody initial_sog_;  // actor_.sog as constructed (Reset undoes learned colours)
   const std::vector<Camera>& cameras_;
   TrackerOptions options_;
   int num_labels_;
@@ -244,6 +267,7 @@ class PoseTracker {
   int disagreement_frames_ = 0;           // consecutive frames with a joint in disagreement
   std::vector<Eigen::VectorXd> history_;  // last poses, newest last (at most 2)
   std::uint64_t frame_ = 0;
+  bool warming_up_ = false;  // WarmUp's frame: its start is logged at debug level
 };
 
 }  // namespace stagecap

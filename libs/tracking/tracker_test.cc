@@ -331,5 +331,70 @@ TEST_CASE("full tracking with the actor in no view: reported per view, finite po
   }
 }
 
+// Exact detections of `q` in every view.
+std::vector<ViewDetections> ExactDetections(const Skeleton& sk, const std::vector<Camera>& cams,
+                                            const Eigen::VectorXd& q) {
+  std::vector<ViewDetections> d(cams.size());
+  const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(q));
+  for (size_t v = 0; v < cams.size(); ++v) {
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      const auto uv = cams[v].Project(joints[k]);
+      if (!uv) continue;
+      d[v].uv[k] = *uv;
+      d[v].confidence[k] = 1;
+    }
+  }
+  return d;
+}
+
+// WarmUp and Reset leave nothing of the frames they saw: a warmed-up
+// tracker, and one reset after tracking, start the track from the
+// detections and follow it to the same poses as a new tracker, bit for bit
+// (full: appearance models, adaptive weights, the prior's frame seeds;
+// bt_det: the SoG colours it learns from its first frame).
+TEST_CASE("a warmed-up or reset tracker tracks exactly as a new one") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  std::vector<TrackerInput> frames;
+  for (int f = 0; f < 3; ++f) {
+    Eigen::VectorXd q = TestPose(sk);
+    q(sk.joint(sk.JointIndex("l_elbow")).dofs[0]) += 0.05 * f;
+    for (int d = 0; d < sk.num_dofs(); ++d) {
+      if (sk.dofs()[d].type == DofType::kTx) q(d) += 0.02 * f;
+    }
+    TrackerInput in;
+    in.images = RenderViews(actor, cams, &q, nullptr);
+    in.detections = ExactDetections(sk, cams, q);
+    frames.push_back(in);
+  }
+  for (const TrackingMethod method : {TrackingMethod::kFull, TrackingMethod::kBtDet}) {
+    INFO("method " << static_cast<int>(method));
+    TrackerOptions o;
+    o.method = method;
+    auto run = [&](PoseTracker& t) {
+      std::vector<Eigen::VectorXd> poses;
+      for (const TrackerInput& in : frames) poses.push_back(t.Track(in).dofs);
+      return poses;
+    };
+    PoseTracker fresh(actor, cams, o);
+    const std::vector<Eigen::VectorXd> want = run(fresh);
+    PoseTracker warmed(actor, cams, o);
+    CHECK(warmed.WarmUp() > 0);
+    CHECK_FALSE(warmed.initialised());
+    PoseTracker reset(actor, cams, o);
+    run(reset);
+    reset.Reset();
+    CHECK_FALSE(reset.initialised());
+    const std::vector<Eigen::VectorXd> got_warmed = run(warmed), got_reset = run(reset);
+    for (size_t f = 0; f < frames.size(); ++f) {
+      INFO("frame " << f);
+      CHECK(MeanJointError(sk, want[f], TestPose(sk)) < 0.1);  // tracked at all
+      CHECK((got_warmed[f] - want[f]).cwiseAbs().maxCoeff() == 0.0);
+      CHECK((got_reset[f] - want[f]).cwiseAbs().maxCoeff() == 0.0);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace stagecap

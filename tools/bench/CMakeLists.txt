@@ -4,7 +4,8 @@ target_link_libraries(bench_body PRIVATE stagecap_body)
 add_executable(bench_session bench_session.cc)
 target_link_libraries(bench_session PRIVATE stagecap_io)
 add_executable(bench_segmentation bench_segmentation.cc)
-target_link_libraries(bench_segmentation PRIVATE stagecap_segmentation stagecap_sim CLI11::CLI11)
+target_link_libraries(bench_segmentation PRIVATE stagecap_segmentation stagecap_sim stagecap_tracking
+                      CLI11::CLI11)
 add_executable(bench_detection bench_detection.cc)
 target_link_libraries(bench_detection PRIVATE stagecap_detection CLI11::CLI11 Threads::Threads)
 # Agreement with OpenPose on the Pose2Sim demo footage (a measurement, not a test).

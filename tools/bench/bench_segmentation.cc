@@ -3,7 +3,7 @@
 // from the predicted silhouette's box, 3 iterations) on the same frames, and
 // the ratio. Frames are rendered in-process from a built-in scenario at the
 // requested resolution; the prior uses the exact pose (timing does not depend
-// on its accuracy). Printed, never asserted.
+// on its accuracy) and the tracker's options (TrackerOptions::prior). Printed, never asserted.
 //
 //   build/bin/bench_segmentation [--scenario stage_lights] [--size 640x480]
 //                                [--frames 20] [--no-grabcut] [--repeat 1]
@@ -16,11 +16,12 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "core/malloc_tuning.h"
 #include "bench_util.h"
+#include "core/malloc_tuning.h"
 #include "segmentation/pose_prior.h"
 #include "segmentation/segmenter.h"
 #include "sim/simulator.h"
+#include "tracking/tracker.h"
 
 using namespace stagecap;
 
@@ -40,8 +41,11 @@ int main(int argc, char** argv) {
   app.add_option("--repeat", repeat, "segment each view this many times, count the fastest")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  PosePriorOptions po;
-  app.add_option("--prior-samples", po.samples, "poses drawn for the prior")
+  // The tracker's prior (its guided frames' sample count): what a view and
+  // round of the tracker segments with.
+  PosePriorOptions po = TrackerOptions{}.prior;
+  app.add_option("--prior-samples", po.samples,
+                 "poses drawn for the prior (default: the tracker's)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_option("--prior-antithetic", po.antithetic,
@@ -129,8 +133,9 @@ int main(int argc, char** argv) {
       }
     }
     const double ours = (prior + feat + app_ms + cut) / views;
-    fmt::print("{} {}x{}, {} views (1 thread{}), ms per view:\n", scenario_name, w, h, views,
-               repeat > 1 ? fmt::format(", fastest of {} runs per stage", repeat) : "");
+    fmt::print("{} {}x{}, {} views (1 thread{}; prior of {} samples), ms per view:\n",
+               scenario_name, w, h, views,
+               repeat > 1 ? fmt::format(", fastest of {} runs per stage", repeat) : "", po.samples);
     fmt::print(
         "  stagecap: {:.2f} = prior {:.2f} + features {:.2f} + appearance {:.2f} + graph "
         "cut {:.2f}   (foreground IoU {:.3f})\n",

@@ -156,6 +156,9 @@ int main(int argc, char** argv) {
   app.add_flag("--decode", decode,
                "Decode the session's video while replaying (default: decoded into memory first, "
                "as live cameras deliver finished frames)");
+  bool no_warm_up = false;
+  app.add_flag("--no-warm-up", no_warm_up,
+               "Start without the tracker's synthetic warm-up frame (PipelineOptions::warm_up)");
   app.add_flag("--no-smoothing", no_smoothing,
                "Publish the tracker's poses unfiltered (smoothing.enabled: false); by default "
                "they are smoothed with one frame of look-ahead, as stagecapd does");
@@ -205,6 +208,7 @@ int main(int argc, char** argv) {
         c.pipeline.stale_confidence = stale_confidence;
       }
       c.pipeline.max_in_flight = max_in_flight;
+      c.pipeline.warm_up = !no_warm_up;
       if (drop_after_ms >= 0) c.pipeline.drop_after_ms = drop_after_ms;
       c.publish.endpoint = fmt::format("tcp://127.0.0.1:{}", port++);
       c.control.endpoint.clear();
