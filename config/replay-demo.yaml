@@ -19,6 +19,11 @@ pipeline:
   next_round_shift_m: 0.03
   iterations: 15
 publish: {endpoint: 'tcp://127.0.0.1:5555', send_hwm: 100, header_interval_s: 1}
+# The live latency: the filter without look-ahead (each pose published as
+# soon as it is tracked). lag_frames: 1 (the service's default) publishes a
+# frame with the next, one frame period later, for a lower error
+# (docs/service.md "Output smoothing").
+smoothing: {enabled: true, lag_frames: 0}
 # Also as VMC for an animation tool (or run `stagecap vmc --to HOST:PORT` beside it):
 #   publish: {endpoint: ..., vmc: {host: 127.0.0.1, port: 39539}}
 # The published poses are smoothed (one frame of look-ahead); to stream the raw tracker:
