@@ -50,14 +50,17 @@ packages=(
   libeigen3-dev
   libfmt-dev
   liblo-dev              # OSC encoding of the VMC output (LGPL-2.1+, linked dynamically)
+  libonnx-dev            # reads the converted ONNX models for XNNPACK (MIT)
   libopencv-contrib-dev   # opencv2/aruco: ChArUco boards (calibration)
   libopencv-dev
   libprotobuf-dev
+  libpthreadpool-dev     # XNNPACK's thread pool (BSD)
   libspdlog-dev          # compiled spdlog on external fmt
   libtbb-dev             # oneTBB 2021
   libtomlplusplus-dev
   libusb-1.0-0-dev
   libv4l-dev
+  libxnnpack-dev         # the BlazePose landmark net's CPU runtime (BSD; libs/detection/xnnpack_net.h)
   libyaml-cpp-dev        # CMake target yaml-cpp
   libzmq3-dev
   ninja-build

@@ -16,6 +16,7 @@
 #include "core/install_layout.h"
 #include "core/logging.h"
 #include "core/options.h"
+#include "detection/xnnpack_net.h"
 
 #ifndef STAGECAP_DEFAULT_MODEL_DIR
 #define STAGECAP_DEFAULT_MODEL_DIR "models/mediapipe_pose"
@@ -136,6 +137,8 @@ BlazePoseOptions BlazePoseOptionsFor(BlazePoseModel model, const std::filesystem
 
 struct BlazePoseDetector::Nets {
   cv::dnn::Net landmark, detector;
+  std::unique_ptr<XnnpackNet> landmark_xnnpack;  // null: the landmark net on OpenCV DNN
+  cv::Mat rgb, input;                            // the crop as XNNPACK's NHWC floats
   std::vector<Eigen::Vector2d> anchors;
   int num_landmarks = 0;
 };
@@ -180,6 +183,21 @@ BlazePoseDetector::BlazePoseDetector(const BlazePoseOptions& options)
         options_.landmark_model_path.string(), ShapeText(lm[0]), ShapeText(lm[1])));
   }
   nets_->num_landmarks = static_cast<int>(lm[0].total() / kValuesPerPoint);
+  if (options_.xnnpack_landmarks) {
+    try {
+      auto net = std::make_unique<XnnpackNet>(options_.landmark_model_path,
+                                              std::vector<std::string>{"Identity", "Identity_1"},
+                                              std::max(1, options_.num_threads));
+      if (net->input_height() != s || net->input_width() != s || net->input_channels() != 3)
+        throw std::runtime_error(fmt::format("input {}x{}x{}, expected {}x{}x3",
+                                             net->input_height(), net->input_width(),
+                                             net->input_channels(), s, s));
+      nets_->landmark_xnnpack = std::move(net);
+    } catch (const std::exception& e) {
+      GetLogger("detection")
+          ->info("BlazePose: the landmark model runs on OpenCV DNN (XNNPACK cannot: {})", e.what());
+    }
+  }
   auto det = dry_run(nets_->detector, d, options_.detector_model_path, "person detector");
   const std::size_t a = nets_->anchors.size();
   if (det[0].total() != a * kBoxValues || det[1].total() != a) {
@@ -189,8 +207,9 @@ BlazePoseDetector::BlazePoseDetector(const BlazePoseOptions& options)
         options_.detector_model_path.string(), ShapeText(det[0]), ShapeText(det[1]), a, a, d, d));
   }
   GetLogger("detection")
-      ->info("BlazePose: landmark '{}' ({} points, {} px), detector '{}' ({} anchors, {} px)",
+      ->info("BlazePose: landmark '{}' ({} points, {} px, {}), detector '{}' ({} anchors, {} px)",
              options_.landmark_model_path.string(), nets_->num_landmarks, s,
+             nets_->landmark_xnnpack ? "XNNPACK" : "OpenCV DNN",
              options_.detector_model_path.string(), a, d);
 }
 
@@ -223,10 +242,23 @@ JointDetection BlazePoseDetector::Landmarks(const cv::Mat& image, const PersonRo
   cv::Mat crop;
   cv::warpAffine(image, crop, to_image, cv::Size(s, s), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                  cv::BORDER_CONSTANT, cv::Scalar::all(0));
-  cv::Mat blob = cv::dnn::blobFromImage(crop, 1.0 / 255.0, cv::Size(), cv::Scalar(), true, false);
-  auto out = Run(nets_->landmark, blob, {"Identity", "Identity_1"});
-  const float* v = out[0].ptr<float>();
-  const double presence = out[1].ptr<float>()[0];
+  // RGB in [0, 1], as blobFromImage(crop, 1 / 255, swapRB) makes it.
+  std::vector<std::vector<float>> xnn_out;
+  std::vector<cv::Mat> out;
+  const float* v = nullptr;
+  double presence = 0;
+  if (nets_->landmark_xnnpack) {
+    cv::cvtColor(crop, nets_->rgb, cv::COLOR_BGR2RGB);
+    nets_->rgb.convertTo(nets_->input, CV_32FC3, 1.0 / 255.0);
+    xnn_out = nets_->landmark_xnnpack->Run(nets_->input.ptr<float>());
+    v = xnn_out[0].data();
+    presence = xnn_out[1][0];
+  } else {
+    cv::Mat blob = cv::dnn::blobFromImage(crop, 1.0 / 255.0, cv::Size(), cv::Scalar(), true, false);
+    out = Run(nets_->landmark, blob, {"Identity", "Identity_1"});
+    v = out[0].ptr<float>();
+    presence = out[1].ptr<float>()[0];
+  }
 
   JointDetection result;
   last_roi_ = roi;

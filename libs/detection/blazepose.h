@@ -46,6 +46,12 @@ struct BlazePoseOptions {
   double min_presence = 0.5;                  // landmark presence to accept, [0, 1]
   double roi_scale = 1.25;                    // ROI side = 2 |kp1 - kp0| * roi_scale, > 0
   int num_threads = 0;  // > 0: cv::setNumThreads (process-wide!); 0 = leave as is
+  // The landmark net on XNNPACK (xnnpack_net.h; one thread per detector, a
+  // pool of num_threads when > 1) instead of OpenCV's DNN module: the same
+  // outputs within float rounding, several times faster here (docs/service.md).
+  // A model XNNPACK cannot run (another op set) falls back to OpenCV DNN.
+  // The person detector always runs on OpenCV DNN (it runs when a track is lost).
+  bool xnnpack_landmarks = true;
   bool Check() const;
 };
 

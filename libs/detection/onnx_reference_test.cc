@@ -13,33 +13,7 @@
 #include <catch2/catch.hpp>
 #include <opencv2/dnn.hpp>
 
-namespace {
-
-std::map<std::string, cv::Mat> ReadBlobs(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  char magic[6];
-  in.read(magic, 6);
-  REQUIRE(std::string(magic, 6) == "SCREF1");
-  std::uint32_t count = 0;
-  in.read(reinterpret_cast<char*>(&count), 4);
-  std::map<std::string, cv::Mat> blobs;
-  for (std::uint32_t i = 0; i < count; ++i) {
-    std::uint32_t len = 0, ndims = 0;
-    in.read(reinterpret_cast<char*>(&len), 4);
-    std::string name(len, '\0');
-    in.read(name.data(), len);
-    in.read(reinterpret_cast<char*>(&ndims), 4);
-    std::vector<int> dims(ndims);
-    in.read(reinterpret_cast<char*>(dims.data()), 4 * ndims);
-    cv::Mat m(static_cast<int>(ndims), dims.data(), CV_32F);
-    in.read(reinterpret_cast<char*>(m.data), static_cast<std::streamsize>(m.total() * 4));
-    REQUIRE(in.good());
-    blobs[name] = m;
-  }
-  return blobs;
-}
-
-}  // namespace
+#include "detection/reference_blobs_test_util.h"
 
 TEST_CASE("converted BlazePose models agree with the TFLite reference to 1e-3") {
   const std::filesystem::path dir = STAGECAP_MODEL_DIR_FOR_TESTS;
@@ -52,7 +26,7 @@ TEST_CASE("converted BlazePose models agree with the TFLite reference to 1e-3") 
               << "run or npm was unreachable)\n";
     return;
   }
-  auto blobs = ReadBlobs(ref);
+  auto blobs = stagecap::ReadReferenceBlobs(ref);
   cv::dnn::Net net = cv::dnn::readNetFromONNX(onnx.string());
   net.setInput(blobs.at("input"));
   std::vector<cv::Mat> outs;
