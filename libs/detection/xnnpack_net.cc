@@ -19,6 +19,8 @@ namespace stagecap {
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
+// XNNPACK reads up to XNN_EXTRA_BYTES past the end of the tensors it is given.
+constexpr size_t kExtraFloats = (XNN_EXTRA_BYTES + sizeof(float) - 1) / sizeof(float);
 
 // XNNPACK's global set-up, once per process.
 void InitializeXnnpack(const std::string& file) {
@@ -120,6 +122,8 @@ struct XnnpackNet::Impl {
   std::vector<std::vector<float>> static_data;  // filters and biases: live as long as the runtime
   int height = 0, width = 0, channels = 0;
   std::vector<std::vector<float>> outputs;  // per requested output
+  std::vector<float> input;                 // the input with XNNPACK's read-past padding
+  std::vector<size_t> output_sizes;         // outputs' elements (the buffers are padded too)
   ~Impl() {
     if (runtime) xnn_delete_runtime(runtime);
     if (subgraph) xnn_delete_subgraph(subgraph);
@@ -316,6 +320,9 @@ XnnpackNet::XnnpackNet(const std::filesystem::path& onnx_path,
         if (static_cast<std::int64_t>(b->f.size()) != O) throw fail(n, "bias of the wrong size");
         bias = b->f;
       }
+      // XNNPACK may read (never write) XNN_EXTRA_BYTES past a tensor's end.
+      filter.resize(filter.size() + kExtraFloats, 0.0f);
+      bias.resize(bias.size() + kExtraFloats, 0.0f);
       m.static_data.push_back(std::move(filter));
       const float* filter_data = m.static_data.back().data();
       m.static_data.push_back(std::move(bias));
@@ -464,7 +471,8 @@ XnnpackNet::XnnpackNet(const std::filesystem::path& onnx_path,
       throw std::runtime_error(m.file + ": output '" + outputs[o] + "' not built");
     size_t count = 1;
     for (std::int64_t d : it->second.dims) count *= static_cast<size_t>(d);
-    m.outputs[o].assign(count, 0.0f);
+    m.output_sizes.push_back(count);
+    m.outputs[o].assign(count + kExtraFloats, 0.0f);
   }
   if (threads > 1) m.pool = pthreadpool_create(static_cast<size_t>(threads));
   m.Check(xnn_create_runtime_v2(m.subgraph, m.pool, 0, &m.runtime), nullptr, "the runtime");
@@ -478,13 +486,21 @@ int XnnpackNet::input_channels() const { return impl_->channels; }
 
 std::vector<std::vector<float>> XnnpackNet::Run(const float* input_nhwc) {
   Impl& m = *impl_;
+  // A copy with XNN_EXTRA_BYTES behind it (0.8 MB for a 256 x 256 crop,
+  // well under the net's own time).
+  const size_t n = static_cast<size_t>(m.height) * m.width * m.channels;
+  m.input.resize(n + kExtraFloats, 0.0f);
+  std::copy(input_nhwc, input_nhwc + n, m.input.begin());
   std::vector<xnn_external_value> ext;
-  ext.push_back({0, const_cast<float*>(input_nhwc)});
+  ext.push_back({0, m.input.data()});
   for (size_t o = 0; o < m.outputs.size(); ++o)
     ext.push_back({1 + static_cast<std::uint32_t>(o), m.outputs[o].data()});
   m.Check(xnn_setup_runtime(m.runtime, ext.size(), ext.data()), nullptr, "the run's set-up");
   m.Check(xnn_invoke_runtime(m.runtime), nullptr, "the run");
-  return m.outputs;
+  std::vector<std::vector<float>> result(m.outputs.size());
+  for (size_t o = 0; o < m.outputs.size(); ++o)
+    result[o].assign(m.outputs[o].begin(), m.outputs[o].begin() + m.output_sizes[o]);
+  return result;
 }
 
 }  // namespace stagecap
