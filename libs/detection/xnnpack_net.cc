@@ -37,34 +37,34 @@ struct Constant {
   std::vector<std::int64_t> i;
 };
 
+// An initializer's n values of type T: its raw bytes (little-endian, as
+// ONNX stores them) or its typed field.
+template <typename T, typename Field>
+std::vector<T> ReadValues(const onnx::TensorProto& t, std::int64_t n, const Field& typed) {
+  std::vector<T> out;
+  const std::string& raw = t.raw_data();
+  if (!raw.empty()) {
+    if (raw.size() != static_cast<size_t>(n) * sizeof(T))
+      throw std::runtime_error("initializer '" + t.name() + "': raw data of the wrong size");
+    out.resize(n);
+    std::memcpy(out.data(), raw.data(), raw.size());
+  } else {
+    out.assign(typed.begin(), typed.end());
+  }
+  if (static_cast<std::int64_t>(out.size()) != n)
+    throw std::runtime_error("initializer '" + t.name() + "': wrong number of values");
+  return out;
+}
+
 Constant ReadConstant(const onnx::TensorProto& t) {
   Constant c;
   c.dims.assign(t.dims().begin(), t.dims().end());
   std::int64_t n = 1;
   for (std::int64_t d : c.dims) n *= d;
-  const std::string& raw = t.raw_data();
   if (t.data_type() == onnx::TensorProto::FLOAT) {
-    if (!raw.empty()) {
-      if (raw.size() != static_cast<size_t>(n) * sizeof(float))
-        throw std::runtime_error("initializer '" + t.name() + "': raw data of the wrong size");
-      c.f.resize(n);
-      std::memcpy(c.f.data(), raw.data(), raw.size());
-    } else {
-      c.f.assign(t.float_data().begin(), t.float_data().end());
-    }
-    if (static_cast<std::int64_t>(c.f.size()) != n)
-      throw std::runtime_error("initializer '" + t.name() + "': wrong number of values");
+    c.f = ReadValues<float>(t, n, t.float_data());
   } else if (t.data_type() == onnx::TensorProto::INT64) {
-    if (!raw.empty()) {
-      if (raw.size() != static_cast<size_t>(n) * sizeof(std::int64_t))
-        throw std::runtime_error("initializer '" + t.name() + "': raw data of the wrong size");
-      c.i.resize(n);
-      std::memcpy(c.i.data(), raw.data(), raw.size());
-    } else {
-      c.i.assign(t.int64_data().begin(), t.int64_data().end());
-    }
-    if (static_cast<std::int64_t>(c.i.size()) != n)
-      throw std::runtime_error("initializer '" + t.name() + "': wrong number of values");
+    c.i = ReadValues<std::int64_t>(t, n, t.int64_data());
   } else {
     throw std::runtime_error(fmt::format("initializer '{}': data type {} (float or int64 only)",
                                          t.name(), t.data_type()));
