@@ -18,5 +18,5 @@ add_executable(stagecap
   stream_commands.cc
   track_command.cc
   version_command.cc)
-target_link_libraries(stagecap PRIVATE stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation stagecap_acquisition stagecap_detection stagecap_tracking stagecap_pipeline CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
+target_link_libraries(stagecap PRIVATE stagecap_eval stagecap_calibration stagecap_body stagecap_sim stagecap_segmentation stagecap_acquisition stagecap_detection stagecap_tracking stagecap_pipeline CLI11::CLI11 nlohmann_json::nlohmann_json opencv_imgcodecs)
 target_include_directories(stagecap PRIVATE ${PROJECT_SOURCE_DIR})

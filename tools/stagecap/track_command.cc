@@ -15,8 +15,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "body/actor.h"
-#include "detection/blazepose.h"
 #include "core/yaml_map.h"
+#include "detection/blazepose.h"
+#include "eval/pose_eval.h"
 #include "io/pose_jsonl.h"
 #include "io/pose_motion.h"
 #include "io/session.h"
@@ -425,138 +426,7 @@ void RunSmooth(const SmoothArgs& a) {
   fmt::print("smoothed {} frames -> {}\n", n, a.out);
 }
 
-// ---- eval ----
-
-struct JointStats {
-  double mean_cm = 0, std_cm = 0, auc = 0;
-  int missing = 0, count = 0;
-  std::vector<double> pck;  // fraction within t cm, t = 0..100
-};
-
-JointStats Stats(const std::vector<double>& errors_cm, int missing) {
-  JointStats s;
-  s.count = static_cast<int>(errors_cm.size());
-  s.missing = missing;
-  if (errors_cm.empty()) return s;
-  double sum = 0, sum2 = 0;
-  for (double e : errors_cm) {
-    sum += e;
-    sum2 += e * e;
-  }
-  s.mean_cm = sum / s.count;
-  s.std_cm = std::sqrt(std::max(0.0, sum2 / s.count - s.mean_cm * s.mean_cm));
-  s.pck.assign(101, 0);
-  for (int t = 0; t <= 100; ++t) {
-    int n = 0;
-    for (double e : errors_cm) n += e <= t;
-    s.pck[t] = static_cast<double>(n) / s.count;
-  }
-  double auc = 0;
-  for (int t = 0; t < 100; ++t) auc += 0.5 * (s.pck[t] + s.pck[t + 1]) / 100;
-  s.auc = auc;
-  return s;
-}
-
-// Short name -> stats; the five evaluation joints and ALL.
-std::vector<std::pair<std::string, JointStats>> Evaluate(const std::vector<PoseFrame>& gt,
-                                                         const std::vector<PoseFrame>& poses) {
-  std::map<std::int64_t, const PoseFrame*> by_frame;
-  for (const PoseFrame& p : poses) by_frame[p.frame] = &p;
-  auto errors_of = [&](std::vector<std::string> names, int* missing) {
-    std::vector<double> e;
-    *missing = 0;
-    for (const PoseFrame& g : gt) {
-      const auto it = by_frame.find(g.frame);
-      for (const std::string& n : names) {
-        const auto gj = g.joints.find(n);
-        if (gj == g.joints.end()) continue;
-        const PoseFrame* p = it == by_frame.end() ? nullptr : it->second;
-        const auto pj = p ? p->joints.find(n) : g.joints.end();
-        if (!p || pj == p->joints.end()) {
-          e.push_back(100.0);
-          ++*missing;
-        } else {
-          e.push_back(100.0 * (pj->second - gj->second).norm());
-        }
-      }
-    }
-    return e;
-  };
-  std::vector<std::pair<std::string, JointStats>> out;
-  for (const EvalJoint& j : kEvalJoints) {
-    int missing = 0;
-    const auto e = errors_of({std::string(JointName(j.joint))}, &missing);
-    out.emplace_back(std::string(j.short_name), Stats(e, missing));
-  }
-  std::vector<std::string> all;
-  for (auto n : kCanonicalJointNames) all.emplace_back(n);
-  int missing = 0;
-  const auto e = errors_of(all, &missing);
-  out.emplace_back("ALL", Stats(e, missing));
-  return out;
-}
-
-void PlotPck(const std::vector<
-                 std::pair<std::string, std::vector<std::pair<std::string, JointStats>>>>& methods,
-             const std::string& path) {
-  const int W = 900, H = 520, x0 = 60, y0 = 30, pw = 560, ph = 420;
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::rectangle(img, {x0, y0}, {x0 + pw, y0 + ph}, {0, 0, 0});
-  for (int t = 0; t <= 100; t += 20) {
-    const int x = x0 + t * pw / 100;
-    cv::line(img, {x, y0 + ph}, {x, y0 + ph + 5}, {0, 0, 0});
-    cv::putText(img, std::to_string(t), {x - 10, y0 + ph + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                {0, 0, 0});
-  }
-  cv::putText(img, "threshold (cm)", {x0 + pw / 2 - 50, y0 + ph + 40}, cv::FONT_HERSHEY_SIMPLEX,
-              0.5, {0, 0, 0});
-  cv::putText(img, "PCK (ALL joints)", {x0, y0 - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0});
-  const cv::Scalar colors[] = {{200, 60, 30},  {30, 140, 30}, {30, 30, 200},
-                               {160, 30, 160}, {0, 140, 200}, {90, 90, 90}};
-  for (size_t m = 0; m < methods.size(); ++m) {
-    const JointStats& s = methods[m].second.back().second;
-    if (s.pck.empty()) continue;
-    const cv::Scalar col = colors[m % 6];
-    for (int t = 0; t < 100; ++t) {
-      cv::line(img, {x0 + t * pw / 100, y0 + ph - static_cast<int>(s.pck[t] * ph)},
-               {x0 + (t + 1) * pw / 100, y0 + ph - static_cast<int>(s.pck[t + 1] * ph)}, col, 2);
-    }
-    cv::putText(img, fmt::format("{} (AUC {:.3f})", methods[m].first, s.auc),
-                {x0 + pw + 15, y0 + 20 + 25 * static_cast<int>(m)}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
-                col, 1);
-  }
-  if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": cannot write");
-}
-
-// How each file moves against the reference (ground truth or a peer's
-// output): jitter (mean |acceleration| over the canonical joints,
-// mm/frame^2) next to the reference's own, and the wrists' lag (frames,
-// cross-correlation of velocities, io/pose_motion.h).
-struct MotionStats {
-  double jitter_mm = std::nan(""), reference_jitter_mm = std::nan("");
-  double lag_l_wrist = std::nan(""), lag_r_wrist = std::nan("");
-};
-
-double MeanJitter(const std::vector<PoseFrame>& poses) {
-  double sum = 0;
-  int n = 0;
-  for (auto name : kCanonicalJointNames) {
-    if (const auto a = MeanAccelerationMm(poses, std::string(name))) {
-      sum += *a;
-      ++n;
-    }
-  }
-  return n ? sum / n : std::nan("");
-}
-
-MotionStats Motion(const std::vector<PoseFrame>& poses, const std::vector<PoseFrame>& reference) {
-  MotionStats m;
-  m.jitter_mm = MeanJitter(poses);
-  m.reference_jitter_mm = MeanJitter(reference);
-  m.lag_l_wrist = LagFrames(poses, reference, "l_wrist").value_or(std::nan(""));
-  m.lag_r_wrist = LagFrames(poses, reference, "r_wrist").value_or(std::nan(""));
-  return m;
-}
+// ---- eval (the scoring is libs/eval's) ----
 
 void PrintMotion(const std::vector<std::string>& files,
                  const std::vector<std::vector<PoseFrame>>& poses,
@@ -575,55 +445,29 @@ void PrintMotion(const std::vector<std::string>& files,
 // to reference/pose2sim.jsonl: per joint the median distance over the frames
 // both have, and the jitter of each (mean |p(t+1) - 2 p(t) + p(t-1)|, the
 // frame-to-frame acceleration, mm/frame^2) next to the reference's own.
-void CompareWithReference(const std::string& reference, const std::vector<std::string>& files) {
+void PrintComparisonWithReference(const std::string& reference,
+                                  const std::vector<std::string>& files) {
   const std::vector<PoseFrame> ref = ReadPoseFile(reference);
-  auto index = [](const std::vector<PoseFrame>& v) {
-    std::map<std::int64_t, const PoseFrame*> m;
-    for (const PoseFrame& p : v) m[p.frame] = &p;
-    return m;
-  };
-  auto jitter = [](const std::vector<PoseFrame>& poses, const std::string& j) {
-    return MeanAccelerationMm(poses, j).value_or(std::nan(""));
-  };
-  const auto ref_index = index(ref);
   std::vector<std::vector<PoseFrame>> poses;
-  std::vector<std::map<std::int64_t, const PoseFrame*>> idx;
   for (const std::string& f : files) poses.push_back(ReadPoseFile(f));
-  for (const auto& p : poses) idx.push_back(index(p));
+  const ReferenceComparison c = CompareWithReference(ref, poses);
   fmt::print("against {} ({} frames): median distance cm [frames] | jitter mm/frame^2\n", reference,
              ref.size());
   fmt::print("{:<11}", "joint");
   for (const std::string& f : files) fmt::print(" {:>26}", fs::path(f).stem().string());
   fmt::print(" {:>12}\n", "ref jitter");
-  std::vector<std::vector<double>> all(files.size());
-  for (auto name : kCanonicalJointNames) {
-    const std::string j(name);
-    bool any = false;
-    for (const auto& [f, p] : ref_index) any = any || p->joints.count(j);
-    if (!any) continue;
-    fmt::print("{:<11}", j);
+  for (const ReferenceJoint& j : c.joints) {
+    fmt::print("{:<11}", j.joint);
     for (size_t m = 0; m < files.size(); ++m) {
-      std::vector<double> d;
-      for (const auto& [f, p] : ref_index) {
-        const auto it = idx[m].find(f);
-        if (it == idx[m].end()) continue;
-        const auto a = p->joints.find(j), b = it->second->joints.find(j);
-        if (a == p->joints.end() || b == it->second->joints.end()) continue;
-        d.push_back(100 * (a->second - b->second).norm());
-      }
-      all[m].insert(all[m].end(), d.begin(), d.end());
-      std::sort(d.begin(), d.end());
-      fmt::print(" {:>26}", d.empty() ? std::string("-")
-                                      : fmt::format("{:.1f} [{}] | {:.1f}", d[d.size() / 2],
-                                                    d.size(), jitter(poses[m], j)));
+      fmt::print(" {:>26}", j.frames[m] == 0 ? std::string("-")
+                                             : fmt::format("{:.1f} [{}] | {:.1f}", j.median_cm[m],
+                                                           j.frames[m], j.jitter_mm[m]));
     }
-    fmt::print(" {:>12.1f}\n", jitter(ref, j));
+    fmt::print(" {:>12.1f}\n", j.reference_jitter_mm);
   }
   fmt::print("{:<11}", "ALL");
-  for (auto& d : all) {
-    std::sort(d.begin(), d.end());
-    fmt::print(" {:>26}", d.empty() ? std::string("-") : fmt::format("{:.1f}", d[d.size() / 2]));
-  }
+  for (double d : c.all_median_cm)
+    fmt::print(" {:>26}", std::isnan(d) ? std::string("-") : fmt::format("{:.1f}", d));
   fmt::print("\n");
   PrintMotion(files, poses, ref, "reference");
 }
@@ -640,7 +484,7 @@ void RunEval(const EvalArgs& a) {
     std::vector<std::string> files = a.compare;
     if (!a.poses.empty()) files.insert(files.begin(), a.poses);
     if (files.empty()) throw std::runtime_error("eval: give --poses FILE or --compare FILE...");
-    CompareWithReference(a.reference, files);
+    PrintComparisonWithReference(a.reference, files);
     return;
   }
   SessionReader session(a.session);
@@ -650,11 +494,12 @@ void RunEval(const EvalArgs& a) {
   std::vector<std::string> files = a.compare;
   if (!a.poses.empty()) files.insert(files.begin(), a.poses);
   if (files.empty()) throw std::runtime_error("eval: give --poses FILE or --compare FILE...");
-  std::vector<std::pair<std::string, std::vector<std::pair<std::string, JointStats>>>> methods;
+  const EvalOptions eval_options;
+  std::vector<std::pair<std::string, EvalTable>> methods;
   std::vector<std::vector<PoseFrame>> poses;
   for (const std::string& f : files) {
     poses.push_back(ReadPoseFile(f));
-    methods.emplace_back(fs::path(f).stem().string(), Evaluate(gt, poses.back()));
+    methods.emplace_back(fs::path(f).stem().string(), Evaluate(gt, poses.back(), eval_options));
   }
   fmt::print("{} frames of ground truth; mean +- std (cm), PCK AUC (0..100 cm); missing = 100 cm\n",
              gt.size());
@@ -670,21 +515,20 @@ void RunEval(const EvalArgs& a) {
     }
     fmt::print("\n");
   }
+  fmt::print(
+      "longest run of frames with the joint (ALL: any joint) more than {:.0f} cm off or "
+      "missing\n",
+      eval_options.off_threshold_cm);
+  for (size_t j = 0; j < methods[0].second.size(); ++j) {
+    fmt::print("{:<6}", methods[0].second[j].first);
+    for (const auto& m : methods) fmt::print(" {:>24}", m.second[j].second.longest_off_frames);
+    fmt::print("\n");
+  }
   PrintMotion(files, poses, gt, "ground truth");
   if (!a.json.empty()) {
-    nlohmann::json report;
-    report["method"] = a.method.empty() ? methods[0].first : a.method;
-    report["frames"] = gt.size();
-    for (const auto& [name, s] : methods[0].second) {
-      report["joints"][name] = {
-          {"mean_cm", s.mean_cm}, {"std_cm", s.std_cm}, {"auc", s.auc}, {"missing", s.missing}};
-    }
-    const MotionStats motion = Motion(poses[0], gt);
-    auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
-    report["motion"] = {{"jitter_mm_per_frame2", number(motion.jitter_mm)},
-                        {"gt_jitter_mm_per_frame2", number(motion.reference_jitter_mm)},
-                        {"lag_frames", {{"l_wrist", number(motion.lag_l_wrist)},
-                                        {"r_wrist", number(motion.lag_r_wrist)}}}};
+    const nlohmann::json report =
+        EvalReport(a.method.empty() ? methods[0].first : a.method, static_cast<int>(gt.size()),
+                   methods[0].second, Motion(poses[0], gt), eval_options);
     std::ofstream(a.json) << report.dump(2) << "\n";
     fmt::print("wrote {}\n", a.json);
   }
