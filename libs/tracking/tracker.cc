@@ -216,6 +216,7 @@ bool TrackerOptions::Check() const {
   if (!recovery.Check()) return false;
   if (refine_sog && !sog_refine.Check()) return false;
   STAGECAP_CHECK_OPTION(colors.Check());
+  STAGECAP_CHECK_OPTION(left_right.Check());
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -410,6 +411,26 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   }
   std::vector<ViewDetections> detections = in.detections;
   detections.resize(V);
+  if (use_det && o.left_right.enabled && !result.initialised_now) {
+    // Each view's left/right assignment against the prediction's projection.
+    const SkeletonState state = actor_.skeleton.ForwardKinematics(current);
+    std::array<Eigen::Vector3d, kNumCanonicalJoints> p_world;
+    for (int k = 0; k < kNumCanonicalJoints; ++k)
+      p_world[k] = DetectedPoint(actor_.skeleton, state, k, &o.detection_offsets_m);
+    for (int v = 0; v < V; ++v) {
+      if (detections[v].empty()) continue;
+      std::array<Eigen::Vector2d, kNumCanonicalJoints> uv;
+      std::array<bool, kNumCanonicalJoints> valid{};
+      for (int k = 0; k < kNumCanonicalJoints; ++k) {
+        if (const auto p = cameras_[v].Project(p_world[k])) {
+          uv[k] = *p;
+          valid[k] = true;
+        }
+      }
+      if (ResolveLeftRight(uv, valid, o.left_right, &detections[v]) != kNoSwap)
+        ++result.left_right_swaps;
+    }
+  }
   std::vector<double> w_s(V, 0.0), w_d(V, 0.0);
   std::vector<std::vector<ImageGaussian>> image_sog(V);
   result.quality.resize(V);

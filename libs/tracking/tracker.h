@@ -41,6 +41,7 @@
 #include "segmentation/segmenter.h"
 #include "tracking/energy.h"
 #include "tracking/image_sog.h"
+#include "tracking/left_right.h"
 #include "tracking/skeleton_fit.h"
 #include "tracking/sog_colors.h"
 #include "tracking/sog_refine.h"
@@ -177,6 +178,9 @@ struct TrackerOptions {
   // (2.94 / 3.71), with 16% fewer pixels to solve (docs/tracking.md).
   double guided_motion_gain = 0.0;
   SogColorOptions colors;
+  // Each view's left/right assignment checked against the prediction before
+  // the detections enter the fit (left_right.h).
+  LeftRightOptions left_right;
   bool Check() const;
 };
 
@@ -189,6 +193,7 @@ struct TrackerResult {
   Eigen::VectorXd dofs;
   bool initialised_now = false;              // this frame started the track
   int recovered_joints = 0;                  // > 0: this frame re-fitted to the triangulation
+  int left_right_swaps = 0;                  // views whose detections had left/right swapped
   std::vector<double> w_s, w_d;              // per view
   std::vector<SegmentationQuality> quality;  // per view, round 1 (full)
   std::vector<double> reliability;           // per view, r of the adaptive weights

@@ -94,6 +94,7 @@ struct TrackArgs {
   int cut_band_px = TrackerOptions{}.segmenter.graph_cut.band_px;
   bool albedo_colors = false;
   bool prediction_prior = false;
+  bool no_left_right = false;
   int recovery_min_views = TrackerOptions{}.recovery.min_views;
   bool smooth = false;
   std::string smoothing, dofs_out;
@@ -274,6 +275,7 @@ void RunTrack(const TrackArgs& a) {
   o.segmenter.graph_cut.band_px = a.cut_band_px;
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
+  o.left_right.enabled = !a.no_left_right;
   o.recovery.min_views = a.recovery_min_views;
   if (!a.detection_offsets.empty())
     o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
@@ -296,7 +298,7 @@ void RunTrack(const TrackArgs& a) {
                         ? std::optional<PoseFilterOptions>(LoadSmoothing(a.smoothing))
                         : std::nullopt);
   double seg = 0, sog = 0, opt = 0, det_ms = 0;
-  int recoveries = 0;
+  int recoveries = 0, left_right_swaps = 0;
   std::int64_t rounds_run = 0;
   std::optional<Eigen::VectorXd> last_dofs;
   for (std::int64_t f = 0; f < frames; ++f) {
@@ -323,6 +325,7 @@ void RunTrack(const TrackArgs& a) {
     }
     const TrackerResult r = tracker.Track(in);
     recoveries += r.recovered_joints > 0;
+    left_right_swaps += r.left_right_swaps;
     rounds_run += r.rounds;
     last_dofs = r.dofs;
     seg += r.ms_segmentation;
@@ -348,9 +351,10 @@ void RunTrack(const TrackArgs& a) {
   fmt::print(
       "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: detection {:.1f} ms, segmentation {:.1f} "
       "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms; {:.2f} rounds; {} "
-      "recoveries from the triangulation -> {}\n",
+      "recoveries from the triangulation; {} views' detections mirrored back -> {}\n",
       a.method, frames, s, frames / s, det_ms / frames, seg / frames, sog / frames, opt / frames,
-      static_cast<double>(rounds_run) / std::max<std::int64_t>(1, frames), recoveries, a.out);
+      static_cast<double>(rounds_run) / std::max<std::int64_t>(1, frames), recoveries,
+      left_right_swaps, a.out);
 }
 
 // ---- detect-offsets ----
@@ -574,6 +578,9 @@ void RegisterTrackCommands(CLI::App& app) {
                    "fit counts towards a recovery")
       ->capture_default_str()
       ->check(CLI::Range(2, 64));
+  track->add_flag("--no-left-right", t->no_left_right,
+                  "feed each view's detections as given (default: a view whose left and right "
+                  "limbs are clearly swapped against the prediction is swapped back)");
   track->add_flag("--prediction-prior", t->prediction_prior,
                   "full: centre the first segmentation prior on the extrapolated pose, not on "
                   "the prediction fitted to the frame's detections");
