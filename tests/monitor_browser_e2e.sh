@@ -26,7 +26,21 @@ exit_at_end: false
 YAML
 "$bin/stagecapd" --config daemon.yaml > daemon.log 2>&1 & d=$!
 trap 'kill $d 2>/dev/null || true' EXIT
-sleep 1
+# Until the monitor answers (the daemon preloads the replay and warms the
+# tracker up first; a loaded machine takes longer), at most 20 s x the scale.
+/usr/bin/python3 - "http://127.0.0.1:$http/" "${STAGECAP_TEST_TIME_SCALE:-1}" <<'PY' || {
+import sys, time, urllib.request
+url, scale = sys.argv[1], float(sys.argv[2])
+t0 = time.time()
+while time.time() - t0 < 20 * scale:
+    try:
+        urllib.request.urlopen(url, timeout=2).read()
+        sys.exit(0)
+    except Exception:
+        time.sleep(0.2)
+sys.exit(1)
+PY
+  echo "FAIL: the monitor did not answer on port $http"; tail -5 daemon.log; exit 1; }
 /usr/bin/python3 "$src/tests/monitor_browser_check.py" --url "http://127.0.0.1:$http/" \
   --stream "tcp://127.0.0.1:$port" --proto "$src/proto/stagecap.proto" \
   --screenshot "$work/monitor.png" --cameras "$cams" | tee check.log || {
