@@ -16,7 +16,9 @@ namespace {
 
 struct DemoArgs {
   std::string out = "stagecap_demo";
-  int frames = 60;
+  // 10 s at 30 fps: a stream long enough for its latency percentiles to mean
+  // something (over 2 s the p99 was the track's start frame).
+  int frames = 300;
 };
 
 void RunDemo(const DemoArgs& args) {
