@@ -138,7 +138,7 @@ BlazePoseOptions BlazePoseOptionsFor(BlazePoseModel model, const std::filesystem
 struct BlazePoseDetector::Nets {
   cv::dnn::Net landmark, detector;
   std::unique_ptr<XnnpackNet> landmark_xnnpack;  // null: the landmark net on OpenCV DNN
-  cv::Mat rgb, input;                            // the crop as XNNPACK's NHWC floats
+  cv::Mat rgb;                                   // the crop in RGB order (XNNPACK's input)
   std::vector<Eigen::Vector2d> anchors;
   int num_landmarks = 0;
 };
@@ -249,8 +249,9 @@ JointDetection BlazePoseDetector::Landmarks(const cv::Mat& image, const PersonRo
   double presence = 0;
   if (nets_->landmark_xnnpack) {
     cv::cvtColor(crop, nets_->rgb, cv::COLOR_BGR2RGB);
-    nets_->rgb.convertTo(nets_->input, CV_32FC3, 1.0 / 255.0);
-    xnn_out = nets_->landmark_xnnpack->Run(nets_->input.ptr<float>());
+    cv::Mat input(s, s, CV_32FC3, nets_->landmark_xnnpack->input());  // the net's own buffer
+    nets_->rgb.convertTo(input, CV_32FC3, 1.0 / 255.0);
+    xnn_out = nets_->landmark_xnnpack->Run();
     v = xnn_out[0].data();
     presence = xnn_out[1][0];
   } else {

@@ -476,6 +476,13 @@ XnnpackNet::XnnpackNet(const std::filesystem::path& onnx_path,
   }
   if (threads > 1) m.pool = pthreadpool_create(static_cast<size_t>(threads));
   m.Check(xnn_create_runtime_v2(m.subgraph, m.pool, 0, &m.runtime), nullptr, "the runtime");
+  // The external buffers never move: bound once.
+  m.input.assign(static_cast<size_t>(m.height) * m.width * m.channels + kExtraFloats, 0.0f);
+  std::vector<xnn_external_value> ext;
+  ext.push_back({0, m.input.data()});
+  for (size_t o = 0; o < m.outputs.size(); ++o)
+    ext.push_back({1 + static_cast<std::uint32_t>(o), m.outputs[o].data()});
+  m.Check(xnn_setup_runtime(m.runtime, ext.size(), ext.data()), nullptr, "the run's set-up");
 }
 
 XnnpackNet::~XnnpackNet() = default;
@@ -484,23 +491,21 @@ int XnnpackNet::input_height() const { return impl_->height; }
 int XnnpackNet::input_width() const { return impl_->width; }
 int XnnpackNet::input_channels() const { return impl_->channels; }
 
-std::vector<std::vector<float>> XnnpackNet::Run(const float* input_nhwc) {
+float* XnnpackNet::input() { return impl_->input.data(); }
+
+std::vector<std::vector<float>> XnnpackNet::Run() {
   Impl& m = *impl_;
-  // A copy with XNN_EXTRA_BYTES behind it (0.8 MB for a 256 x 256 crop,
-  // well under the net's own time).
-  const size_t n = static_cast<size_t>(m.height) * m.width * m.channels;
-  m.input.resize(n + kExtraFloats, 0.0f);
-  std::copy(input_nhwc, input_nhwc + n, m.input.begin());
-  std::vector<xnn_external_value> ext;
-  ext.push_back({0, m.input.data()});
-  for (size_t o = 0; o < m.outputs.size(); ++o)
-    ext.push_back({1 + static_cast<std::uint32_t>(o), m.outputs[o].data()});
-  m.Check(xnn_setup_runtime(m.runtime, ext.size(), ext.data()), nullptr, "the run's set-up");
   m.Check(xnn_invoke_runtime(m.runtime), nullptr, "the run");
   std::vector<std::vector<float>> result(m.outputs.size());
   for (size_t o = 0; o < m.outputs.size(); ++o)
     result[o].assign(m.outputs[o].begin(), m.outputs[o].begin() + m.output_sizes[o]);
   return result;
+}
+
+std::vector<std::vector<float>> XnnpackNet::Run(const float* input_nhwc) {
+  const size_t n = static_cast<size_t>(impl_->height) * impl_->width * impl_->channels;
+  std::copy(input_nhwc, input_nhwc + n, impl_->input.begin());
+  return Run();
 }
 
 }  // namespace stagecap

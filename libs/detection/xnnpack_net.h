@@ -37,8 +37,13 @@ class XnnpackNet {
   int input_height() const;
   int input_width() const;
   int input_channels() const;
-  // input: input_height() x input_width() x input_channels() floats, NHWC.
-  // Returns one vector per requested output, in the ONNX output's order.
+  // The net's input buffer: input_height() x input_width() x
+  // input_channels() floats, NHWC (padded behind for XNNPACK; owned here).
+  // Write the input there and call Run() to skip a copy.
+  float* input();
+  // Runs on input(); one vector per requested output, in the ONNX output's order.
+  std::vector<std::vector<float>> Run();
+  // Copies input_nhwc (the layout of input()) into input() and runs.
   std::vector<std::vector<float>> Run(const float* input_nhwc);
 
  private:

@@ -239,20 +239,13 @@ bool RefineActorSogForTracking(Actor* actor, const TrackerOptions& options) {
 
 PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
                          const TrackerOptions& options)
-    : actor_(actor),
-      cameras_(cameras),
-      options_(options),
-      num_labels_(actor.MaxLabel() + 1),
-      w_s_(cameras.size(), 1.0),
-      view_ms_(cameras.size(), 0.0),
-      usual_iou_(cameras.size(), -1.0),
-      usual_change_(cameras.size(), 0.0),
-      previous_area_(cameras.size()) {
+    : actor_(actor), cameras_(cameras), options_(options), num_labels_(actor.MaxLabel() + 1) {
   ThrowIfInvalid(options_, "TrackerOptions");
   RefineActorSogForTracking(&actor_, options_);
   initial_sog_ = actor_.sog;
   for (size_t v = 0; v < cameras.size(); ++v)
     segmenters_.push_back(std::make_unique<MaterialSegmenter>(num_labels_, options_.segmenter));
+  Reset();  // the per-view state and the track: a new tracker's
 }
 
 void PoseTracker::Reset() {
