@@ -144,7 +144,7 @@ struct Scenario {
   ScenarioDetections detections;
 };
 
-// `name_or_path`: a built-in name (studio_constant, stage_lights, harsh) or a
+// `name_or_path`: a built-in name (BuiltinScenarioNames: config/scenarios/*.yaml) or a
 // YAML file. Throws ConfigError naming the file, key path and line; missing
 // BVH / image / calibration files are reported with their path.
 Scenario LoadScenario(const std::string& name_or_path);

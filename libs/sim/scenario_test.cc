@@ -26,8 +26,8 @@ std::string ErrorOf(const std::string& yaml) {
 
 TEST_CASE("built-in scenarios parse") {
   const auto names = BuiltinScenarioNames();
-  CHECK(names ==
-        std::vector<std::string>{"detector_dropout", "harsh", "stage_lights", "studio_constant"});
+  CHECK(names == std::vector<std::string>{"dark_spots", "detector_dropout", "fast_turns", "harsh",
+                                          "stage_lights", "studio_constant"});
   if (!std::filesystem::exists("/usr/share/assimp/models/BVH/01_01.bvh")) {
     std::cout
         << "SKIPPED: Debian's assimp-testmodels is not installed (scripts/setup.sh installs it)\n";
@@ -37,11 +37,14 @@ TEST_CASE("built-in scenarios parse") {
     const Scenario s = LoadScenario(n);
     CHECK(s.name == n);
     CHECK(s.frames == 300);
-    CHECK(s.cameras.count == 4);
+    CHECK(s.cameras.count == (n == "fast_turns" ? 6 : 4));
     CHECK(s.cameras.width == 640);
     CHECK(s.cameras.fps == 30);
   }
   CHECK(LoadScenario("harsh").lighting.keyframes.size() == 4);
+  // The fast ones: another clip, and a clip played at twice its speed.
+  CHECK(LoadScenario("dark_spots").motion.bvh == "/usr/share/assimp/models/BVH/Boxing_Toes.bvh");
+  CHECK(LoadScenario("fast_turns").motion.speed == 2.0);
   const Scenario d = LoadScenario("detector_dropout");
   REQUIRE(d.detections.dropouts.size() == 4);
   CHECK(d.detections.dropouts[0].cameras == std::vector<int>{0, 1, 2});
