@@ -403,15 +403,18 @@ double DetectionEnergy(const Skeleton& sk, const SkeletonState& state, const Cam
     Eigen::Vector2d uv;
     Eigen::Matrix<double, 2, 3> J_uv;
     total_c += c;
+    // This joint's kernel: tau_k^2 and the scale (tau_k / tau)^2.
+    const double tk2 = det.tau_px[k] > 0 ? det.tau_px[k] * det.tau_px[k] : tau2;
+    const double scale = tk2 / tau2;
     if (!camera.ProjectWithJacobian(p, &uv, gradient ? &J_uv : nullptr)) {
-      energy += c;  // behind the camera: the worst a detection can cost
+      energy += c * scale;  // behind the camera: the worst this detection can cost
       continue;
     }
     const Eigen::Vector2d r = uv - det.uv[k];
     const double e2 = r.squaredNorm();
-    energy += c * e2 / (e2 + tau2);
+    energy += c * scale * e2 / (e2 + tk2);
     if (gradient) {
-      const double drho = tau2 / ((e2 + tau2) * (e2 + tau2));  // d rho / d e2
+      const double drho = scale * tk2 / ((e2 + tk2) * (e2 + tk2));  // d rho / d e2
       const Eigen::Vector3d g_world = J_uv.transpose() * (c * drho * 2 * r);
       sk.PointJacobian(state, joint, p, &J);
       gradient->noalias() += J.transpose() * g_world;

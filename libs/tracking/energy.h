@@ -21,9 +21,11 @@
 // gradient.
 //
 // Detections of one view: for each canonical joint with a detection,
-//   E = sum_k c_k rho(|uv_k(theta) - d_k|^2) / sum_k c_k,
-//   rho(e2) = e2 / (e2 + tau^2)  (Geman-McClure, tau in pixels)
-// so an outlier costs at most its confidence.
+//   E = sum_k c_k rho_k(|uv_k(theta) - d_k|^2) / sum_k c_k,
+//   rho_k(e2) = s_k e2 / (e2 + tau_k^2)  (Geman-McClure, tau in pixels),
+//   s_k = (tau_k / tau)^2, tau_k = tau unless the detection sets its own
+// so an outlier costs at most its confidence (s_k times that for a joint
+// with a wider tau_k, ViewDetections::tau_px).
 
 #include <array>
 #include <memory>
@@ -116,6 +118,11 @@ double SogOverlapEnergy(const SogBody& sog, const Skeleton& skeleton, const Skel
 struct ViewDetections {
   std::array<Eigen::Vector2d, kNumCanonicalJoints> uv;
   std::array<double, kNumCanonicalJoints> confidence{};  // 0 = not detected
+  // Per joint, 0: the energy's tau_px. A wider one (px) for a detection
+  // that other views confirm (detection_consensus.h): its cost is scaled by
+  // (tau_k / tau)^2, so it pulls as a tau_px detection near the model and
+  // keeps pulling when the model is far (it saturates at that scale, not 1).
+  std::array<double, kNumCanonicalJoints> tau_px{};
   bool empty() const;
 };
 

@@ -217,6 +217,7 @@ bool TrackerOptions::Check() const {
   if (refine_sog && !sog_refine.Check()) return false;
   STAGECAP_CHECK_OPTION(colors.Check());
   STAGECAP_CHECK_OPTION(left_right.Check());
+  STAGECAP_CHECK_OPTION(consensus.Check());
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -424,6 +425,15 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
         ++result.left_right_swaps;
     }
   }
+  // The frame's robust triangulation (after the left/right step): the
+  // consensus below and the recovery after the fit.
+  std::optional<std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints>> triangulated;
+  if (use_det && (o.consensus.enabled || o.recovery.enabled))
+    triangulated = TriangulateFrame(cameras_, detections, o.triangulation);
+  if (use_det && o.consensus.enabled) {
+    result.consensus = ApplyDetectionConsensus(cameras_, *triangulated, o.triangulation.inlier_px,
+                                               o.consensus, &detections);
+  }
   std::vector<double> w_s(V, 0.0), w_d(V, 0.0);
   std::vector<std::vector<ImageGaussian>> image_sog(V);
   result.quality.resize(V);
@@ -612,7 +622,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   }
   if (use_det && o.recovery.enabled) {
     // Disagreement with the robust triangulation of this frame's detections.
-    const auto tri = TriangulateFrame(cameras_, detections, o.triangulation);
+    const auto& tri = *triangulated;
     const auto model =
         actor_.skeleton.CanonicalPositions(actor_.skeleton.ForwardKinematics(current));
     int usable = 0, bad = 0;

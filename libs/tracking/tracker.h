@@ -39,6 +39,7 @@
 #include "core/camera.h"
 #include "segmentation/pose_prior.h"
 #include "segmentation/segmenter.h"
+#include "tracking/detection_consensus.h"
 #include "tracking/energy.h"
 #include "tracking/image_sog.h"
 #include "tracking/left_right.h"
@@ -181,6 +182,10 @@ struct TrackerOptions {
   // Each view's left/right assignment checked against the prediction before
   // the detections enter the fit (left_right.h).
   LeftRightOptions left_right;
+  // Then, against the frame's robust triangulation: detections other views
+  // confirm pull harder, those that contradict a consensus are dropped
+  // (detection_consensus.h; uses `triangulation`).
+  DetectionConsensusOptions consensus;
   bool Check() const;
 };
 
@@ -194,6 +199,7 @@ struct TrackerResult {
   bool initialised_now = false;              // this frame started the track
   int recovered_joints = 0;                  // > 0: this frame re-fitted to the triangulation
   int left_right_swaps = 0;                  // views whose detections had left/right swapped
+  DetectionConsensusStats consensus;         // view-joint detections confirmed / dropped
   std::vector<double> w_s, w_d;              // per view
   std::vector<SegmentationQuality> quality;  // per view, round 1 (full)
   std::vector<double> reliability;           // per view, r of the adaptive weights

@@ -163,10 +163,14 @@ TEST_CASE("a limb stuck far from the detections is recovered from the triangulat
         .norm();
   };
   REQUIRE(wrist_error(stuck) > 0.3);
-  for (bool enabled : {false, true}) {
+  // Recovery alone (its 3-frame rule), neither, and the detection consensus
+  // alone: its wider kernel for detections 4 views confirm pulls the arm
+  // back within the fit (a 1 m swing is far past the 8 px kernel).
+  for (const auto& [recovery, consensus] : {std::pair{false, false}, {true, false}, {false, true}}) {
     TrackerOptions o;
     o.method = TrackingMethod::kBtDet;
-    o.recovery.enabled = enabled;
+    o.recovery.enabled = recovery;
+    o.consensus.enabled = consensus;
     PoseTracker tracker(actor, cams, o);
     tracker.Initialize(stuck);
     int recovered_at = -1;
@@ -175,14 +179,14 @@ TEST_CASE("a limb stuck far from the detections is recovered from the triangulat
       const TrackerResult r = tracker.Track(in);
       q = r.dofs;
       if (r.recovered_joints > 0 && recovered_at < 0) recovered_at = f;
+      if (consensus) CHECK(r.consensus.confirmed == 4 * kNumCanonicalJoints);
     }
-    INFO("recovery " << enabled << ": wrist error " << wrist_error(q) << " m, recovered at frame "
-                     << recovered_at);
-    if (enabled) {
-      CHECK(recovered_at == o.recovery.frames - 1);
+    INFO("recovery " << recovery << ", consensus " << consensus << ": wrist error "
+                     << wrist_error(q) << " m, recovered at frame " << recovered_at);
+    CHECK(recovered_at == (recovery ? o.recovery.frames - 1 : -1));
+    if (recovery || consensus) {
       CHECK(wrist_error(q) < 0.01);
     } else {
-      CHECK(recovered_at == -1);
       CHECK(wrist_error(q) > 0.1);
     }
   }

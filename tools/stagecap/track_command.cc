@@ -95,6 +95,9 @@ struct TrackArgs {
   bool albedo_colors = false;
   bool prediction_prior = false;
   bool no_left_right = false;
+  bool no_consensus = false;
+  double consensus_tau_px = TrackerOptions{}.consensus.confirmed_tau_px;
+  int consensus_views = TrackerOptions{}.consensus.confirm_min_inliers;
   int recovery_min_views = TrackerOptions{}.recovery.min_views;
   bool smooth = false;
   std::string smoothing, dofs_out;
@@ -276,6 +279,9 @@ void RunTrack(const TrackArgs& a) {
   o.learn_colors = !a.albedo_colors;
   o.detection_guided_prior = !a.prediction_prior;
   o.left_right.enabled = !a.no_left_right;
+  o.consensus.enabled = !a.no_consensus;
+  o.consensus.confirmed_tau_px = a.consensus_tau_px;
+  o.consensus.confirm_min_inliers = a.consensus_views;
   o.recovery.min_views = a.recovery_min_views;
   if (!a.detection_offsets.empty())
     o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
@@ -299,6 +305,7 @@ void RunTrack(const TrackArgs& a) {
                         : std::nullopt);
   double seg = 0, sog = 0, opt = 0, det_ms = 0;
   int recoveries = 0, left_right_swaps = 0;
+  std::int64_t confirmed = 0, dropped = 0;
   std::int64_t rounds_run = 0;
   std::optional<Eigen::VectorXd> last_dofs;
   for (std::int64_t f = 0; f < frames; ++f) {
@@ -326,6 +333,8 @@ void RunTrack(const TrackArgs& a) {
     const TrackerResult r = tracker.Track(in);
     recoveries += r.recovered_joints > 0;
     left_right_swaps += r.left_right_swaps;
+    confirmed += r.consensus.confirmed;
+    dropped += r.consensus.dropped;
     rounds_run += r.rounds;
     last_dofs = r.dofs;
     seg += r.ms_segmentation;
@@ -351,10 +360,11 @@ void RunTrack(const TrackArgs& a) {
   fmt::print(
       "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: detection {:.1f} ms, segmentation {:.1f} "
       "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms; {:.2f} rounds; {} "
-      "recoveries from the triangulation; {} views' detections mirrored back -> {}\n",
+      "recoveries from the triangulation; {} views' detections mirrored back; view-joint "
+      "detections confirmed by other views {}, dropped against them {} -> {}\n",
       a.method, frames, s, frames / s, det_ms / frames, seg / frames, sog / frames, opt / frames,
       static_cast<double>(rounds_run) / std::max<std::int64_t>(1, frames), recoveries,
-      left_right_swaps, a.out);
+      left_right_swaps, confirmed, dropped, a.out);
 }
 
 // ---- detect-offsets ----
@@ -576,6 +586,20 @@ void RegisterTrackCommands(CLI::App& app) {
       ->add_option("--recovery-min-views", t->recovery_min_views,
                    "views a joint's robust triangulation needs before a disagreement with the "
                    "fit counts towards a recovery")
+      ->capture_default_str()
+      ->check(CLI::Range(2, 64));
+  track->add_flag("--no-consensus", t->no_consensus,
+                  "use each detection as given (default: detections that the frame's robust "
+                  "triangulation confirms in other views pull with a wider kernel, those that "
+                  "contradict it in at least 3 views are dropped)");
+  track
+      ->add_option("--consensus-tau", t->consensus_tau_px,
+                   "Geman-McClure scale of a detection other views confirm (px)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  track
+      ->add_option("--consensus-views", t->consensus_views,
+                   "views whose detections must agree on a joint to confirm them")
       ->capture_default_str()
       ->check(CLI::Range(2, 64));
   track->add_flag("--no-left-right", t->no_left_right,
