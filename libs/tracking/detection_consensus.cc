@@ -9,13 +9,15 @@ bool DetectionConsensusOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(confirmed_tau_px, 0.0);
   STAGECAP_CHECK_OPTION_GE(drop_min_inliers, 2);
   STAGECAP_CHECK_OPTION_GE(confirm_min_inliers, 2);
+  STAGECAP_CHECK_OPTION_GT(confirm_max_error_px, 0.0);
   return true;
 }
 
 DetectionConsensusStats ApplyDetectionConsensus(
     const std::vector<Camera>& cameras,
     const std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints>& triangulated,
-    double inlier_px, const DetectionConsensusOptions& options, std::vector<ViewDetections>* views) {
+    double inlier_px, const DetectionConsensusOptions& options,
+    std::vector<ViewDetections>* views) {
   STAGECAP_CHECK(views->size() <= cameras.size());
   DetectionConsensusStats stats;
   if (!options.enabled) return stats;
@@ -28,7 +30,8 @@ DetectionConsensusStats ApplyDetectionConsensus(
       if (d.confidence[k] <= 0) continue;
       const auto uv = cameras[v].Project(t->p_world);
       const bool agrees = uv && (*uv - d.uv[k]).squaredNorm() <= inlier2;
-      if (agrees && t->inliers >= options.confirm_min_inliers) {
+      if (agrees && t->inliers >= options.confirm_min_inliers &&
+          t->mean_error_px <= options.confirm_max_error_px) {
         d.tau_px[k] = options.confirmed_tau_px;
         ++stats.confirmed;
       } else if (!agrees && t->inliers >= options.drop_min_inliers) {

@@ -5,7 +5,8 @@
 // Per canonical joint, the frame's robust triangulation (triangulate.h) is
 // reprojected into every view that detected the joint:
 // - within inlier_px of the detection, and the joint triangulated from at
-//   least confirm_min_inliers views: confirmed; its detection gets the wider Geman-McClure
+//   least confirm_min_inliers views whose mean reprojection error is at most
+//   confirm_max_error_px: confirmed; its detection gets the wider Geman-McClure
 //   scale confirmed_tau_px (ViewDetections::tau_px), so it keeps pulling a
 //   limb the fit has lost instead of being written off as an outlier;
 // - farther, while at least drop_min_inliers views agree on the joint: the
@@ -36,6 +37,10 @@ struct DetectionConsensusOptions {
   // confirmed. Two views agree on any pair of points on corresponding
   // epipolar lines, so two check less than three.
   int confirm_min_inliers = 2;
+  // > 0, px: and only when the agreeing views' mean reprojection error is
+  // at most this (a tight consensus; a detector whose views agree only
+  // within 10-15 px, as BlazePose's do, keeps the ordinary kernel).
+  double confirm_max_error_px = 1e9;
   bool Check() const;
 };
 

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 
@@ -202,6 +203,13 @@ bool RecoveryOptions::Check() const {
   return distance_m > 0 && frames >= 1 && min_views >= 2 && restart_joints >= 1;
 }
 
+bool LimbHypothesisOptions::Check() const {
+  STAGECAP_CHECK_OPTION_GT(distance_m, 0.0);
+  STAGECAP_CHECK_OPTION_GE(min_inliers, 2);
+  STAGECAP_CHECK_OPTION_GT(hold_weight, 0.0);
+  return true;
+}
+
 bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(rounds, 1);
   STAGECAP_CHECK_OPTION_GE(next_round_min_shift_m, 0.0);
@@ -218,6 +226,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION(colors.Check());
   STAGECAP_CHECK_OPTION(left_right.Check());
   STAGECAP_CHECK_OPTION(consensus.Check());
+  STAGECAP_CHECK_OPTION(limbs.Check());
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -364,6 +373,75 @@ Eigen::VectorXd FitPoseToViews(const Actor& actor, const std::vector<Camera>& ca
   return actor.skeleton.ClampToLimits(x);
 }
 
+int PoseTracker::ReinitialiseLimbs(
+    const std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints>& triangulated,
+    const Eigen::VectorXd& predicted, const std::vector<std::vector<ImageGaussian>>& image_sog,
+    SogSimilarity similarity, const std::vector<ViewDetections>& detections,
+    const std::vector<double>& w_s, const std::vector<double>& w_d, Eigen::VectorXd* current,
+    double* final_cost) {
+  using J = CanonicalJoint;
+  static constexpr std::array<std::array<J, 4>, 4> kLimbs = {{
+      {J::kLShoulder, J::kLElbow, J::kLWrist, J::kLWrist},
+      {J::kRShoulder, J::kRElbow, J::kRWrist, J::kRWrist},
+      {J::kLHip, J::kLKnee, J::kLAnkle, J::kLToe},
+      {J::kRHip, J::kRKnee, J::kRAnkle, J::kRToe},
+  }};
+  const TrackerOptions& o = options_;
+  const Skeleton& sk = actor_.skeleton;
+  const auto usable = [&](J k) {
+    const auto& t = triangulated[static_cast<int>(k)];
+    return t && t->inliers >= o.limbs.min_inliers;
+  };
+  const auto model = sk.CanonicalPositions(sk.ForwardKinematics(*current));
+  TrackingObjective energy(actor_, cameras_, o, predicted, image_sog, similarity, detections, w_s,
+                           w_d);
+  const auto cost = [&](const Eigen::VectorXd& q) {
+    double f = 0;
+    return energy.Evaluate(q.data(), &f, nullptr) ? f : std::numeric_limits<double>::infinity();
+  };
+  double best_cost = std::numeric_limits<double>::quiet_NaN();
+  Eigen::VectorXd best = *current;
+  int resets = 0;
+  for (const auto& limb : kLimbs) {
+    bool lost = false;
+    for (J k : limb)
+      lost |= usable(k) && (model[static_cast<int>(k)] - triangulated[static_cast<int>(k)]->p_world)
+                                   .norm() > o.limbs.distance_m;
+    if (!lost) continue;
+    // IK targets: the limb's triangulated joints, everything else held.
+    CanonicalTargets targets;
+    for (int k = 0; k < kNumCanonicalJoints; ++k) targets[k] = {model[k], o.limbs.hold_weight};
+    for (J k : limb) {
+      const int i = static_cast<int>(k);
+      targets[i] = usable(k) ? PointTarget{triangulated[i]->p_world, 1.0} : PointTarget{};
+    }
+    Eigen::VectorXd rest = best;  // the limb's own joints at rest
+    for (J k : {limb[0], limb[1]}) {
+      for (int d : sk.joint(sk.CanonicalIndex(k)).dofs) rest(d) = 0;
+    }
+    rest = sk.ClampToLimits(rest);
+    if (std::isnan(best_cost)) best_cost = cost(best);
+    bool improved = false;
+    for (const Eigen::VectorXd* start : {&best, &rest}) {
+      const SkeletonFitResult fit = FitSkeletonToTargets(sk, targets, *start);
+      const double c = cost(fit.dofs);
+      if (c < best_cost) {
+        best_cost = c;
+        best = fit.dofs;
+        improved = true;
+      }
+    }
+    resets += improved;
+  }
+  if (resets > 0) {
+    *current = FitPoseToViews(actor_, cameras_, o, best, predicted, image_sog, similarity,
+                              detections, w_s, w_d, final_cost);
+    GetLogger("tracking")->debug("frame {}: {} limbs re-initialised from the triangulation", frame_,
+                                 resets);
+  }
+  return resets;
+}
+
 TrackerResult PoseTracker::Track(const TrackerInput& in) {
   const TrackerOptions& o = options_;
   const int V = static_cast<int>(cameras_.size());
@@ -426,9 +504,9 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     }
   }
   // The frame's robust triangulation (after the left/right step): the
-  // consensus below and the recovery after the fit.
+  // consensus below, the limb hypotheses and the recovery after the fit.
   std::optional<std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints>> triangulated;
-  if (use_det && (o.consensus.enabled || o.recovery.enabled))
+  if (use_det && (o.consensus.enabled || o.limbs.enabled || o.recovery.enabled))
     triangulated = TriangulateFrame(cameras_, detections, o.triangulation);
   if (use_det && o.consensus.enabled) {
     result.consensus = ApplyDetectionConsensus(cameras_, *triangulated, o.triangulation.inlier_px,
@@ -619,6 +697,11 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
         shift = std::max(shift, (after[k] - before[k]).norm());
       if (shift < o.next_round_min_shift_m) break;
     }
+  }
+  if (use_det && o.limbs.enabled) {
+    result.limb_resets = ReinitialiseLimbs(*triangulated, predicted, image_sog,
+                                           full ? SogSimilarity::kLabel : SogSimilarity::kColor,
+                                           detections, w_s, w_d, &current, &result.final_cost);
   }
   if (use_det && o.recovery.enabled) {
     // Disagreement with the robust triangulation of this frame's detections.

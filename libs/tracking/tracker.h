@@ -100,6 +100,24 @@ struct RecoveryOptions {
   bool Check() const;
 };
 
+// Per-limb re-initialisation (issue 23): after a frame's fit, a limb (arm:
+// shoulder, elbow, wrist; leg: hip, knee, ankle, toe) with a joint whose
+// robust triangulation (at least min_inliers views agreeing) is more than
+// distance_m from the model gets hypotheses: the limb fitted to the
+// triangulated joints (inverse kinematics, the rest of the body held where
+// it is, with hold_weight) from the current pose and from the limb at rest.
+// The hypothesis with the lowest full energy F (tracker.h) wins if it beats
+// the current pose, and the frame's fit is redone from it. Unlike the
+// recovery (3 frames of disagreement, the whole body re-fitted), it acts in
+// the frame and only where the energy agrees. Needs detections.
+struct LimbHypothesisOptions {
+  bool enabled = true;
+  double distance_m = 0.08;  // > 0
+  int min_inliers = 2;       // >= 2
+  double hold_weight = 4.0;  // > 0, against the triangulated joints' 1
+  bool Check() const;
+};
+
 struct TrackerOptions {
   TrackingMethod method = TrackingMethod::kFull;
   int rounds = 2;  // K (full); bt / bt_det fit once
@@ -186,6 +204,7 @@ struct TrackerOptions {
   // confirm pull harder, those that contradict a consensus are dropped
   // (detection_consensus.h; uses `triangulation`).
   DetectionConsensusOptions consensus;
+  LimbHypothesisOptions limbs;
   bool Check() const;
 };
 
@@ -200,6 +219,7 @@ struct TrackerResult {
   int recovered_joints = 0;                  // > 0: this frame re-fitted to the triangulation
   int left_right_swaps = 0;                  // views whose detections had left/right swapped
   DetectionConsensusStats consensus;         // view-joint detections confirmed / dropped
+  int limb_resets = 0;                       // limbs re-initialised (LimbHypothesisOptions)
   std::vector<double> w_s, w_d;              // per view
   std::vector<SegmentationQuality> quality;  // per view, round 1 (full)
   std::vector<double> reliability;           // per view, r of the adaptive weights
@@ -264,6 +284,15 @@ class PoseTracker {
   TrackerResult Track(const TrackerInput& input);
 
  private:
+  // LimbHypothesisOptions: *current replaced (and re-fitted, its cost in
+  // *final_cost) when a hypothesis wins; returns the limbs re-initialised.
+  int ReinitialiseLimbs(
+      const std::array<std::optional<TriangulatedJoint>, kNumCanonicalJoints>& triangulated,
+      const Eigen::VectorXd& predicted, const std::vector<std::vector<ImageGaussian>>& image_sog,
+      SogSimilarity similarity, const std::vector<ViewDetections>& detections,
+      const std::vector<double>& w_s, const std::vector<double>& w_d, Eigen::VectorXd* current,
+      double* final_cost);
+
   Actor actor_;
   SogBody initial_sog_;  // actor_.sog as constructed (Reset undoes learned colours)
   const std::vector<Camera>& cameras_;

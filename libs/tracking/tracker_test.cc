@@ -163,28 +163,38 @@ TEST_CASE("a limb stuck far from the detections is recovered from the triangulat
         .norm();
   };
   REQUIRE(wrist_error(stuck) > 0.3);
-  // Recovery alone (its 3-frame rule), neither, and the detection consensus
-  // alone: its wider kernel for detections 4 views confirm pulls the arm
-  // back within the fit (a 1 m swing is far past the 8 px kernel).
-  for (const auto& [recovery, consensus] : {std::pair{false, false}, {true, false}, {false, true}}) {
+  // Recovery alone (its 3-frame rule), none of the three, the detection
+  // consensus alone (its wider kernel for detections 4 views confirm pulls
+  // the arm back within the fit: a 1 m swing is far past the 8 px kernel),
+  // and the limb hypotheses alone (the arm re-fitted to its triangulated
+  // joints in the first frame, kept because the energy is lower).
+  struct Config {
+    bool recovery, consensus, limbs;
+  };
+  for (const Config& c : {Config{false, false, false}, Config{true, false, false},
+                          Config{false, true, false}, Config{false, false, true}}) {
     TrackerOptions o;
     o.method = TrackingMethod::kBtDet;
-    o.recovery.enabled = recovery;
-    o.consensus.enabled = consensus;
+    o.recovery.enabled = c.recovery;
+    o.consensus.enabled = c.consensus;
+    o.limbs.enabled = c.limbs;
     PoseTracker tracker(actor, cams, o);
     tracker.Initialize(stuck);
-    int recovered_at = -1;
+    int recovered_at = -1, limb_reset_at = -1;
     Eigen::VectorXd q;
     for (int f = 0; f < 6; ++f) {
       const TrackerResult r = tracker.Track(in);
       q = r.dofs;
       if (r.recovered_joints > 0 && recovered_at < 0) recovered_at = f;
-      if (consensus) CHECK(r.consensus.confirmed == 4 * kNumCanonicalJoints);
+      if (r.limb_resets > 0 && limb_reset_at < 0) limb_reset_at = f;
+      if (c.consensus) CHECK(r.consensus.confirmed == 4 * kNumCanonicalJoints);
     }
-    INFO("recovery " << recovery << ", consensus " << consensus << ": wrist error "
-                     << wrist_error(q) << " m, recovered at frame " << recovered_at);
-    CHECK(recovered_at == (recovery ? o.recovery.frames - 1 : -1));
-    if (recovery || consensus) {
+    INFO("recovery " << c.recovery << ", consensus " << c.consensus << ", limbs " << c.limbs
+                     << ": wrist error " << wrist_error(q) << " m, recovered at frame "
+                     << recovered_at << ", limb re-initialised at frame " << limb_reset_at);
+    CHECK(recovered_at == (c.recovery ? o.recovery.frames - 1 : -1));
+    CHECK(limb_reset_at == (c.limbs ? 0 : -1));
+    if (c.recovery || c.consensus || c.limbs) {
       CHECK(wrist_error(q) < 0.01);
     } else {
       CHECK(wrist_error(q) > 0.1);

@@ -96,8 +96,10 @@ struct TrackArgs {
   bool prediction_prior = false;
   bool no_left_right = false;
   bool no_consensus = false;
+  bool no_limb_hypotheses = false;
   double consensus_tau_px = TrackerOptions{}.consensus.confirmed_tau_px;
   int consensus_views = TrackerOptions{}.consensus.confirm_min_inliers;
+  double consensus_max_error_px = TrackerOptions{}.consensus.confirm_max_error_px;
   int recovery_min_views = TrackerOptions{}.recovery.min_views;
   bool smooth = false;
   std::string smoothing, dofs_out;
@@ -280,8 +282,10 @@ void RunTrack(const TrackArgs& a) {
   o.detection_guided_prior = !a.prediction_prior;
   o.left_right.enabled = !a.no_left_right;
   o.consensus.enabled = !a.no_consensus;
+  o.limbs.enabled = !a.no_limb_hypotheses;
   o.consensus.confirmed_tau_px = a.consensus_tau_px;
   o.consensus.confirm_min_inliers = a.consensus_views;
+  o.consensus.confirm_max_error_px = a.consensus_max_error_px;
   o.recovery.min_views = a.recovery_min_views;
   if (!a.detection_offsets.empty())
     o.detection_offsets_m = LoadDetectorOffsets(a.detection_offsets);
@@ -305,7 +309,7 @@ void RunTrack(const TrackArgs& a) {
                         : std::nullopt);
   double seg = 0, sog = 0, opt = 0, det_ms = 0;
   int recoveries = 0, left_right_swaps = 0;
-  std::int64_t confirmed = 0, dropped = 0;
+  std::int64_t confirmed = 0, dropped = 0, limb_resets = 0;
   std::int64_t rounds_run = 0;
   std::optional<Eigen::VectorXd> last_dofs;
   for (std::int64_t f = 0; f < frames; ++f) {
@@ -335,6 +339,7 @@ void RunTrack(const TrackArgs& a) {
     left_right_swaps += r.left_right_swaps;
     confirmed += r.consensus.confirmed;
     dropped += r.consensus.dropped;
+    limb_resets += r.limb_resets;
     rounds_run += r.rounds;
     last_dofs = r.dofs;
     seg += r.ms_segmentation;
@@ -360,10 +365,11 @@ void RunTrack(const TrackArgs& a) {
   fmt::print(
       "{}: {} frames in {:.1f} s ({:.2f} fps); per frame: detection {:.1f} ms, segmentation {:.1f} "
       "ms (summed over views), image SoG {:.1f} ms, optimisation {:.1f} ms; {:.2f} rounds; {} "
-      "recoveries from the triangulation; {} views' detections mirrored back; view-joint "
+      "recoveries from the triangulation; {} limbs re-initialised; {} views' detections mirrored "
+      "back; view-joint "
       "detections confirmed by other views {}, dropped against them {} -> {}\n",
       a.method, frames, s, frames / s, det_ms / frames, seg / frames, sog / frames, opt / frames,
-      static_cast<double>(rounds_run) / std::max<std::int64_t>(1, frames), recoveries,
+      static_cast<double>(rounds_run) / std::max<std::int64_t>(1, frames), recoveries, limb_resets,
       left_right_swaps, confirmed, dropped, a.out);
 }
 
@@ -588,6 +594,9 @@ void RegisterTrackCommands(CLI::App& app) {
                    "fit counts towards a recovery")
       ->capture_default_str()
       ->check(CLI::Range(2, 64));
+  track->add_flag("--no-limb-hypotheses", t->no_limb_hypotheses,
+                  "keep each frame's fit (default: a limb far from its joints' robust "
+                  "triangulation is re-fitted to them and kept where the full energy is lower)");
   track->add_flag("--no-consensus", t->no_consensus,
                   "use each detection as given (default: detections that the frame's robust "
                   "triangulation confirms in other views pull with a wider kernel, those that "
@@ -596,6 +605,11 @@ void RegisterTrackCommands(CLI::App& app) {
       ->add_option("--consensus-tau", t->consensus_tau_px,
                    "Geman-McClure scale of a detection other views confirm (px)")
       ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  track
+      ->add_option("--consensus-max-error", t->consensus_max_error_px,
+                   "confirm only when the agreeing views' mean reprojection error is at most "
+                   "this (px)")
       ->check(CLI::PositiveNumber);
   track
       ->add_option("--consensus-views", t->consensus_views,
