@@ -405,8 +405,9 @@ int PoseTracker::ReinitialiseLimbs(
   for (const auto& limb : kLimbs) {
     bool lost = false;
     for (J k : limb)
-      lost |= usable(k) && (model[static_cast<int>(k)] - triangulated[static_cast<int>(k)]->p_world)
-                                   .norm() > o.limbs.distance_m;
+      lost |= usable(k) &&
+              (model[static_cast<int>(k)] - triangulated[static_cast<int>(k)]->p_world).norm() >
+                  o.limbs.distance_m;
     if (!lost) continue;
     // IK targets: the limb's triangulated joints, everything else held.
     CanonicalTargets targets;
@@ -436,8 +437,8 @@ int PoseTracker::ReinitialiseLimbs(
   if (resets > 0) {
     *current = FitPoseToViews(actor_, cameras_, o, best, predicted, image_sog, similarity,
                               detections, w_s, w_d, final_cost);
-    GetLogger("tracking")->debug("frame {}: {} limbs re-initialised from the triangulation", frame_,
-                                 resets);
+    GetLogger("tracking")
+        ->debug("frame {}: {} limbs re-initialised from the triangulation", frame_, resets);
   }
   return resets;
 }
