@@ -43,6 +43,7 @@ class TrackingObjective : public ceres::FirstOrderFunction {
         detections_(detections),
         w_s_(w_s),
         w_d_(w_d) {
+    if (o.self_penetration.weight > 0) penetration_pairs_ = SelfPenetrationPairs(actor.sog, actor.skeleton);
     // The pair search's index of each view's image SoG, once per fit.
     index_.resize(image_sog.size());
     tbb::parallel_for(0, static_cast<int>(image_sog.size()), [&](int v) {
@@ -87,6 +88,13 @@ class TrackingObjective : public ceres::FirstOrderFunction {
       f += view_f_[v];
       if (gradient) g += view_g_[v];
     }
+    if (!penetration_pairs_.empty()) {
+      Eigen::VectorXd gp(D);
+      f += o_.self_penetration.weight *
+           SelfPenetrationEnergy(actor_.sog, sk, state, penetration_pairs_,
+                                 o_.self_penetration.radius_scale, gradient ? &gp : nullptr);
+      if (gradient) g += o_.self_penetration.weight * gp;
+    }
     for (int d = 0; d < D; ++d) {
       const Dof& dof = sk.dofs()[d];
       const double over = q(d) > dof.max ? q(d) - dof.max : (q(d) < dof.min ? q(d) - dof.min : 0);
@@ -111,7 +119,8 @@ class TrackingObjective : public ceres::FirstOrderFunction {
   const std::vector<ViewDetections>& detections_;
   const std::vector<double>& w_s_;
   const std::vector<double>& w_d_;
-  std::vector<std::optional<SogImageIndex>> index_;  // per view (none: no image SoG)
+  std::vector<std::optional<SogImageIndex>> index_;
+  std::vector<std::pair<int, int>> penetration_pairs_;  // SelfPenetrationPairs (weight > 0)  // per view (none: no image SoG)
   // Per-view terms of one evaluation (Ceres evaluates one point at a time).
   mutable std::vector<double> view_f_;
   mutable std::vector<Eigen::VectorXd> view_g_;
@@ -227,6 +236,9 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION(left_right.Check());
   STAGECAP_CHECK_OPTION(consensus.Check());
   STAGECAP_CHECK_OPTION(limbs.Check());
+  STAGECAP_CHECK_OPTION(self_penetration.Check());
+  STAGECAP_CHECK_OPTION_GE(unobserved_velocity_gain, 0.0);
+  STAGECAP_CHECK_OPTION_LE(unobserved_velocity_gain, 1.0);
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -467,7 +479,32 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   }
   const Eigen::VectorXd& p1 = history_.back();
   const Eigen::VectorXd& p2 = history_.size() >= 2 ? history_[history_.size() - 2] : p1;
-  const Eigen::VectorXd predicted = history_.size() >= 2 ? PredictPose(p1, p2) : p1;
+  Eigen::VectorXd predicted = history_.size() >= 2 ? PredictPose(p1, p2) : p1;
+  if (o.unobserved_velocity_gain != 1 && history_.size() >= 2 &&
+      static_cast<int>(in.detections.size()) == V) {
+    // A limb that fewer than 2 views detect keeps only part of its velocity:
+    // nothing this frame can correct an extrapolation that runs away.
+    using J = CanonicalJoint;
+    static constexpr std::array<std::array<J, 4>, 4> kLimbs = {{
+        {J::kLShoulder, J::kLElbow, J::kLWrist, J::kLWrist},
+        {J::kRShoulder, J::kRElbow, J::kRWrist, J::kRWrist},
+        {J::kLHip, J::kLKnee, J::kLAnkle, J::kLToe},
+        {J::kRHip, J::kRKnee, J::kRAnkle, J::kRToe},
+    }};
+    for (const auto& limb : kLimbs) {
+      int views = V;  // the fewest views detecting one of the limb's moving joints
+      for (J k : {limb[1], limb[2]}) {
+        int n = 0;
+        for (const ViewDetections& d : in.detections) n += d.confidence[static_cast<int>(k)] > 0;
+        views = std::min(views, n);
+      }
+      if (views >= 2) continue;
+      for (J k : limb) {
+        for (int d : actor_.skeleton.joint(actor_.skeleton.CanonicalIndex(k)).dofs)
+          predicted(d) = p1(d) + o.unobserved_velocity_gain * (p1(d) - p2(d));
+      }
+    }
+  }
   const Eigen::VectorXd velocity = p1 - p2;
   Eigen::VectorXd current = actor_.skeleton.ClampToLimits(predicted);
   const bool full = o.method == TrackingMethod::kFull;

@@ -11,6 +11,7 @@
 //   F(theta) = sum_v [ -w_s,v E_sog,v(theta) + w_d,v E_det,v(theta) ]
 //              + limit_weight sum_d excess_d(theta)^2
 //              + smooth_weight sum_d (theta_d - predicted_d)^2
+//              + self_penetration.weight E_pen(theta)
 //
 // minimised by L-BFGS (Ceres GradientProblemSolver, Wolfe line search) from
 // the current estimate with a fixed iteration budget: the SoG term is not a
@@ -43,6 +44,7 @@
 #include "tracking/energy.h"
 #include "tracking/image_sog.h"
 #include "tracking/left_right.h"
+#include "tracking/self_penetration.h"
 #include "tracking/skeleton_fit.h"
 #include "tracking/sog_colors.h"
 #include "tracking/sog_refine.h"
@@ -205,6 +207,12 @@ struct TrackerOptions {
   // (detection_consensus.h; uses `triangulation`).
   DetectionConsensusOptions consensus;
   LimbHypothesisOptions limbs;
+  // The share of its per-frame velocity that a limb's prediction keeps when
+  // fewer than 2 views detect its elbow/knee or wrist/ankle (1 = constant
+  // velocity, as the rest of the body; 0 = where it was).
+  double unobserved_velocity_gain = 0.5;
+  // + self_penetration.weight x E_pen (self_penetration.h) in F.
+  SelfPenetrationOptions self_penetration;
   bool Check() const;
 };
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <random>
 
+#include <map>
+
 #include <catch2/catch.hpp>
 
 #include "body/render.h"
@@ -202,6 +204,62 @@ TEST_CASE("a limb stuck far from the detections is recovered from the triangulat
   }
 }
 
+// Exact detections of `q` in every view.
+std::vector<ViewDetections> ExactDetections(const Skeleton& sk, const std::vector<Camera>& cams,
+                                            const Eigen::VectorXd& q) {
+  std::vector<ViewDetections> d(cams.size());
+  const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(q));
+  for (size_t v = 0; v < cams.size(); ++v) {
+    for (int k = 0; k < kNumCanonicalJoints; ++k) {
+      const auto uv = cams[v].Project(joints[k]);
+      if (!uv) continue;
+      d[v].uv[k] = *uv;
+      d[v].confidence[k] = 1;
+    }
+  }
+  return d;
+}
+
+TEST_CASE("a limb only one view detects keeps part of its velocity, not all of it") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  // Two frames with the right arm swinging, then a third in which only view
+  // 0 detects the right elbow and wrist (the arm held where it was).
+  const Eigen::VectorXd a = TestPose(sk);
+  Eigen::VectorXd b = a;
+  b(sk.joint(sk.JointIndex("r_shoulder")).dofs[0]) += 0.4;
+  const int elbow = static_cast<int>(CanonicalJoint::kRElbow);
+  const int wrist = static_cast<int>(CanonicalJoint::kRWrist);
+  std::vector<ViewDetections> third = ExactDetections(sk, cams, b);
+  for (size_t v = 1; v < cams.size(); ++v) third[v].confidence[elbow] = third[v].confidence[wrist] = 0;
+  const auto wrist_at = [&](const Eigen::VectorXd& q) {
+    return sk.CanonicalPositions(sk.ForwardKinematics(q))[wrist];
+  };
+  // gain -> how far the wrist moved from the second frame's to the third's
+  std::map<double, double> error;
+  for (double gain : {1.0, 0.0}) {
+    TrackerOptions o;
+    o.method = TrackingMethod::kBtDet;
+    o.unobserved_velocity_gain = gain;
+    PoseTracker tracker(actor, cams, o);
+    tracker.Initialize(a);
+    TrackerInput in;
+    in.images.resize(cams.size());
+    in.detections = ExactDetections(sk, cams, a);
+    tracker.Track(in);
+    in.detections = ExactDetections(sk, cams, b);
+    const Eigen::Vector3d second = wrist_at(tracker.Track(in).dofs);
+    in.detections = third;
+    error[gain] = (wrist_at(tracker.Track(in).dofs) - second).norm();
+  }
+  INFO("wrist moved " << error[1.0] << " m at constant velocity, " << error[0.0] << " m held");
+  // One view pins the wrist to its ray only, the weak smooth term leaves it
+  // free along it: constant velocity carries it on (10 cm here), the held
+  // prediction starts it where it was (it drifts 4-5 cm).
+  CHECK(error[0.0] < 0.6 * error[1.0]);
+}
+
 // Colour images of the actor at `q` over a noisy grey background (CV_8UC3),
 // and per view whether its label map touches the image border.
 std::vector<cv::Mat> RenderViews(const Actor& actor, const std::vector<Camera>& cams,
@@ -343,22 +401,6 @@ TEST_CASE("full tracking with the actor in no view: reported per view, finite po
       CHECK(MeanJointError(sk, r.dofs, away) < 0.05);  // nothing pulls it: it stays
     }
   }
-}
-
-// Exact detections of `q` in every view.
-std::vector<ViewDetections> ExactDetections(const Skeleton& sk, const std::vector<Camera>& cams,
-                                            const Eigen::VectorXd& q) {
-  std::vector<ViewDetections> d(cams.size());
-  const auto joints = sk.CanonicalPositions(sk.ForwardKinematics(q));
-  for (size_t v = 0; v < cams.size(); ++v) {
-    for (int k = 0; k < kNumCanonicalJoints; ++k) {
-      const auto uv = cams[v].Project(joints[k]);
-      if (!uv) continue;
-      d[v].uv[k] = *uv;
-      d[v].confidence[k] = 1;
-    }
-  }
-  return d;
 }
 
 // WarmUp and Reset leave nothing of the frames they saw: a warmed-up

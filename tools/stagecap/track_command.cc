@@ -97,6 +97,8 @@ struct TrackArgs {
   bool no_left_right = false;
   bool no_consensus = false;
   bool no_limb_hypotheses = false;
+  double unobserved_velocity_gain = TrackerOptions{}.unobserved_velocity_gain;
+  double penetration_weight = TrackerOptions{}.self_penetration.weight;
   double consensus_tau_px = TrackerOptions{}.consensus.confirmed_tau_px;
   int consensus_views = TrackerOptions{}.consensus.confirm_min_inliers;
   double consensus_max_error_px = TrackerOptions{}.consensus.confirm_max_error_px;
@@ -283,6 +285,8 @@ void RunTrack(const TrackArgs& a) {
   o.left_right.enabled = !a.no_left_right;
   o.consensus.enabled = !a.no_consensus;
   o.limbs.enabled = !a.no_limb_hypotheses;
+  o.unobserved_velocity_gain = a.unobserved_velocity_gain;
+  o.self_penetration.weight = a.penetration_weight;
   o.consensus.confirmed_tau_px = a.consensus_tau_px;
   o.consensus.confirm_min_inliers = a.consensus_views;
   o.consensus.confirm_max_error_px = a.consensus_max_error_px;
@@ -594,6 +598,18 @@ void RegisterTrackCommands(CLI::App& app) {
                    "fit counts towards a recovery")
       ->capture_default_str()
       ->check(CLI::Range(2, 64));
+  track
+      ->add_option("--unobserved-velocity-gain", t->unobserved_velocity_gain,
+                   "share of its velocity a limb's prediction keeps when fewer than 2 views "
+                   "detect it (1 = constant velocity)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  track
+      ->add_option("--penetration-weight", t->penetration_weight,
+                   "weight of the self-penetration term (limbs' SoG balls overlapping their "
+                   "sibling's or the torso's; 0 = off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track->add_flag("--no-limb-hypotheses", t->no_limb_hypotheses,
                   "keep each frame's fit (default: a limb far from its joints' robust "
                   "triangulation is re-fitted to them and kept where the full energy is lower)");
