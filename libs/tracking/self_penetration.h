@@ -35,8 +35,7 @@ struct SelfPenetrationOptions {
 };
 
 // Gaussian index pairs (into sog.gaussians) that must not overlap.
-std::vector<std::pair<int, int>> SelfPenetrationPairs(const SogBody& sog,
-                                                      const Skeleton& skeleton);
+std::vector<std::pair<int, int>> SelfPenetrationPairs(const SogBody& sog, const Skeleton& skeleton);
 
 // E above at `state`; gradient (size num_dofs, overwritten) when non-null.
 double SelfPenetrationEnergy(const SogBody& sog, const Skeleton& skeleton,

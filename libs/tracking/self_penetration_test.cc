@@ -43,7 +43,8 @@ TEST_CASE("self-penetration: pairs are between sibling limbs and forearms vs the
   CHECK(forearm_chest);
 }
 
-TEST_CASE("self-penetration: zero when standing, positive with a leg in the other, exact gradient") {
+TEST_CASE(
+    "self-penetration: zero when standing, positive with a leg in the other, exact gradient") {
   const Actor& actor = TestActor();
   const Skeleton& sk = actor.skeleton;
   const auto pairs = SelfPenetrationPairs(actor.sog, sk);

@@ -43,7 +43,8 @@ class TrackingObjective : public ceres::FirstOrderFunction {
         detections_(detections),
         w_s_(w_s),
         w_d_(w_d) {
-    if (o.self_penetration.weight > 0) penetration_pairs_ = SelfPenetrationPairs(actor.sog, actor.skeleton);
+    if (o.self_penetration.weight > 0)
+      penetration_pairs_ = SelfPenetrationPairs(actor.sog, actor.skeleton);
     // The pair search's index of each view's image SoG, once per fit.
     index_.resize(image_sog.size());
     tbb::parallel_for(0, static_cast<int>(image_sog.size()), [&](int v) {
@@ -120,7 +121,8 @@ class TrackingObjective : public ceres::FirstOrderFunction {
   const std::vector<double>& w_s_;
   const std::vector<double>& w_d_;
   std::vector<std::optional<SogImageIndex>> index_;
-  std::vector<std::pair<int, int>> penetration_pairs_;  // SelfPenetrationPairs (weight > 0)  // per view (none: no image SoG)
+  std::vector<std::pair<int, int>>
+      penetration_pairs_;  // SelfPenetrationPairs (weight > 0)  // per view (none: no image SoG)
   // Per-view terms of one evaluation (Ceres evaluates one point at a time).
   mutable std::vector<double> view_f_;
   mutable std::vector<Eigen::VectorXd> view_g_;

@@ -1,9 +1,8 @@
 #include "tracking/tracker.h"
 
 #include <algorithm>
-#include <random>
-
 #include <map>
+#include <random>
 
 #include <catch2/catch.hpp>
 
@@ -232,7 +231,8 @@ TEST_CASE("a limb only one view detects keeps part of its velocity, not all of i
   const int elbow = static_cast<int>(CanonicalJoint::kRElbow);
   const int wrist = static_cast<int>(CanonicalJoint::kRWrist);
   std::vector<ViewDetections> third = ExactDetections(sk, cams, b);
-  for (size_t v = 1; v < cams.size(); ++v) third[v].confidence[elbow] = third[v].confidence[wrist] = 0;
+  for (size_t v = 1; v < cams.size(); ++v)
+    third[v].confidence[elbow] = third[v].confidence[wrist] = 0;
   const auto wrist_at = [&](const Eigen::VectorXd& q) {
     return sk.CanonicalPositions(sk.ForwardKinematics(q))[wrist];
   };
