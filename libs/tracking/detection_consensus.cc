@@ -30,11 +30,12 @@ DetectionConsensusStats ApplyDetectionConsensus(
       if (d.confidence[k] <= 0) continue;
       const auto uv = cameras[v].Project(t->p_world);
       const bool agrees = uv && (*uv - d.uv[k]).squaredNorm() <= inlier2;
+      const bool leg = k >= static_cast<int>(CanonicalJoint::kLHip);
       if (agrees && t->inliers >= options.confirm_min_inliers &&
-          t->mean_error_px <= options.confirm_max_error_px) {
+          t->mean_error_px <= options.confirm_max_error_px && (options.confirm_legs || !leg)) {
         d.tau_px[k] = options.confirmed_tau_px;
         ++stats.confirmed;
-      } else if (!agrees && t->inliers >= options.drop_min_inliers) {
+      } else if (!agrees && t->inliers >= options.drop_min_inliers) {  // legs too
         d.confidence[k] = 0;
         ++stats.dropped;
       }

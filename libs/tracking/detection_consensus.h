@@ -4,11 +4,12 @@
 //
 // Per canonical joint, the frame's robust triangulation (triangulate.h) is
 // reprojected into every view that detected the joint:
-// - within inlier_px of the detection, and the joint triangulated from at
-//   least confirm_min_inliers views whose mean reprojection error is at most
-//   confirm_max_error_px: confirmed; its detection gets the wider Geman-McClure
-//   scale confirmed_tau_px (ViewDetections::tau_px), so it keeps pulling a
-//   limb the fit has lost instead of being written off as an outlier;
+// - within inlier_px of the detection, an upper-body joint (or any, with
+//   confirm_legs), triangulated from at least confirm_min_inliers views
+//   whose mean reprojection error is at most confirm_max_error_px:
+//   confirmed; its detection gets the wider Geman-McClure scale
+//   confirmed_tau_px (ViewDetections::tau_px), so it keeps pulling a limb the
+//   fit has lost instead of being written off as an outlier;
 // - farther, while at least drop_min_inliers views agree on the joint: the
 //   detection contradicts a multi-view consensus (an outlier, a swapped
 //   joint) and is dropped (confidence 0).
@@ -26,10 +27,14 @@ namespace stagecap {
 
 struct DetectionConsensusOptions {
   bool enabled = true;
-  // > 0, px: at 8 px (the tracker's tau) a detection 25 cm off at 3.6 m
-  // (about 37 px) costs 96 % of an outlier and pulls with 4 % of its
-  // strength near the model; at 40 it still pulls with 53 %.
-  double confirmed_tau_px = 40.0;
+  // > 0, px. At the tracker's 8 px a detection 25 cm off at 3.6 m (37 px)
+  // pulls with 0.2 % of its strength near the model, at 20 px with 11 %,
+  // at 40 px with 54 %. A wide one also pulls a real detector's 10-20 px
+  // errors (consistent across views) against the labels: with BlazePose,
+  // full over 5 scenes summed 19.5 cm at 40 px, 18.8 without the consensus;
+  // 20 px is as good as none there and keeps most of the gain on simulated
+  // detections (docs/tracking.md, "Robust limbs").
+  double confirmed_tau_px = 20.0;
   // >= 2: views that must agree on a joint before one that disagrees is
   // dropped (with 2, either of a disagreeing pair could be the wrong one).
   int drop_min_inliers = 3;
@@ -41,6 +46,12 @@ struct DetectionConsensusOptions {
   // at most this (a tight consensus; a detector whose views agree only
   // within 10-15 px, as BlazePose's do, keeps the ordinary kernel).
   double confirm_max_error_px = 1e9;
+  // Confirm the legs' detections (hips to toes) too. Off: BlazePose's ankle
+  // points sit off our ankles by more than the fitted offsets take up, and
+  // the wider kernel pulls the feet there against the shoe and trouser
+  // labels (full, ankles: harsh 3.9 / 3.7 cm without the consensus, 4.4 /
+  // 4.1 with the legs confirmed, 3.9 / 3.7 without; docs/tracking.md).
+  bool confirm_legs = false;
   bool Check() const;
 };
 

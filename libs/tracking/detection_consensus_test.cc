@@ -42,6 +42,20 @@ TEST_CASE("consensus widens confirmed detections and drops the one that contradi
     CHECK(views[v].tau_px[k] == o.confirmed_tau_px);
     CHECK(views[v].confidence[k] == 0.9);
   }
+  // A leg joint: dropped against the consensus all the same, confirmed only
+  // with confirm_legs.
+  const int ankle = static_cast<int>(CanonicalJoint::kLAnkle);
+  for (bool legs : {false, true}) {
+    std::vector<ViewDetections> leg = Exact(cams, ankle, Eigen::Vector3d(0.1, 0.0, 0.1));
+    leg[1].uv[ankle] += Eigen::Vector2d(0, 70);
+    DetectionConsensusOptions lo;
+    lo.confirm_legs = legs;
+    const auto s = ApplyDetectionConsensus(cams, TriangulateFrame(cams, leg, tri_options),
+                                           tri_options.inlier_px, lo, &leg);
+    CHECK(s.dropped == 1);
+    CHECK(s.confirmed == (legs ? 3 : 0));
+    CHECK(leg[0].tau_px[ankle] == (legs ? lo.confirmed_tau_px : 0.0));
+  }
   // Other joints were not detected: untouched.
   CHECK(views[0].tau_px[static_cast<int>(CanonicalJoint::kRWrist)] == 0);
 }

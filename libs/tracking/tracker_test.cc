@@ -188,7 +188,8 @@ TEST_CASE("a limb stuck far from the detections is recovered from the triangulat
       q = r.dofs;
       if (r.recovered_joints > 0 && recovered_at < 0) recovered_at = f;
       if (r.limb_resets > 0 && limb_reset_at < 0) limb_reset_at = f;
-      if (c.consensus) CHECK(r.consensus.confirmed == 4 * kNumCanonicalJoints);
+      if (c.consensus)
+        CHECK(r.consensus.confirmed == 4 * static_cast<int>(CanonicalJoint::kLHip));  // upper body
     }
     INFO("recovery " << c.recovery << ", consensus " << c.consensus << ", limbs " << c.limbs
                      << ": wrist error " << wrist_error(q) << " m, recovered at frame "
