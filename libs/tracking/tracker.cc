@@ -22,6 +22,17 @@
 namespace stagecap {
 namespace {
 
+// The limbs' canonical joints, root first (arms: shoulder, elbow, wrist,
+// the wrist repeated; legs: hip, knee, ankle, toe).
+constexpr std::array<std::array<CanonicalJoint, 4>, 4> kLimbJoints = {{
+    {CanonicalJoint::kLShoulder, CanonicalJoint::kLElbow, CanonicalJoint::kLWrist,
+     CanonicalJoint::kLWrist},
+    {CanonicalJoint::kRShoulder, CanonicalJoint::kRElbow, CanonicalJoint::kRWrist,
+     CanonicalJoint::kRWrist},
+    {CanonicalJoint::kLHip, CanonicalJoint::kLKnee, CanonicalJoint::kLAnkle, CanonicalJoint::kLToe},
+    {CanonicalJoint::kRHip, CanonicalJoint::kRKnee, CanonicalJoint::kRAnkle, CanonicalJoint::kRToe},
+}};
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -394,12 +405,6 @@ int PoseTracker::ReinitialiseLimbs(
     const std::vector<double>& w_s, const std::vector<double>& w_d, Eigen::VectorXd* current,
     double* final_cost) {
   using J = CanonicalJoint;
-  static constexpr std::array<std::array<J, 4>, 4> kLimbs = {{
-      {J::kLShoulder, J::kLElbow, J::kLWrist, J::kLWrist},
-      {J::kRShoulder, J::kRElbow, J::kRWrist, J::kRWrist},
-      {J::kLHip, J::kLKnee, J::kLAnkle, J::kLToe},
-      {J::kRHip, J::kRKnee, J::kRAnkle, J::kRToe},
-  }};
   const TrackerOptions& o = options_;
   const Skeleton& sk = actor_.skeleton;
   const auto usable = [&](J k) {
@@ -416,7 +421,7 @@ int PoseTracker::ReinitialiseLimbs(
   double best_cost = std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd best = *current;
   int resets = 0;
-  for (const auto& limb : kLimbs) {
+  for (const auto& limb : kLimbJoints) {
     bool lost = false;
     for (J k : limb)
       lost |= usable(k) &&
@@ -487,13 +492,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     // A limb that fewer than 2 views detect keeps only part of its velocity:
     // nothing this frame can correct an extrapolation that runs away.
     using J = CanonicalJoint;
-    static constexpr std::array<std::array<J, 4>, 4> kLimbs = {{
-        {J::kLShoulder, J::kLElbow, J::kLWrist, J::kLWrist},
-        {J::kRShoulder, J::kRElbow, J::kRWrist, J::kRWrist},
-        {J::kLHip, J::kLKnee, J::kLAnkle, J::kLToe},
-        {J::kRHip, J::kRKnee, J::kRAnkle, J::kRToe},
-    }};
-    for (const auto& limb : kLimbs) {
+    for (const auto& limb : kLimbJoints) {
       int views = V;  // the fewest views detecting one of the limb's moving joints
       for (J k : {limb[1], limb[2]}) {
         int n = 0;
