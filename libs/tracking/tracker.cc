@@ -252,6 +252,7 @@ bool TrackerOptions::Check() const {
   STAGECAP_CHECK_OPTION(self_penetration.Check());
   STAGECAP_CHECK_OPTION_GE(unobserved_velocity_gain, 0.0);
   STAGECAP_CHECK_OPTION_LE(unobserved_velocity_gain, 1.0);
+  STAGECAP_CHECK_OPTION_GE(unobserved_motion_gain, 0.0);
   STAGECAP_CHECK_OPTION(image_sog.Check());
   STAGECAP_CHECK_OPTION(sog.Check());
   STAGECAP_CHECK_OPTION(segmenter.Check());
@@ -487,10 +488,11 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   const Eigen::VectorXd& p1 = history_.back();
   const Eigen::VectorXd& p2 = history_.size() >= 2 ? history_[history_.size() - 2] : p1;
   Eigen::VectorXd predicted = history_.size() >= 2 ? PredictPose(p1, p2) : p1;
-  if (o.unobserved_velocity_gain != 1 && history_.size() >= 2 &&
-      static_cast<int>(in.detections.size()) == V) {
-    // A limb that fewer than 2 views detect keeps only part of its velocity:
-    // nothing this frame can correct an extrapolation that runs away.
+  // The DOFs of limbs that fewer than 2 views detect (elbow/knee or
+  // wrist/ankle): nothing this frame places them in 3D but the labels.
+  std::vector<bool> unobserved(actor_.skeleton.num_dofs(), false);
+  bool any_unobserved = false;
+  if (static_cast<int>(in.detections.size()) == V) {
     using J = CanonicalJoint;
     for (const auto& limb : kLimbJoints) {
       int views = V;  // the fewest views detecting one of the limb's moving joints
@@ -500,10 +502,18 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
         views = std::min(views, n);
       }
       if (views >= 2) continue;
+      any_unobserved = true;
       for (J k : limb) {
         for (int d : actor_.skeleton.joint(actor_.skeleton.CanonicalIndex(k)).dofs)
-          predicted(d) = p1(d) + o.unobserved_velocity_gain * (p1(d) - p2(d));
+          unobserved[d] = true;
       }
+    }
+  }
+  if (any_unobserved && history_.size() >= 2) {
+    // Such a limb keeps only part of its velocity: nothing this frame can
+    // correct an extrapolation that runs away.
+    for (int d = 0; d < predicted.size(); ++d) {
+      if (unobserved[d]) predicted(d) = p1(d) + o.unobserved_velocity_gain * (p1(d) - p2(d));
     }
   }
   const Eigen::VectorXd velocity = p1 - p2;
@@ -589,7 +599,19 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       po.samples = o.prior_samples_without_detections;
       po.antithetic = false;
     }
-    if (round == 0 && guided) po.motion_gain = o.guided_motion_gain;  // guided implies full
+    Eigen::VectorXd prior_velocity = round == 0 ? velocity : Eigen::VectorXd();
+    if (round == 0 && guided) {  // guided implies full
+      po.motion_gain = o.guided_motion_gain;
+      if (any_unobserved && o.unobserved_motion_gain > 0) {
+        // The guide fit placed the detected limbs, not these: their prior
+        // keeps the spread of their motion (PosePriorOptions' gain per DOF
+        // through the velocity it multiplies).
+        po.motion_gain = o.unobserved_motion_gain;
+        for (int d = 0; d < prior_velocity.size(); ++d) {
+          if (!unobserved[d]) prior_velocity(d) *= o.guided_motion_gain / o.unobserved_motion_gain;
+        }
+      }
+    }
     if (full && round == 0) result.prior_samples = po.samples;
     if (full && round == 0)
       result.cut_levels = exact_cut ? 0 : o.segmenter.graph_cut.coarse_levels;
@@ -601,8 +623,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     double ms_samples = 0;
     if (full) {
       const auto t0 = std::chrono::steady_clock::now();
-      samples = SamplePriorPoses(actor_, current, round == 0 ? velocity : Eigen::VectorXd(), po,
-                                 frame_ * 7 + round);
+      samples = SamplePriorPoses(actor_, current, prior_velocity, po, frame_ * 7 + round);
       ms_samples = MsSince(t0);
     }
     auto segment_view = [&](int v) {

@@ -211,6 +211,12 @@ struct TrackerOptions {
   // fewer than 2 views detect its elbow/knee or wrist/ankle (1 = constant
   // velocity, as the rest of the body; 0 = where it was).
   double unobserved_velocity_gain = 0.5;
+  // In a frame whose prediction was fitted to detections (guided), the
+  // prior's motion gain for such a limb's DOFs (the others take
+  // guided_motion_gain); 0 = guided_motion_gain for all. detector_dropout,
+  // full, all joints: 3.10 cm at 0.5, 2.93 at 1, 3.10 at 2; its longest
+  // loss 15 / 5 / 12 frames (docs/tracking.md).
+  double unobserved_motion_gain = 1.0;
   // + self_penetration.weight x E_pen (self_penetration.h) in F.
   SelfPenetrationOptions self_penetration;
   bool Check() const;

@@ -98,6 +98,7 @@ struct TrackArgs {
   bool no_consensus = false;
   bool no_limb_hypotheses = false;
   double unobserved_velocity_gain = TrackerOptions{}.unobserved_velocity_gain;
+  double unobserved_motion_gain = TrackerOptions{}.unobserved_motion_gain;
   double penetration_weight = TrackerOptions{}.self_penetration.weight;
   double consensus_tau_px = TrackerOptions{}.consensus.confirmed_tau_px;
   int consensus_views = TrackerOptions{}.consensus.confirm_min_inliers;
@@ -286,6 +287,7 @@ void RunTrack(const TrackArgs& a) {
   o.consensus.enabled = !a.no_consensus;
   o.limbs.enabled = !a.no_limb_hypotheses;
   o.unobserved_velocity_gain = a.unobserved_velocity_gain;
+  o.unobserved_motion_gain = a.unobserved_motion_gain;
   o.self_penetration.weight = a.penetration_weight;
   o.consensus.confirmed_tau_px = a.consensus_tau_px;
   o.consensus.confirm_min_inliers = a.consensus_views;
@@ -608,6 +610,12 @@ void RegisterTrackCommands(CLI::App& app) {
       ->add_option("--penetration-weight", t->penetration_weight,
                    "weight of the self-penetration term (limbs' SoG balls overlapping their "
                    "sibling's or the torso's; 0 = off)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--unobserved-motion-gain", t->unobserved_motion_gain,
+                   "segmentation prior: the motion gain of a limb fewer than 2 views detect, in "
+                   "frames fitted to detections (0 = --guided-motion-gain)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   track->add_flag("--no-limb-hypotheses", t->no_limb_hypotheses,
