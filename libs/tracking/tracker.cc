@@ -238,6 +238,7 @@ bool TrackerOptions::Check() const {
 
   STAGECAP_CHECK_OPTION_GE(iterations, 1);
   STAGECAP_CHECK_OPTION_GE(sog_weight, 0.0);
+  STAGECAP_CHECK_OPTION_GE(label_sog_weight, 0.0);
   STAGECAP_CHECK_OPTION_GE(detection_weight, 0.0);
   STAGECAP_CHECK_OPTION_GT(detection_tau_px, 0.0);
   STAGECAP_CHECK_OPTION_GE(smooth_weight, 0.0);
@@ -730,7 +731,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
         } else {
           w_s_[v] = r;
         }
-        w_s[v] = o.sog_weight * w_s_[v];
+        w_s[v] = (full ? o.label_sog_weight : o.sog_weight) * w_s_[v];
         w_d[v] =
             use_det ? o.detection_weight * (full && o.adaptive.enabled
                                                 ? 1.0 + o.adaptive.detection_boost * (1.0 - w_s_[v])

@@ -136,11 +136,19 @@ struct TrackerOptions {
   // L-BFGS iterations of the detection-guided fit that centres the first
   // prior (detections only; 0 = `iterations`).
   int guide_iterations = 0;
-  // Global w_s. The SoG energy is normalised per view, so one limb moves it
-  // far less than its detections move theirs; full on the first 100 frames
-  // of stage_lights / 150 of harsh, mean error over all joints: 1.54 / 3.06
-  // cm at 1, 1.51 / 3.02 at 3, 1.49 / 3.05 at 5 (bt_det 1.53 / 3.14).
+  // Global w_s of the colour SoG (bt, bt_det). The SoG energy is normalised
+  // per view, so one limb moves it far less than its detections move
+  // theirs; full on the first 100 frames of stage_lights / 150 of harsh,
+  // mean error over all joints: 1.54 / 3.06 cm at 1, 1.51 / 3.02 at 3, 1.49
+  // / 3.05 at 5 (bt_det 1.53 / 3.14), before the detection consensus.
   double sog_weight = 3.0;
+  // Global w_s of the label SoG (full). The detection consensus makes the
+  // detections pull harder; with BlazePose, full over all joints on
+  // stage_lights / harsh / kicks_131: 2.99 / 3.56 / 4.08 cm at 3, 2.92 /
+  // 3.46 / 3.96 at 5, 2.80 / 3.44 / 3.78 at 8, 2.59 / 3.45 / 3.70 at 12
+  // (with losses of 10 frames); simulated detector_dropout 2.93 / 2.82 /
+  // 2.71 at 3 / 5 / 8 (docs/tracking.md).
+  double label_sog_weight = 8.0;
   double detection_weight = 1.0;
   double detection_tau_px = 8.0;
   // Where the detector's points sit relative to our joints (energy.h).

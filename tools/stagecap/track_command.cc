@@ -77,7 +77,7 @@ struct TrackArgs {
   int rounds = 2;
   int iterations = TrackerOptions{}.iterations;
   double next_round_min_shift_cm = 100 * TrackerOptions{}.next_round_min_shift_m;
-  double sog_weight = TrackerOptions{}.sog_weight;
+  double sog_weight = -1;  // < 0: TrackerOptions' (colour and label SoG have their own)
   double detection_weight = TrackerOptions{}.detection_weight;
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
@@ -266,7 +266,7 @@ void RunTrack(const TrackArgs& a) {
   o.rounds = a.rounds;
   o.iterations = a.iterations;
   o.next_round_min_shift_m = a.next_round_min_shift_cm / 100;
-  o.sog_weight = a.sog_weight;
+  if (a.sog_weight >= 0) o.sog_weight = o.label_sog_weight = a.sog_weight;
   o.detection_weight = a.detection_weight;
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
@@ -646,8 +646,11 @@ void RegisterTrackCommands(CLI::App& app) {
   track->add_flag("--prediction-prior", t->prediction_prior,
                   "full: centre the first segmentation prior on the extrapolated pose, not on "
                   "the prediction fitted to the frame's detections");
-  track->add_option("--sog-weight", t->sog_weight, "global weight of the SoG term (bt, full)")
-      ->capture_default_str()
+  track
+      ->add_option("--sog-weight", t->sog_weight,
+                   fmt::format("global weight of the SoG term (default: {} for full's label SoG, "
+                               "{} for bt and bt_det's colour SoG)",
+                               TrackerOptions{}.label_sog_weight, TrackerOptions{}.sog_weight))
       ->check(CLI::NonNegativeNumber);
   track
       ->add_option("--detection-weight", t->detection_weight,
