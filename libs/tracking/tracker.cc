@@ -430,9 +430,11 @@ int PoseTracker::ReinitialiseLimbs(
               (model[static_cast<int>(k)] - triangulated[static_cast<int>(k)]->p_world).norm() >
                   o.limbs.distance_m;
     if (!lost) continue;
-    // IK targets: the limb's triangulated joints, everything else held.
+    // IK targets: the limb's triangulated joints, everything else held
+    // where it is (with any limb already re-initialised in its new place).
+    const auto held = resets > 0 ? sk.CanonicalPositions(sk.ForwardKinematics(best)) : model;
     CanonicalTargets targets;
-    for (int k = 0; k < kNumCanonicalJoints; ++k) targets[k] = {model[k], o.limbs.hold_weight};
+    for (int k = 0; k < kNumCanonicalJoints; ++k) targets[k] = {held[k], o.limbs.hold_weight};
     for (J k : limb) {
       const int i = static_cast<int>(k);
       targets[i] = usable(k) ? PointTarget{triangulated[i]->p_world, 1.0} : PointTarget{};
