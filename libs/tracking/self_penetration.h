@@ -24,8 +24,9 @@
 namespace stagecap {
 
 struct SelfPenetrationOptions {
-  // >= 0; 0 = off. Against the tracker's per-view terms (each in [0, 1]):
-  // 1 cm of penetration costs weight x 1e-4.
+  // >= 0; 0 = off. Against the tracker's per-view terms (each in [0, 1]
+  // times its weight; a detection confirmed by other views can cost up to
+  // (20 / 8)^2 of an ordinary one): 1 cm of penetration costs weight x 1e-4.
   double weight = 300.0;
   // > 0: the share of the balls' radii that may not overlap. The SoG balls
   // of neighbouring parts touch at rest (thighs at the crotch, an arm

@@ -131,9 +131,8 @@ class TrackingObjective : public ceres::FirstOrderFunction {
   const std::vector<ViewDetections>& detections_;
   const std::vector<double>& w_s_;
   const std::vector<double>& w_d_;
-  std::vector<std::optional<SogImageIndex>> index_;
-  std::vector<std::pair<int, int>>
-      penetration_pairs_;  // SelfPenetrationPairs (weight > 0)  // per view (none: no image SoG)
+  std::vector<std::optional<SogImageIndex>> index_;     // per view (none: no image SoG)
+  std::vector<std::pair<int, int>> penetration_pairs_;  // SelfPenetrationPairs (weight > 0)
   // Per-view terms of one evaluation (Ceres evaluates one point at a time).
   mutable std::vector<double> view_f_;
   mutable std::vector<Eigen::VectorXd> view_g_;
@@ -413,7 +412,15 @@ int PoseTracker::ReinitialiseLimbs(
     const auto& t = triangulated[static_cast<int>(k)];
     return t && t->inliers >= o.limbs.min_inliers;
   };
-  const auto model = sk.CanonicalPositions(sk.ForwardKinematics(*current));
+  // Where the detector's points of the model are (the triangulation's
+  // frame; detection_offsets_m) and how far each sits from its joint.
+  const SkeletonState state = sk.ForwardKinematics(*current);
+  const auto joints = sk.CanonicalPositions(state);
+  std::array<Eigen::Vector3d, kNumCanonicalJoints> model, to_joint;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) {
+    model[k] = DetectedPoint(sk, state, k, &o.detection_offsets_m);
+    to_joint[k] = joints[k] - model[k];
+  }
   TrackingObjective energy(actor_, cameras_, o, predicted, image_sog, similarity, detections, w_s,
                            w_d);
   const auto cost = [&](const Eigen::VectorXd& q) {
@@ -432,14 +439,17 @@ int PoseTracker::ReinitialiseLimbs(
     if (!lost) continue;
     // IK targets: the limb's triangulated joints, everything else held
     // where it is (with any limb already re-initialised in its new place).
-    const auto held = resets > 0 ? sk.CanonicalPositions(sk.ForwardKinematics(best)) : model;
+    // The triangulated points moved by their offsets (at the current pose)
+    // onto the joints the fit targets.
+    const auto held = resets > 0 ? sk.CanonicalPositions(sk.ForwardKinematics(best)) : joints;
     CanonicalTargets targets;
     for (int k = 0; k < kNumCanonicalJoints; ++k) targets[k] = {held[k], o.limbs.hold_weight};
     for (J k : limb) {
       const int i = static_cast<int>(k);
-      targets[i] = usable(k) ? PointTarget{triangulated[i]->p_world, 1.0} : PointTarget{};
+      targets[i] =
+          usable(k) ? PointTarget{triangulated[i]->p_world + to_joint[i], 1.0} : PointTarget{};
     }
-    Eigen::VectorXd rest = best;  // the limb's own joints at rest
+    Eigen::VectorXd rest = best;  // the limb's upper and lower segments at rest
     for (J k : {limb[0], limb[1]}) {
       for (int d : sk.joint(sk.CanonicalIndex(k)).dofs) rest(d) = 0;
     }
@@ -495,7 +505,7 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
   // wrist/ankle): nothing this frame places them in 3D but the labels.
   std::vector<bool> unobserved(actor_.skeleton.num_dofs(), false);
   bool any_unobserved = false;
-  if (static_cast<int>(in.detections.size()) == V) {
+  if (o.method != TrackingMethod::kBt && static_cast<int>(in.detections.size()) == V) {
     using J = CanonicalJoint;
     for (const auto& limb : kLimbJoints) {
       int views = V;  // the fewest views detecting one of the limb's moving joints

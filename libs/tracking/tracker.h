@@ -107,7 +107,10 @@ struct RecoveryOptions {
 // robust triangulation (at least min_inliers views agreeing) is more than
 // distance_m from the model gets hypotheses: the limb fitted to the
 // triangulated joints (inverse kinematics, the rest of the body held where
-// it is, with hold_weight) from the current pose and from the limb at rest.
+// it is, with hold_weight) from the current pose and from the limb's upper
+// and lower segments at rest (shoulder and elbow, or hip and knee). Model
+// and triangulation are compared at the detector's points
+// (detection_offsets_m).
 // The hypothesis with the lowest full energy F (tracker.h) wins if it beats
 // the current pose, and the frame's fit is redone from it. Unlike the
 // recovery (3 frames of disagreement, the whole body re-fitted), it acts in
