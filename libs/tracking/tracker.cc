@@ -421,11 +421,14 @@ int PoseTracker::ReinitialiseLimbs(
     model[k] = DetectedPoint(sk, state, k, &o.detection_offsets_m);
     to_joint[k] = joints[k] - model[k];
   }
-  TrackingObjective energy(actor_, cameras_, o, predicted, image_sog, similarity, detections, w_s,
-                           w_d);
+  // F, built (with its per-view image SoG indices) only once a limb is lost:
+  // most frames have none.
+  std::optional<TrackingObjective> energy;
   const auto cost = [&](const Eigen::VectorXd& q) {
+    if (!energy)
+      energy.emplace(actor_, cameras_, o, predicted, image_sog, similarity, detections, w_s, w_d);
     double f = 0;
-    return energy.Evaluate(q.data(), &f, nullptr) ? f : std::numeric_limits<double>::infinity();
+    return energy->Evaluate(q.data(), &f, nullptr) ? f : std::numeric_limits<double>::infinity();
   };
   double best_cost = std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd best = *current;
