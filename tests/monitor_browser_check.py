@@ -99,21 +99,26 @@ def main():
         if min(widths) <= 0:
             fail(f"a camera panel shows no image: natural widths {widths}")
         print(f"monitor page: {len(imgs)} camera panels with images {widths} px wide", flush=True)
-        first = [urllib.request.urlopen(i.get_attribute("src")).read() for i in imgs]
-        seq0 = [i.get_attribute("data-seq") for i in imgs]
-        # New thumbnails within 1.5 s (longer for a sanitizer build's daemon,
+        # The sequence the page shows first, then the bytes the server holds:
+        # the server may already hold a newer thumbnail than the page shows, so
+        # poll until both the page's sequence and the server's bytes have moved
+        # on, within 3 s (longer for a sanitizer build's daemon,
         # STAGECAP_TEST_TIME_SCALE, which publishes a frame every second or two).
-        wait_s = 1.5 * float(os.environ.get("STAGECAP_TEST_TIME_SCALE", "1"))
+        seq0 = [i.get_attribute("data-seq") for i in imgs]
+        first = [urllib.request.urlopen(i.get_attribute("src")).read() for i in imgs]
+        wait_s = 3.0 * float(os.environ.get("STAGECAP_TEST_TIME_SCALE", "1"))
         t1 = time.time()
         while True:
-            time.sleep(min(1.5, wait_s))
+            time.sleep(0.25)
             seq1 = [i.get_attribute("data-seq") for i in imgs]
-            if all(s0 != s1 for s0, s1 in zip(seq0, seq1)) or time.time() - t1 >= wait_s:
+            second = [urllib.request.urlopen(i.get_attribute("src")).read() for i in imgs]
+            moved = all(s0 != s1 for s0, s1 in zip(seq0, seq1))
+            differ = all(x != y for x, y in zip(first, second))
+            if (moved and differ) or time.time() - t1 >= wait_s:
                 break
-        second = [urllib.request.urlopen(i.get_attribute("src")).read() for i in imgs]
-        if any(s0 == s1 for s0, s1 in zip(seq0, seq1)):
+        if not moved:
             fail(f"thumbnails did not change: sequences {seq0} -> {seq1}")
-        if any(x == y for x, y in zip(first, second)):
+        if not differ:
             fail(f"a camera's image bytes did not change in {wait_s:.1f} s")
         print(f"monitor page: thumbnails changed (sequence {seq0[0]} -> {seq1[0]}, bytes differ)",
               flush=True)

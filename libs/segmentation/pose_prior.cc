@@ -89,14 +89,21 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
       q(d) += sigma * n01(rng);
     }
   }
+  for (Eigen::VectorXd& q : draws) q = sk.ClampToLimits(q);
+  return PriorSamplesFromPoses(actor, draws, o);
+}
+
+PriorSamples PriorSamplesFromPoses(const Actor& actor, const std::vector<Eigen::VectorXd>& poses,
+                                   const PosePriorOptions& o) {
+  const Skeleton& sk = actor.skeleton;
+  const int n = static_cast<int>(poses.size());
   PriorSamples out;
-  out.states.resize(o.samples);
+  out.poses = poses;
+  out.states.resize(n);
   const bool mesh = o.renderer == PriorRenderer::kMesh && actor.low_res_mesh.num_faces() > 0;
-  if (mesh) out.meshes.resize(o.samples);
+  if (mesh) out.meshes.resize(n);
   const SkeletonState rest = sk.ForwardKinematics(sk.RestPose());
-  out.poses.resize(o.samples);
-  tbb::parallel_for(0, o.samples, [&](int s) {
-    out.poses[s] = sk.ClampToLimits(draws[s]);
+  tbb::parallel_for(0, n, [&](int s) {
     out.states[s] = sk.ForwardKinematics(out.poses[s]);
     // Labels need no normals: vertices only.
     if (mesh)

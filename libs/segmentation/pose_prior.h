@@ -90,6 +90,12 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
                               const Eigen::VectorXd& velocity, const PosePriorOptions& options,
                               std::uint64_t frame_seed = 0);
 
+// The samples of given poses (already clamped to the joint limits): their
+// kinematics and skinned meshes, as SamplePriorPoses makes them from its draws
+// (a capture node rebuilds a fusion node's samples from their DOFs with it).
+PriorSamples PriorSamplesFromPoses(const Actor& actor, const std::vector<Eigen::VectorXd>& poses,
+                                   const PosePriorOptions& options);
+
 // The prior of one view from the samples (thread-safe: one call per view in
 // parallel is fine).
 PosePrior RenderPosePrior(const Actor& actor, const PriorSamples& samples, const Camera& camera,

@@ -275,24 +275,21 @@ bool RefineActorSogForTracking(Actor* actor, const TrackerOptions& options) {
 
 PoseTracker::PoseTracker(const Actor& actor, const std::vector<Camera>& cameras,
                          const TrackerOptions& options)
-    : actor_(actor), cameras_(cameras), options_(options), num_labels_(actor.MaxLabel() + 1) {
+    : actor_(actor), cameras_(cameras), options_(options) {
   ThrowIfInvalid(options_, "TrackerOptions");
   RefineActorSogForTracking(&actor_, options_);
   initial_sog_ = actor_.sog;
-  for (size_t v = 0; v < cameras.size(); ++v)
-    segmenters_.push_back(std::make_unique<MaterialSegmenter>(num_labels_, options_.segmenter));
+  std::vector<int> views(cameras.size());
+  for (size_t v = 0; v < cameras.size(); ++v) views[v] = static_cast<int>(v);
+  local_ = std::make_unique<ViewSegmenters>(actor_, cameras_, views, options_.segmenter);
   Reset();  // the per-view state and the track: a new tracker's
 }
 
 void PoseTracker::Reset() {
   const size_t V = cameras_.size();
   actor_.sog = initial_sog_;
-  for (auto& s : segmenters_) {
-    s->ResetModels();
-    s->SetGraphCutOptions(options_.segmenter.graph_cut);
-  }
+  ++epoch_;  // the views' segmenters reset at their next request
   w_s_.assign(V, 1.0);
-  view_ms_.assign(V, 0.0);
   usual_iou_.assign(V, -1.0);
   usual_change_.assign(V, 0.0);
   previous_area_.assign(V, {});
@@ -642,26 +639,42 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       samples = SamplePriorPoses(actor_, current, prior_velocity, po, frame_ * 7 + round);
       ms_samples = MsSince(t0);
     }
+    // The views' segmentation (full): here from the images, or from where
+    // the images are (TrackerInput::segmentation).
+    std::vector<ViewSegment> segs;
+    if (full) {
+      SegmentationRequest req;
+      req.epoch = epoch_;
+      req.frame = frame_;
+      req.round = round;
+      req.sample_dofs = samples.poses;
+      req.prior = po;
+      req.coarse_levels = exact_cut ? 0 : o.segmenter.graph_cut.coarse_levels;
+      if (in.segmentation != nullptr) {
+        in.segmentation->Segment(req, &segs);
+      } else {
+        local_->Segment(req, samples, in.images, &segs);
+      }
+      segs.resize(V);
+    }
+    // Whether view v has an image this round: segmented (full), or given.
+    auto has_image = [&](int v) {
+      return full ? segs[v].has_image
+                  : v < static_cast<int>(in.images.size()) && !in.images[v].empty();
+    };
     auto segment_view = [&](int v) {
       image_sog[v].clear();
-      if (v >= static_cast<int>(in.images.size()) || in.images[v].empty()) {
+      if (!has_image(v)) {
         result.visibility[v] = ActorVisibility::kNoImage;
         return;
       }
       const Camera& cam = cameras_[v];
-      auto t1 = std::chrono::steady_clock::now();
       cv::Rect unclipped;
       const cv::Rect box = ProjectedBox(actor_, current, cam, o.roi_margin_px, &unclipped);
       ActorVisibility visibility = Visibility(unclipped, box);
+      const auto t1 = std::chrono::steady_clock::now();
       if (full) {
-        // At the segmentation's working resolution (a sensor above VGA's pixels).
-        const PosePrior prior =
-            RenderPosePrior(actor_, samples, SegmentationCamera(cam, o.segmenter), num_labels_, po);
-        GraphCutOptions cut = o.segmenter.graph_cut;
-        if (exact_cut) cut.coarse_levels = 0;
-        if (segmenters_[v]->options().graph_cut.coarse_levels != cut.coarse_levels)
-          segmenters_[v]->SetGraphCutOptions(cut);
-        const SegmentationResult seg = segmenters_[v]->Segment(in.images[v], prior);
+        ViewSegment& seg = segs[v];
         // The solved region is empty exactly when the prior has no foreground.
         if (seg.roi.area() == 0) {
           visibility = ActorVisibility::kOutOfView;  // no sample reaches the image
@@ -671,10 +684,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
         if (round == 0) result.quality[v] = seg.quality;
         solved[v] = {static_cast<double>(seg.roi.area()), static_cast<double>(seg.open_pixels),
                      static_cast<double>(seg.free_pixels)};
-
         result.labels[v] = seg.labels;
-        seg_ms[v] = MsSince(t1);
-        t1 = std::chrono::steady_clock::now();
+        seg_ms[v] = seg.ms;
         if (box.area() > 0) image_sog[v] = BuildLabelSog(seg.labels, box, o.image_sog);
       } else if (box.area() > 0) {
         image_sog[v] = BuildColorSog(in.images[v], box, o.image_sog);
@@ -682,24 +693,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       result.visibility[v] = visibility;
       sog_ms[v] = MsSince(t1);
     };
-    // The views largest first (by their last time), each core pulling the
-    // next one: views of unequal size balance over the cores (a fixed split
-    // of 4 views into 2 + 2 idles one core when the actor is near a camera).
-    std::vector<int> order(V);
-    for (int v = 0; v < V; ++v) order[v] = v;
-    std::stable_sort(order.begin(), order.end(),
-                     [&](int a, int b) { return view_ms_[a] > view_ms_[b]; });
-    std::atomic<int> next_view{0};
-    const int workers = std::max(1, std::min(V, tbb::this_task_arena::max_concurrency()));
-    // Isolated: a worker waiting inside one view's nested parallel loops
-    // (OpenCV's, on TBB) must not pick up another whole view meanwhile, or
-    // the first view's result waits for the second one's.
-    tbb::parallel_for(0, workers, [&](int) {
-      tbb::this_task_arena::isolate([&] {
-        for (int i = next_view++; i < V; i = next_view++) segment_view(order[i]);
-      });
-    });
-    for (int v = 0; v < V; ++v) view_ms_[v] = seg_ms[v] + sog_ms[v];
+    // The label (or colour) SoGs of the views in parallel.
+    tbb::parallel_for(0, V, [&](int v) { segment_view(v); });
     result.ms_segmentation += ms_samples;
     for (int v = 0; v < V; ++v) {
       result.ms_segmentation += seg_ms[v];
@@ -711,9 +706,8 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
     // Weights: the adaptive scheme on round 1's quality signals.
     if (round == 0) {
       for (int v = 0; v < V; ++v) {
-        const bool has_image = v < static_cast<int>(in.images.size()) && !in.images[v].empty();
-        double r = has_image ? 1.0 : 0.0;
-        if (full && has_image && o.adaptive.enabled) {
+        double r = has_image(v) ? 1.0 : 0.0;
+        if (full && has_image(v) && o.adaptive.enabled) {
           // Reliability: the share of the foreground whose label changed
           // since the previous frame, and the drop of the agreement with the
           // prior below this view's usual level (a running mean).

@@ -49,6 +49,7 @@
 #include "tracking/sog_colors.h"
 #include "tracking/sog_refine.h"
 #include "tracking/triangulate.h"
+#include "tracking/view_segmentation.h"
 
 namespace stagecap {
 
@@ -236,6 +237,10 @@ struct TrackerOptions {
 struct TrackerInput {
   std::vector<cv::Mat> images;             // per view, CV_8UC3 BGR; empty = view missing
   std::vector<ViewDetections> detections;  // per view (may be empty vector)
+  // The full method's segmentation of the views: null = from `images` (this
+  // tracker's own segmenters); else asked from there (a fusion node's capture
+  // nodes: `images` may then be empty). Not owned; used during Track only.
+  ViewSegmentation* segmentation = nullptr;
 };
 
 struct TrackerResult {
@@ -322,10 +327,9 @@ class PoseTracker {
   SogBody initial_sog_;  // actor_.sog as constructed (Reset undoes learned colours)
   const std::vector<Camera>& cameras_;
   TrackerOptions options_;
-  int num_labels_;
-  std::vector<std::unique_ptr<MaterialSegmenter>> segmenters_;
+  std::unique_ptr<ViewSegmenters> local_;  // every view's, from TrackerInput::images
+  std::uint64_t epoch_ = 0;                // Reset count (SegmentationRequest::epoch)
   std::vector<double> w_s_;
-  std::vector<double> view_ms_;  // last segmentation + image SoG time per view (scheduling)
   std::vector<double> usual_iou_, usual_change_;
   std::vector<std::vector<double>> previous_area_;
   bool colors_learned_ = false;

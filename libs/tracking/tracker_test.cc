@@ -453,5 +453,97 @@ TEST_CASE("a warmed-up or reset tracker tracks exactly as a new one") {
   }
 }
 
+// The tracker's segmentation asked from elsewhere (a fusion node's capture
+// nodes): two "nodes" of two views each, each with its own ViewSegmenters
+// and its own copy of the images, rebuilding the prior's samples from their
+// DOFs and sending the labels of their ROI as PNG. The track is the same as
+// the tracker's own segmentation's, bit for bit, through a reset (the
+// epoch resets the nodes' segmenters); a node that does not answer leaves
+// its views without an image.
+class TwoNodes : public ViewSegmentation {
+ public:
+  TwoNodes(const Actor& actor, const std::vector<Camera>& cams, const SegmenterOptions& o)
+      : actor_(actor), a_(actor, cams, {0, 1}, o), b_(actor, cams, {2, 3}, o) {}
+  std::vector<cv::Mat> images;
+  bool b_answers = true;
+  int requests = 0;
+  void Segment(const SegmentationRequest& req, std::vector<ViewSegment>* out) override {
+    ++requests;
+    out->assign(4, ViewSegment{});
+    const PriorSamples samples = PriorSamplesFromPoses(actor_, req.sample_dofs, req.prior);
+    for (ViewSegmenters* node : {&a_, &b_}) {
+      if (node == &b_ && !b_answers) continue;
+      std::vector<ViewSegment> got;
+      node->Segment(req, samples, images, &got);
+      for (int v : node->views()) {
+        ViewSegment s = got[v];
+        if (!s.has_image) continue;
+        const std::vector<unsigned char> png = EncodeRoiLabels(s.labels, s.roi);
+        cv::Mat labels;
+        REQUIRE(DecodeRoiLabels(png, s.labels.size(), s.roi, &labels));
+        s.labels = labels;
+        (*out)[v] = s;
+      }
+    }
+  }
+
+ private:
+  const Actor& actor_;
+  ViewSegmenters a_, b_;
+};
+
+TEST_CASE("segmentation asked from two nodes tracks bit for bit as the tracker's own") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  std::vector<TrackerInput> frames;
+  for (int f = 0; f < 4; ++f) {
+    Eigen::VectorXd q = TestPose(sk);
+    q(sk.joint(sk.JointIndex("r_elbow")).dofs[0]) += 0.06 * f;
+    for (int d = 0; d < sk.num_dofs(); ++d) {
+      if (sk.dofs()[d].type == DofType::kTy) q(d) += 0.03 * f;
+    }
+    TrackerInput in;
+    in.images = RenderViews(actor, cams, &q, nullptr);
+    in.detections = ExactDetections(sk, cams, q);
+    frames.push_back(in);
+  }
+  TrackerOptions o;
+  o.method = TrackingMethod::kFull;
+  PoseTracker local(actor, cams, o), remote(actor, cams, o);
+  TwoNodes nodes(actor, cams, o.segmenter);
+  for (size_t f = 0; f < frames.size(); ++f) {
+    INFO("frame " << f);
+    if (f == 2) {  // a reset: both forget what they learned
+      local.Reset();
+      remote.Reset();
+    }
+    const TrackerResult want = local.Track(frames[f]);
+    TrackerInput in;
+    in.detections = frames[f].detections;  // no images here: they are at the nodes
+    nodes.images = frames[f].images;
+    in.segmentation = &nodes;
+    const TrackerResult got = remote.Track(in);
+    CHECK((got.dofs - want.dofs).cwiseAbs().maxCoeff() == 0.0);
+    CHECK(got.rounds == want.rounds);
+    for (int v = 0; v < 4; ++v) {
+      CHECK(got.visibility[v] == want.visibility[v]);
+      CHECK(cv::countNonZero(got.labels[v] != want.labels[v]) == 0);
+    }
+  }
+  CHECK(nodes.requests >= static_cast<int>(frames.size()));
+  // Node b silent: its views have no image; the track goes on from a's.
+  nodes.b_answers = false;
+  TrackerInput in;
+  in.detections = frames.back().detections;
+  nodes.images = frames.back().images;
+  in.segmentation = &nodes;
+  const TrackerResult r = remote.Track(in);
+  CHECK(r.visibility[2] == ActorVisibility::kNoImage);
+  CHECK(r.visibility[3] == ActorVisibility::kNoImage);
+  CHECK(r.visibility[0] != ActorVisibility::kNoImage);
+  CHECK(AllFinite(r.dofs));
+}
+
 }  // namespace
 }  // namespace stagecap
