@@ -15,10 +15,11 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/monitor_page.html)
 stagecap_add_library(NAME pipeline
   SRCS pipeline.cc stream_codec.cc publisher.cc subscriber.cc control.cc frameset_recorder.cc
-    service_config.cc capture_service.cc vmc.cc vmc_sender.cc monitor.cc
+    service_config.cc capture_service.cc vmc.cc vmc_sender.cc monitor.cc node_link.cc
+    remote_camera.cc capture_node.cc
   DEPS core body io acquisition detection segmentation tracking
   LINK stagecap_proto TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE_LINK fmt::fmt spdlog::spdlog cppzmq PkgConfig::LIBLO PkgConfig::HTTPLIB
+  PRIVATE_LINK stagecap_node_proto fmt::fmt spdlog::spdlog cppzmq PkgConfig::LIBLO PkgConfig::HTTPLIB
     opencv_imgcodecs)
 target_include_directories(stagecap_pipeline PRIVATE ${PROJECT_BINARY_DIR}/libs/pipeline)
 

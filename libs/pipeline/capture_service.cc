@@ -23,6 +23,7 @@
 #include "pipeline/frameset_recorder.h"
 #include "pipeline/monitor.h"
 #include "pipeline/publisher.h"
+#include "pipeline/remote_camera.h"
 #include "pipeline/vmc.h"
 #include "pipeline/vmc_sender.h"
 #include "tracking/pose_filter.h"
@@ -101,7 +102,41 @@ nlohmann::json ServiceStatus::ToJson() const {
                               {"skipped", sync.skipped}}}});
   }
   j["cameras"] = cams;
+  j["role"] = role;
+  if (!nodes.empty()) {
+    nlohmann::json n = nlohmann::json::array();
+    for (const NodeLinkStatus& x : nodes) n.push_back(x.ToJson());
+    j["nodes"] = n;
+  }
   return j;
+}
+
+std::unique_ptr<JointDetector> MakeConfiguredDetector(const ServiceConfig& config,
+                                                      const std::vector<Camera>& cameras,
+                                                      int view) {
+  switch (config.detections) {
+    case DetectionSource::kNone:
+      return nullptr;
+    case DetectionSource::kSession: {
+      if (!config.replay_session) return nullptr;
+      const std::filesystem::path f =
+          *config.replay_session / "detections" / (cameras[view].name + ".jsonl");
+      if (!std::filesystem::exists(f)) return nullptr;
+      std::vector<std::vector<PoseFrame>> per_camera(cameras.size());
+      per_camera[view] = ReadPoseFile(f);
+      return std::make_unique<FileDetector>(std::move(per_camera));
+    }
+    case DetectionSource::kBlazePose: {
+      const BlazePoseOptions bo =
+          BlazePoseOptionsFor(ParseBlazePoseModel(config.blazepose_model),
+                              config.blazepose_model_dir.empty() ? DefaultBlazePoseModelDir()
+                                                                 : config.blazepose_model_dir);
+      return std::make_unique<BlazePoseDetector>(bo);
+    }
+    case DetectionSource::kExternal:
+      return nullptr;  // one shared socket, made by CaptureService
+  }
+  return nullptr;
 }
 
 struct CaptureService::Impl {
@@ -110,6 +145,8 @@ struct CaptureService::Impl {
   std::vector<Camera> cameras;
   Actor actor;
   std::int64_t replay_frames = 0;
+  // role fusion: the capture nodes (before group and pipeline, which use it).
+  std::unique_ptr<FusionLink> link;
   std::unique_ptr<CameraGroup> group;
   std::unique_ptr<SkeletonPublisher> publisher;
   mutable std::mutex publisher_mutex;
@@ -134,29 +171,7 @@ struct CaptureService::Impl {
   std::atomic<double> streaming_after_s{0}, cpu_at_streaming_s{0};
 
   std::unique_ptr<JointDetector> MakeDetector(int view) {
-    switch (config.detections) {
-      case DetectionSource::kNone:
-        return nullptr;
-      case DetectionSource::kSession: {
-        if (!config.replay_session) return nullptr;
-        const std::filesystem::path f =
-            *config.replay_session / "detections" / (cameras[view].name + ".jsonl");
-        if (!std::filesystem::exists(f)) return nullptr;
-        std::vector<std::vector<PoseFrame>> per_camera(cameras.size());
-        per_camera[view] = ReadPoseFile(f);
-        return std::make_unique<FileDetector>(std::move(per_camera));
-      }
-      case DetectionSource::kBlazePose: {
-        const BlazePoseOptions bo =
-            BlazePoseOptionsFor(ParseBlazePoseModel(config.blazepose_model),
-                                config.blazepose_model_dir.empty() ? DefaultBlazePoseModelDir()
-                                                                   : config.blazepose_model_dir);
-        return std::make_unique<BlazePoseDetector>(bo);
-      }
-      case DetectionSource::kExternal:
-        return nullptr;  // one shared socket, made by the constructor
-    }
-    return nullptr;
+    return MakeConfiguredDetector(config, cameras, view);
   }
 
   // Output smoothing (smoothing:, tracking/pose_filter.h). Sink runs on the
@@ -269,6 +284,11 @@ struct CaptureService::Impl {
       latency_ms = (MonotonicNowNs() - out.capture_host_ns) * 1e-6;
     }
     SendVmc(frame);
+    if (link) {
+      std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>> pose;
+      if (out.dofs) pose = out.canonical;
+      link->SendPose(out.frame, pose);
+    }
     if (monitor) {
       frame.set_latency_ms(latency_ms);  // what the publisher stamped on its copy
       monitor->Publish(frame, out);
@@ -355,6 +375,18 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
     m.config.pipeline.want_thumbnails = [&m] { return m.monitor && m.monitor->WantThumbnails(); };
     m.config.pipeline.thumbnail_width = m.config.monitor->thumbnail_width;
   }
+  if (m.config.role == NodeRole::kFusion) {
+    std::vector<std::string> names;
+    for (const Camera& c : m.cameras) names.push_back(c.name);
+    m.link = std::make_unique<FusionLink>(*m.config.nodes, names);
+    FusionLink* link = m.link.get();
+    m.config.pipeline.given_detections = [link](int view, const FrameMetadata& meta) {
+      return link->Detections(view, meta.frame_id);
+    };
+    m.config.pipeline.remote_segmentation =
+        [link](const SegmentationRequest& r, const std::vector<std::int64_t>& frame_ids,
+               std::vector<ViewSegment>* out) { link->Segment(r, frame_ids, out); };
+  }
   // External detections arrive on one PULL socket for every view; a shared
   // detector behind a mutex serves the per-view nodes.
   std::shared_ptr<ExternalDetector> external;
@@ -397,7 +429,26 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
   }
   SynchronizerOptions& so = m.config.studio.group.sync;
   so.queue_capacity = std::max(so.queue_capacity, replay_buffers);
-  m.group = std::make_unique<CameraGroup>(MakeGroupCameras(m.config.studio), m.config.studio.group);
+  if (m.link) {
+    // The capture nodes' cameras: frames without pixels (remote_camera.h).
+    std::vector<GroupCamera> remote;
+    for (int c = 0; c < static_cast<int>(m.cameras.size()); ++c) {
+      GroupCamera g;
+      g.device = std::make_unique<RemoteCamera>(m.cameras[c].name, *m.link, c);
+      g.config.width = g.config.height = 16;  // pooled buffers hold no image
+      g.config.fps = m.config.studio.group.sync.fps;
+      g.config.num_buffers = 64;
+      g.config.loss_timeout_s = m.config.nodes->node_timeout_s;
+      remote.push_back(std::move(g));
+    }
+    CameraGroupOptions go = m.config.studio.group;
+    // A rejoining node's cameras stream again within half a second of its Hello.
+    go.reconnect_interval_s = std::min(go.reconnect_interval_s, 0.5);
+    m.group = std::make_unique<CameraGroup>(std::move(remote), go);
+  } else {
+    m.group =
+        std::make_unique<CameraGroup>(MakeGroupCameras(m.config.studio), m.config.studio.group);
+  }
   if (!m.config.control.endpoint.empty()) {
     m.control = std::make_unique<ControlServer>(
         m.config.control, [&m](const nlohmann::json& req) { return m.HandleControl(req); });
@@ -431,6 +482,10 @@ nlohmann::json CaptureService::Impl::HandleControl(const nlohmann::json& req) {
     return {{"ok", true}};
   }
   if (command.verb == Verb::kStartRecording) {
+    if (link)
+      throw std::runtime_error(
+          "a fusion node holds no images: record on the capture nodes' machines (stagecap "
+          "record) or with a single-process stagecapd");
     std::lock_guard<std::mutex> lock(recorder_mutex);
     if (recorder) throw std::runtime_error("already recording to " + recorder->dir().string());
     SessionInfo info;
@@ -475,6 +530,8 @@ ServiceStatus CaptureService::Impl::service_status() const {
   ServiceStatus s;
   s.uptime_s = NsToSeconds(MonotonicNowNs() - start_ns);
   s.framesets = framesets.load();
+  s.role = NodeRoleName(config.role);
+  if (link) s.nodes = link->status();
   const PipelineStats ps = pipeline->stats();
   s.dropped = ps.dropped;
   s.searching = ps.searching;
@@ -579,6 +636,16 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
       l.count / interval_s, s.published, s.dropped, s.sync_dropped, s.searching, l.p50_ms, l.p99_ms,
       s.mean_detection_ms, s.mean_segmentation_ms, 5 * views, s.mean_image_sog_ms, views,
       s.mean_optimisation_ms, s.mean_tracker_ms, frame_ms, cams);
+  for (const NodeLinkStatus& n : s.nodes) {
+    log->info(
+        "node {}: {}, {} frames ({:.0f} B each), {} segments ({:.0f} B each; {} late, {} "
+        "missing), {} messages dropped, {} rejoins, clock offset {:.3f} ms{}",
+        n.name, n.connected ? "connected" : "NOT CONNECTED", n.frames,
+        n.frames > 0 ? static_cast<double>(n.frame_bytes) / n.frames : 0.0, n.segments,
+        n.segments > 0 ? static_cast<double>(n.segment_bytes) / n.segments : 0.0, n.segments_late,
+        n.segments_missing, n.dropped, n.rejoins, n.clock_offset_ns * 1e-6,
+        n.clock_synchronised ? "" : " (not synchronised)");
+  }
   if (s.mean_tracker_ms > frame_ms && s.published > 0)
     log->warn(
         "the tracker takes {:.1f} ms per frameset, over the {:.1f} ms of one frame at {:.0f} "
@@ -599,6 +666,18 @@ int CaptureService::Run(std::atomic<bool>& stop) {
     const TimestampNs until = m.start_ns + SecondsToNs(m.config.replay_start_delay_s);
     while (!stop.load() && MonotonicNowNs() < until)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (m.link) {
+    // The capture nodes first (at most 10 s; the watchdog takes any later).
+    const TimestampNs until = MonotonicNowNs() + SecondsToNs(10.0);
+    auto all = [&] {
+      for (int c = 0; c < static_cast<int>(m.cameras.size()); ++c) {
+        if (!m.link->Connected(c)) return false;
+      }
+      return true;
+    };
+    while (!stop.load() && !all() && MonotonicNowNs() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   const std::vector<std::string> errors = m.group->Start();
   m.cpu_at_streaming_s = CpuSeconds();
@@ -658,9 +737,10 @@ int CaptureService::Run(std::atomic<bool>& stop) {
       m.LogStatus(NsToSeconds(now - last_status), &previous);
       last_status = now;
     }
-    if (ends && !replays.empty() && !fs) {
-      const bool all_done = std::all_of(replays.begin(), replays.end(),
-                                        [](ReplayCamera* r) { return r->finished(); });
+    if (ends && (!replays.empty() || m.link) && !fs) {
+      const bool all_done = m.link ? m.link->AllReplaysFinished()
+                                   : std::all_of(replays.begin(), replays.end(),
+                                                 [](ReplayCamera* r) { return r->finished(); });
       if (all_done && !flushed) {
         m.group->sync().Flush();  // the last framesets, complete or not
         flushed = true;
@@ -670,7 +750,7 @@ int CaptureService::Run(std::atomic<bool>& stop) {
       }
     }
     if (ends && m.framesets.load() == 0 && NsToSeconds(now - m.start_ns) > 30 &&
-        errors.size() == m.cameras.size()) {
+        errors.size() == m.cameras.size() && !m.link) {
       m.log->error("no camera of the replay started");
       exit_code = 3;
       break;

@@ -31,6 +31,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "detection/joint_detector.h"
+#include "pipeline/node_link.h"
 #include "pipeline/service_config.h"
 
 namespace stagecap {
@@ -63,8 +65,16 @@ struct ServiceStatus {
   // When the cameras had started (opening them includes a replay's preload):
   // seconds after Run began, and the process CPU time (s) then; 0 before.
   double streaming_after_s = 0, cpu_at_streaming_s = 0;
+  std::string role = "single";        // NodeRoleName
+  std::vector<NodeLinkStatus> nodes;  // role fusion: every capture node
   nlohmann::json ToJson() const;
 };
+
+// The detector of studio camera `view` that config.detections asks for
+// (session files, BlazePose); null for none and for external detections
+// (one shared socket, CaptureService's own). Throws naming the model or file.
+std::unique_ptr<JointDetector> MakeConfiguredDetector(const ServiceConfig& config,
+                                                      const std::vector<Camera>& cameras, int view);
 
 class CaptureService {
  public:

@@ -262,6 +262,14 @@ PipelineStats CapturePipeline::stats() const {
 void CapturePipeline::DetectView(Job& job, int v) {
   JointDetector* detector = detectors_[v].get();
   const FramePtr& view = job.frameset.views[v];
+  if (view && options_.given_detections) {
+    if (std::optional<ViewDetections> d = options_.given_detections(v, view->meta)) {
+      job.detections[v] = *d;
+      job.detection_age[v] = 0;
+      ++detection_age_count_;
+    }
+    return;
+  }
   if (!detector || !view) return;
   ViewSchedule* sched = schedules_[v].get();
   if (sched && sched->has_last && !sched->schedule.ShouldRun(job.frame)) {
@@ -329,6 +337,22 @@ void CapturePipeline::TrackJob(Job& job) {
     Log()->info("tracking reset at frame {}: re-initialising from detections", job.frame);
   }
   for (int v = 0; v < nv; ++v) out.views[v].detections = job.detections[v];
+  // The capture nodes' segmentation of this frameset's views (fusion node).
+  struct Remote : ViewSegmentation {
+    const PipelineOptions* options = nullptr;
+    std::vector<std::int64_t> frame_ids;
+    void Segment(const SegmentationRequest& r, std::vector<ViewSegment>* out) override {
+      options->remote_segmentation(r, frame_ids, out);
+    }
+  } remote;
+  if (options_.remote_segmentation) {
+    remote.options = &options_;
+    remote.frame_ids.assign(nv, -1);
+    for (int v = 0; v < nv; ++v) {
+      if (job.frameset.views[v]) remote.frame_ids[v] = job.frameset.views[v]->meta.frame_id;
+    }
+    in.segmentation = &remote;
+  }
   std::vector<cv::Mat> labels;
   try {
     const TrackerResult r = tracker_->Track(in);

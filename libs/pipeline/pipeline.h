@@ -91,6 +91,19 @@ struct PipelineOptions {
   // Unset: never.
   std::function<bool()> want_thumbnails;
   int thumbnail_width = 320;  // >= 16 px
+  // A fusion node's views come from capture nodes (node_link.h): their
+  // detections come with the frames, and the full method's segmentation runs
+  // where the images are. given_detections (set: instead of the detectors)
+  // returns the detections of view `view`'s frame (nullopt: none);
+  // remote_segmentation (set: instead of the tracker's own) answers each
+  // round's SegmentationRequest, given per view the frameset's frame id (-1:
+  // no view). Both are called on the pipeline's nodes, concurrently for
+  // different views.
+  std::function<std::optional<ViewDetections>(int view, const FrameMetadata& meta)>
+      given_detections;
+  std::function<void(const SegmentationRequest& request, const std::vector<std::int64_t>& frame_ids,
+                     std::vector<ViewSegment>* out)>
+      remote_segmentation;
   bool Check() const;
 };
 

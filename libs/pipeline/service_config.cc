@@ -1,5 +1,6 @@
 #include "pipeline/service_config.h"
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -247,8 +248,121 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
   }
   if (!budget_given && c.detections == DetectionSource::kBlazePose)
     c.pipeline.detection_budget_ms = 1000.0 / c.studio.group.sync.fps;
+  if (root.Has("nodes")) {
+    YamlMap nm = root.Map("nodes");
+    NodesConfig n;
+    YamlMap f = nm.Map("fusion");
+    n.endpoint = f.Get<std::string>("endpoint", n.endpoint);
+    n.segment_timeout_ms = f.Get("segment_timeout_ms", n.segment_timeout_ms);
+    if (!(n.segment_timeout_ms > 0)) f.Fail("segment_timeout_ms", "must be > 0");
+    n.node_timeout_s = f.Get("node_timeout_s", n.node_timeout_s);
+    if (!(n.node_timeout_s > 0)) f.Fail("node_timeout_s", "must be > 0");
+    n.curve_secret_key = f.Get<std::string>("curve_secret_key", "");
+    n.curve_public_key = f.Get<std::string>("curve_public_key", "");
+    for (const char* key : {"curve_secret_key", "curve_public_key"}) {
+      const std::string& k =
+          std::string(key) == "curve_secret_key" ? n.curve_secret_key : n.curve_public_key;
+      if (!k.empty() && k.size() != 40)
+        f.Fail(key, "expected a Z85 key of 40 characters (stagecap keygen)");
+    }
+    if (!IsLocalEndpoint(n.endpoint) && (n.curve_secret_key.empty() || n.curve_public_key.empty()))
+      f.Fail("endpoint", fmt::format("'{}' is not a loopback address: the node link requires "
+                                     "CURVE (curve_secret_key and curve_public_key, stagecap "
+                                     "keygen)",
+                                     n.endpoint));
+    f.Finish();
+    for (YamlMap& cm : nm.Sequence("capture")) {
+      CaptureNodeConfig cn;
+      cn.name = cm.Required<std::string>("name");
+      if (cn.name.empty() || cn.name == "fusion")
+        cm.Fail("name", fmt::format("'{}' cannot name a capture node", cn.name));
+      if (n.Find(cn.name)) cm.Fail("name", fmt::format("a second capture node '{}'", cn.name));
+      cn.cameras = cm.Required<std::vector<std::string>>("cameras");
+      if (cn.cameras.empty()) cm.Fail("cameras", "a capture node needs at least one camera");
+      for (const std::string& cam : cn.cameras) {
+        const bool known = std::any_of(c.studio.cameras.begin(), c.studio.cameras.end(),
+                                       [&](const CameraConfig& k) { return k.name == cam; });
+        if (!known) cm.Fail("cameras", fmt::format("unknown camera '{}'", cam));
+        if (const CaptureNodeConfig* other = n.OwnerOf(cam))
+          cm.Fail("cameras", fmt::format("camera '{}' is already on node '{}'", cam, other->name));
+        if (std::count(cn.cameras.begin(), cn.cameras.end(), cam) > 1)
+          cm.Fail("cameras", fmt::format("camera '{}' listed twice", cam));
+      }
+      cn.frame_buffer = cm.Get("frame_buffer", cn.frame_buffer);
+      if (cn.frame_buffer < 2) cm.Fail("frame_buffer", "must be >= 2");
+      cm.Finish();
+      n.capture.push_back(std::move(cn));
+    }
+    if (n.capture.empty()) nm.Fail("capture", "list at least one capture node");
+    nm.Finish();
+    c.nodes = std::move(n);
+  }
+  root.Map("nodes");
+  const std::string role = root.Get<std::string>("role", "single");
+  const std::string node = root.Get<std::string>("node", "");
+  SetNodeRole(c, role, node, source);
   root.Finish();
   return c;
+}
+
+const char* NodeRoleName(NodeRole r) {
+  switch (r) {
+    case NodeRole::kSingle:
+      return "single";
+    case NodeRole::kCapture:
+      return "capture";
+    case NodeRole::kFusion:
+      return "fusion";
+  }
+  return "?";
+}
+
+const CaptureNodeConfig* NodesConfig::OwnerOf(const std::string& camera) const {
+  for (const CaptureNodeConfig& n : capture) {
+    if (std::find(n.cameras.begin(), n.cameras.end(), camera) != n.cameras.end()) return &n;
+  }
+  return nullptr;
+}
+
+const CaptureNodeConfig* NodesConfig::Find(const std::string& node) const {
+  for (const CaptureNodeConfig& n : capture) {
+    if (n.name == node) return &n;
+  }
+  return nullptr;
+}
+
+void SetNodeRole(ServiceConfig& c, const std::string& role, const std::string& node,
+                 const std::string& source) {
+  auto fail = [&](const std::string& what) {
+    throw ConfigError(fmt::format("{}: {}", source, what));
+  };
+  if (!role.empty()) {
+    if (role == "single")
+      c.role = NodeRole::kSingle;
+    else if (role == "capture")
+      c.role = NodeRole::kCapture;
+    else if (role == "fusion")
+      c.role = NodeRole::kFusion;
+    else
+      fail(fmt::format("unknown role '{}' (single, capture, fusion)", role));
+  }
+  if (!node.empty()) c.node = node;
+  if (c.role == NodeRole::kSingle) return;
+  if (!c.nodes) fail(fmt::format("role {} needs a `nodes` section", NodeRoleName(c.role)));
+  if (c.role == NodeRole::kCapture) {
+    if (c.node.empty()) fail("role capture needs the node's name (node: NAME, or --node)");
+    if (!c.nodes->Find(c.node)) fail(fmt::format("no capture node '{}' in nodes.capture", c.node));
+  }
+  if (c.role == NodeRole::kFusion) {
+    for (const CameraConfig& cam : c.studio.cameras) {
+      if (!c.nodes->OwnerOf(cam.name))
+        fail(fmt::format("camera '{}' is on no capture node (nodes.capture)", cam.name));
+    }
+    // The colour methods' SoG needs the images, which stay on the capture nodes.
+    if (c.pipeline.tracker.method != TrackingMethod::kFull)
+      fail(fmt::format("role fusion runs the full method only (pipeline.method is {})",
+                       TrackingMethodName(c.pipeline.tracker.method)));
+  }
 }
 
 ServiceConfig LoadServiceConfig(const std::filesystem::path& path,

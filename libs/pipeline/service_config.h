@@ -13,8 +13,8 @@
 //                                     # else the generated default actor
 //   pipeline: {method: full, detections: session|blazepose|external|none,
 //              model: full, model_dir: DIR, external_endpoint: tcp://127.0.0.1:5557,
-//              max_in_flight: 2, when_behind: drop|wait, drop_after_ms: 100, rounds: 2, iterations: 25,
-//              detection_offsets: ../config/detection/blazepose_full_offsets.yaml,
+//              max_in_flight: 2, when_behind: drop|wait, drop_after_ms: 100, rounds: 2, iterations:
+//              25, detection_offsets: ../config/detection/blazepose_full_offsets.yaml,
 //              detection_budget_ms: <1 frame period for blazepose, else 0 = every frame>,
 //              stale_confidence: 0.7}    # per frame of a reused detection's age
 //   publish:  {endpoint: tcp://127.0.0.1:5555, topic: <actor name>, send_hwm: 100,
@@ -34,6 +34,13 @@
 //   status_interval_s: 5
 //   exit_at_end: true        # a replay without loop ends the daemon (exit 0)
 //   replay: {..., start_delay_s: 0.5}  # subscribers connect before the first frame
+//   nodes:    # scale-out (docs/service.md "Scale-out"): one file for every node
+//     fusion: {endpoint: tcp://127.0.0.1:5570, segment_timeout_ms: 250,
+//              node_timeout_s: 1.0, curve_secret_key: Z85, curve_public_key: Z85}
+//     capture:
+//       - {name: left, cameras: [cam_01, cam_02], frame_buffer: 8}
+//   role: single|capture|fusion   # default single (stagecapd --role)
+//   node: left                    # a capture node's name (stagecapd --node)
 
 #include <filesystem>
 #include <optional>
@@ -50,6 +57,41 @@
 namespace stagecap {
 
 enum class DetectionSource { kSession, kBlazePose, kExternal, kNone };
+
+// What one stagecapd process does (docs/service.md "Scale-out"): everything
+// (single, the default), the cameras of one capture node (acquisition,
+// detection, and each view's segmentation given the prediction the fusion
+// node sends), or the fusion (the synchronizer over every node's views, the
+// tracker, the publishers).
+enum class NodeRole { kSingle, kCapture, kFusion };
+const char* NodeRoleName(NodeRole r);
+
+struct CaptureNodeConfig {
+  std::string name;                  // unique, not "fusion"
+  std::vector<std::string> cameras;  // studio camera names, each on one node only
+  // Frames held per camera for the fusion node's segmentation requests
+  // (8: 267 ms at 30 fps, well past a round trip on a studio network). >= 2.
+  int frame_buffer = 8;
+};
+
+struct NodesConfig {
+  // The fusion node binds it (ROUTER), the capture nodes connect (DEALER).
+  std::string endpoint = "tcp://127.0.0.1:5570";
+  // How long a round waits for a node's segmentation before its views count
+  // as missing (a frame period plus the node's segmentation and the network;
+  // the tracker then goes on without them). > 0.
+  double segment_timeout_ms = 250;
+  // A node that sends nothing for this long is lost (it says Hello every
+  // second): its cameras are marked lost until it comes back. > 0.
+  double node_timeout_s = 1.5;
+  // CURVE: the fusion node's secret key (its config) and public key (the
+  // capture nodes'); required when the endpoint is not loopback.
+  std::string curve_secret_key, curve_public_key;
+  std::vector<CaptureNodeConfig> capture;
+  // The capture node hosting `camera`, or null.
+  const CaptureNodeConfig* OwnerOf(const std::string& camera) const;
+  const CaptureNodeConfig* Find(const std::string& node) const;
+};
 
 struct ServiceConfig {
   StudioConfig studio;
@@ -74,7 +116,17 @@ struct ServiceConfig {
   // frame (ZeroMQ retries a connect every 100 ms; a PUB socket drops what
   // it sends before a subscriber is there). Live cameras start at once. >= 0.
   double replay_start_delay_s = 0.5;
+  NodeRole role = NodeRole::kSingle;
+  std::string node;                  // role kCapture: its name in nodes.capture
+  std::optional<NodesConfig> nodes;  // nodes:; required for the capture and fusion roles
 };
+
+// Sets the process's role (stagecapd --role/--node; empty keeps the file's)
+// and checks it against `nodes`: ConfigError naming the file and what is
+// wrong (no nodes section, an unknown node, a camera on no node, a method
+// the fusion node cannot run).
+void SetNodeRole(ServiceConfig& config, const std::string& role, const std::string& node,
+                 const std::string& source);
 
 // replay_session: replay this session instead of the config's cameras or
 // replay.session (stagecapd --replay); the replay section's pacing, speed and

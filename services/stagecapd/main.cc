@@ -1,12 +1,15 @@
 // stagecapd --config FILE [--replay DIR] [--pacing recorded|consumer]
 //           [--method bt|bt_det|full] [--publish ENDPOINT] [--control ENDPOINT]
-//           [--log-level info]
+//           [--role single|capture|fusion] [--node NAME] [--log-level info]
 //
 // The capture daemon: cameras (or a replayed session) -> synchronizer ->
 // oneTBB flow graph (detection per view, tracker) -> ZeroMQ skeleton stream
 // (proto/stagecap.proto). libs/pipeline/capture_service.h has the shape,
 // libs/pipeline/service_config.h the config, libs/pipeline/control.h the
-// control commands.
+// control commands. With several machines (docs/service.md "Scale-out"),
+// one studio file lists the nodes; each process is started with its role:
+// `--role capture --node NAME` on the machines with cameras, `--role fusion`
+// on the one that tracks and publishes.
 //
 // Signals: SIGINT / SIGTERM finish the framesets in flight, flush a running
 // recording and exit 0. A second signal exits at once (code 130).
@@ -26,10 +29,11 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
-#include "core/malloc_tuning.h"
 #include "core/install_layout.h"
 #include "core/logging.h"
+#include "core/malloc_tuning.h"
 #include "core/version.h"
+#include "pipeline/capture_node.h"
 #include "pipeline/capture_service.h"
 
 namespace {
@@ -47,7 +51,8 @@ void OnSignal(int) {
 int main(int argc, char** argv) {
   const std::string malloc_tuning = stagecap::TuneMallocForFrames(/*frame_buffers=*/false);  // before any thread
   CLI::App app{"stagecapd: real-time markerless motion capture daemon"};
-  std::string config_path, replay, pacing, method, publish, control, monitor, log_level = "info";
+  std::string config_path, replay, pacing, method, publish, control, monitor, role, node,
+      log_level = "info";
   bool version = false;
   app.add_option("--config", config_path,
                  "Daemon config (YAML; see config/replay-demo.yaml); a bare name is looked up "
@@ -62,6 +67,10 @@ int main(int argc, char** argv) {
   app.add_option("--monitor", monitor,
                  "Web monitor HOST:PORT (overrides monitor.listen; '' = off); off loopback it "
                  "needs monitor.token in the config");
+  app.add_option("--role", role,
+                 "single | capture | fusion (overrides role:; capture and fusion need the "
+                 "config's nodes section)");
+  app.add_option("--node", node, "A capture node's name in nodes.capture (overrides node:)");
   app.add_option("--log-level", log_level, "trace | debug | info | warn | error");
   app.add_flag("--version", version, "Print the version");
   try {
@@ -129,8 +138,16 @@ int main(int argc, char** argv) {
       if (!config.monitor) config.monitor = stagecap::MonitorOptions{};
       config.monitor->listen = monitor;
     }
-    stagecap::CaptureService service(std::move(config));
-    const int code = service.Run(g_stop);
+    stagecap::SetNodeRole(config, role, node,
+                          config_path.empty() ? std::string("--role") : config_path);
+    int code = 0;
+    if (config.role == stagecap::NodeRole::kCapture) {
+      stagecap::CaptureNode capture(std::move(config));
+      code = capture.Run(g_stop);
+    } else {
+      stagecap::CaptureService service(std::move(config));
+      code = service.Run(g_stop);
+    }
     log->info("exit {}", code);
     return code;
   } catch (const std::exception& e) {

@@ -1,0 +1,307 @@
+#include "pipeline/capture_node.h"
+
+#include <algorithm>
+#include <chrono>
+#include <deque>
+#include <mutex>
+#include <thread>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <tbb/parallel_for.h>
+
+#include "acquisition/camera_group.h"
+#include "acquisition/replay_camera.h"
+#include "body/actor.h"
+#include "core/check.h"
+#include "core/logging.h"
+#include "detection/blazepose.h"
+#include "io/session.h"
+#include "pipeline/capture_service.h"
+#include "pipeline/node_link.h"
+#include "tracking/tracker.h"
+#include "tracking/view_segmentation.h"
+
+namespace stagecap {
+
+namespace {
+std::shared_ptr<spdlog::logger> Log() { return GetLogger("nodes"); }
+}  // namespace
+
+struct CaptureNode::Impl {
+  ServiceConfig config;
+  CaptureNodeConfig node;
+  std::vector<Camera> cameras;     // every studio camera, by studio index
+  std::vector<std::string> names;  // their names
+  std::vector<int> mine;           // studio index of each group camera
+  Actor actor;
+  std::int64_t replay_frames = 0;
+  std::unique_ptr<CameraGroup> group;
+  std::vector<std::unique_ptr<JointDetector>> detectors;  // by group camera
+  std::unique_ptr<ViewSegmenters> segmenters;
+  std::unique_ptr<CaptureLink> link;
+
+  // Frames held for segmentation requests, per studio camera, oldest first.
+  mutable std::mutex held_mutex;
+  std::vector<std::deque<FramePtr>> held;
+  std::int64_t expired = 0;
+
+  // The last published pose (for the detectors' crops).
+  std::mutex pose_mutex;
+  std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>> pose;
+
+  std::atomic<std::int64_t> frames_sent{0}, requests{0}, views_segmented{0}, views_not_held{0};
+  std::atomic<TimestampNs> last_request_ns{0};
+  mutable std::mutex stats_mutex;
+  double segment_ms_sum = 0, detect_ms_sum = 0;
+  std::int64_t detect_count = 0;
+
+  void Segment(const SegmentationRequest& request,
+               const std::vector<std::pair<int, std::int64_t>>& views, std::uint64_t id) {
+    last_request_ns = MonotonicNowNs();
+    ++requests;
+    std::vector<cv::Mat> images(cameras.size());
+    std::vector<FramePtr> keep;  // alive while segmenting
+    {
+      std::lock_guard<std::mutex> lock(held_mutex);
+      for (const auto& [c, frame_id] : views) {
+        auto& q = held[c];
+        // Frames before the one asked for will not be asked for again.
+        while (!q.empty() && q.front()->meta.frame_id < frame_id) q.pop_front();
+        if (!q.empty() && q.front()->meta.frame_id == frame_id) {
+          keep.push_back(q.front());
+          images[c] = q.front()->image;
+        }
+      }
+    }
+    const PriorSamples samples = PriorSamplesFromPoses(actor, request.sample_dofs, request.prior);
+    std::vector<ViewSegment> out;
+    const auto t0 = std::chrono::steady_clock::now();
+    segmenters->Segment(request, samples, images, &out);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    for (const auto& [c, frame_id] : views) {
+      if (!out[c].has_image) {
+        ++views_not_held;
+        Log()->debug("camera '{}' frame {}: asked to segment a frame this node no longer holds",
+                     names[c], frame_id);
+      } else {
+        ++views_segmented;
+      }
+      link->SendSegment(id, c, frame_id, out[c]);
+    }
+    std::lock_guard<std::mutex> lock(stats_mutex);
+    segment_ms_sum += ms;
+  }
+};
+
+CaptureNode::CaptureNode(ServiceConfig config) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.config = std::move(config);
+  STAGECAP_CHECK(m.config.role == NodeRole::kCapture && m.config.nodes);
+  const CaptureNodeConfig* node = m.config.nodes->Find(m.config.node);
+  STAGECAP_CHECK(node != nullptr);
+  m.node = *node;
+  if (m.config.detections == DetectionSource::kExternal)
+    throw ConfigError(
+        "pipeline.detections: external detections are not taken by capture nodes (yet): use "
+        "session, blazepose or none");
+  m.cameras = StudioCameras(m.config.studio);
+  for (const Camera& c : m.cameras) m.names.push_back(c.name);
+  if (m.config.replay_session)
+    m.replay_frames = SessionReader(*m.config.replay_session).num_frames();
+  if (m.config.actor) {
+    m.actor = LoadActor(*m.config.actor);
+  } else {
+    m.actor = BuildDefaultActor();
+  }
+  // As the fusion node's tracker holds it: the same prior from the same DOFs.
+  RefineActorSogForTracking(&m.actor, m.config.pipeline.tracker);
+  // Only this node's cameras.
+  StudioConfig studio = m.config.studio;
+  studio.cameras.clear();
+  for (const std::string& name : m.node.cameras) {
+    for (size_t c = 0; c < m.config.studio.cameras.size(); ++c) {
+      if (m.config.studio.cameras[c].name != name) continue;
+      CameraConfig cc = m.config.studio.cameras[c];
+      // A consumer-paced replay waits for buffers: held frames pace it.
+      if (cc.backend == "replay" && cc.replay.pacing == ReplayPacing::kConsumer)
+        cc.stream.num_buffers = m.node.frame_buffer;
+      studio.cameras.push_back(cc);
+      m.mine.push_back(static_cast<int>(c));
+    }
+  }
+  STAGECAP_CHECK(m.mine.size() == m.node.cameras.size());
+  m.held.resize(m.cameras.size());
+  for (int c : m.mine) m.detectors.push_back(MakeConfiguredDetector(m.config, m.cameras, c));
+  m.segmenters = std::make_unique<ViewSegmenters>(m.actor, m.cameras, m.mine,
+                                                  m.config.pipeline.tracker.segmenter);
+  studio.group.sync.queue_capacity =
+      std::max(studio.group.sync.queue_capacity, m.node.frame_buffer + 2);
+  m.group = std::make_unique<CameraGroup>(MakeGroupCameras(studio), studio.group);
+  CaptureLink::Handlers h;
+  h.segment = [&m](const SegmentationRequest& r,
+                   const std::vector<std::pair<int, std::int64_t>>& views,
+                   std::uint64_t id) { m.Segment(r, views, id); };
+  h.pose = [&m](std::int64_t,
+                const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& p) {
+    std::lock_guard<std::mutex> lock(m.pose_mutex);
+    m.pose = p;
+  };
+  m.link = std::make_unique<CaptureLink>(*m.config.nodes, m.node, m.names, std::move(h));
+  Log()->info("capture node '{}': cameras {}, fusion node at {}", m.node.name,
+              fmt::join(m.node.cameras, ", "), m.config.nodes->endpoint);
+}
+
+CaptureNode::~CaptureNode() {
+  if (impl_->group) impl_->group->Stop();
+  impl_->link.reset();
+}
+
+nlohmann::json CaptureNode::status() const {
+  const Impl& m = *impl_;
+  nlohmann::json j;
+  j["node"] = m.node.name;
+  j["accepted"] = m.link->accepted();
+  j["clock_offset_ms"] = m.link->clock_offset_ns() * 1e-6;
+  j["clock_synchronised"] = m.link->clock_synchronised();
+  j["frames_sent"] = m.frames_sent.load();
+  j["bytes_sent"] = m.link->bytes_sent();
+  j["segmentation_requests"] = m.requests.load();
+  j["views_segmented"] = m.views_segmented.load();
+  j["views_not_held"] = m.views_not_held.load();
+  {
+    std::lock_guard<std::mutex> lock(m.held_mutex);
+    j["frames_expired"] = m.expired;
+  }
+  nlohmann::json cams = nlohmann::json::array();
+  for (const GroupCameraState& s : m.group->status())
+    cams.push_back({{"name", s.name},
+                    {"status", GroupCameraStatusName(s.status)},
+                    {"reconnects", s.reconnects},
+                    {"delivered", s.stats.delivered}});
+  j["cameras"] = cams;
+  return j;
+}
+
+int CaptureNode::Run(std::atomic<bool>& stop) {
+  Impl& m = *impl_;
+  const TimestampNs start = MonotonicNowNs();
+  if (m.config.replay_session && m.config.replay_start_delay_s > 0) {
+    // The fusion node accepts us first, so no frame goes out before.
+    const TimestampNs until = start + SecondsToNs(std::max(m.config.replay_start_delay_s, 0.0));
+    while (!stop.load() && (MonotonicNowNs() < until || !m.link->accepted()))
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  for (const std::string& e : m.group->Start()) Log()->error("{}", e);
+  std::vector<ReplayCamera*> replays;
+  for (int c = 0; c < m.group->num_cameras(); ++c) {
+    if (auto* r = dynamic_cast<ReplayCamera*>(&m.group->camera(c))) replays.push_back(r);
+  }
+  const bool ends = m.config.replay_session && m.config.exit_at_end;
+  bool finished = false, said_finished = false;
+  TimestampNs finished_ns = 0, last_status = MonotonicNowNs();
+  const int n = static_cast<int>(m.mine.size());
+  while (!stop.load()) {
+    std::optional<SyncedFrameset> fs = m.group->sync().Pop(SecondsToNs(0.05));
+    const TimestampNs now = MonotonicNowNs();
+    if (fs) {
+      std::int64_t frame = fs->sequence;
+      if (m.config.replay_session && m.replay_frames > 0) {
+        for (const FramePtr& v : fs->views) {
+          if (v) {
+            frame = v->meta.frame_id % m.replay_frames;
+            break;
+          }
+        }
+      }
+      std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>> pose;
+      {
+        std::lock_guard<std::mutex> lock(m.pose_mutex);
+        pose = m.pose;
+      }
+      std::vector<std::optional<ViewDetections>> det(n);
+      std::vector<double> det_ms(n, 0);
+      tbb::parallel_for(0, n, [&](int i) {
+        const FramePtr& view = fs->views[i];
+        if (!view || !m.detectors[i]) return;
+        const auto t0 = std::chrono::steady_clock::now();
+        DetectionRequest req;
+        req.camera = m.mine[i];
+        req.frame = frame;
+        req.image = view->image;
+        if (pose) req.roi = blazepose::RoiFromWorldJoints(m.cameras[m.mine[i]], *pose);
+        try {
+          det[i] = ToViewDetections(m.detectors[i]->Detect(req));
+        } catch (const std::exception& e) {
+          Log()->warn("camera '{}' frame {}: detector failed: {}", m.names[m.mine[i]], frame,
+                      e.what());
+        }
+        det_ms[i] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                        .count();
+      });
+      for (int i = 0; i < n; ++i) {
+        const FramePtr& view = fs->views[i];
+        if (!view) continue;
+        const int c = m.mine[i];
+        {
+          std::lock_guard<std::mutex> lock(m.held_mutex);
+          m.held[c].push_back(view);
+          while (static_cast<int>(m.held[c].size()) > m.node.frame_buffer) {
+            m.held[c].pop_front();
+            ++m.expired;
+          }
+        }
+        m.link->SendFrame(c, view->meta, det[i] ? &*det[i] : nullptr, 0, view->image.cols,
+                          view->image.rows, m.config.replay_session ? frame : -1);
+        ++m.frames_sent;
+      }
+      std::lock_guard<std::mutex> lock(m.stats_mutex);
+      for (int i = 0; i < n; ++i) {
+        if (det_ms[i] > 0) {
+          m.detect_ms_sum += det_ms[i];
+          ++m.detect_count;
+        }
+      }
+    }
+    if (now - last_status >= SecondsToNs(m.config.status_interval_s)) {
+      last_status = now;
+      std::lock_guard<std::mutex> lock(m.stats_mutex);
+      Log()->info(
+          "capture node '{}': {} frames sent ({:.1f} MB), {} segmentation requests "
+          "({:.1f} ms each), {} views not held, {} frames expired; detection {:.1f} ms "
+          "per view; clock offset {:.3f} ms{}",
+          m.node.name, m.frames_sent.load(), m.link->bytes_sent() * 1e-6, m.requests.load(),
+          m.requests.load() > 0 ? m.segment_ms_sum / m.requests.load() : 0.0,
+          m.views_not_held.load(), m.expired,
+          m.detect_count > 0 ? m.detect_ms_sum / m.detect_count : 0.0,
+          m.link->clock_offset_ns() * 1e-6,
+          m.link->accepted() ? "" : " (not accepted by the fusion node)");
+    }
+    if (ends && !replays.empty() && !fs) {
+      const bool all_done = std::all_of(replays.begin(), replays.end(),
+                                        [](ReplayCamera* r) { return r->finished(); });
+      if (all_done && !finished) {
+        m.group->sync().Flush();
+        finished = true;
+        finished_ns = now;
+        continue;  // the flushed framesets first
+      }
+      if (finished) {
+        // Serve the fusion node's last requests, then go.
+        if (!said_finished) m.link->SetReplayFinished();
+        said_finished = true;
+        const TimestampNs last = std::max(m.last_request_ns.load(), finished_ns);
+        if (now - last > SecondsToNs(kIdleAfterReplayS)) {
+          Log()->info("capture node '{}': replay finished, {} frames sent", m.node.name,
+                      m.frames_sent.load());
+          break;
+        }
+      }
+    }
+  }
+  m.group->Stop();
+  return 0;
+}
+
+}  // namespace stagecap

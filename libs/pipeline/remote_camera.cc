@@ -1,0 +1,77 @@
+#include "pipeline/remote_camera.h"
+
+#include <chrono>
+
+#include <fmt/format.h>
+
+namespace stagecap {
+
+RemoteCamera::RemoteCamera(std::string name, FusionLink& link, int camera)
+    : CameraDevice(std::move(name)), link_(link), camera_(camera) {}
+
+RemoteCamera::~RemoteCamera() {
+  running_ = false;
+  if (watchdog_.joinable()) watchdog_.join();
+  link_.SetFrameHandler(camera_, {});
+}
+
+void RemoteCamera::DoOpen() {
+  if (!link_.Connected(camera_))
+    Fail(fmt::format("capture node '{}' is not connected", link_.OwnerOf(camera_)));
+  info_.backend = "remote";
+  info_.id = name();
+  info_.protocol = "stagecap node link";
+  info_.model = "on capture node " + link_.OwnerOf(camera_);
+}
+
+void RemoteCamera::DoConfigure(const StreamConfig&) {}
+
+void RemoteCamera::DoStart() {
+  last_frame_ns_ = MonotonicNowNs();
+  running_ = true;
+  link_.SetFrameHandler(camera_, [this](const RemoteViewFrame& f) { OnFrame(f); });
+  // Loss: nothing for loss_timeout_s, or the node lost (checked every 50 ms).
+  watchdog_ = std::thread([this] {
+    while (running_.load()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (!running_.load()) break;
+      const double quiet_s = NsToSeconds(MonotonicNowNs() - last_frame_ns_.load());
+      if (!link_.Connected(camera_)) {
+        ReportLoss(fmt::format("capture node '{}' lost", link_.OwnerOf(camera_)));
+        break;
+      }
+      if (quiet_s > config_.loss_timeout_s) {
+        ReportLoss(fmt::format("no frame from capture node '{}' for {:.1f} s",
+                               link_.OwnerOf(camera_), quiet_s));
+        break;
+      }
+    }
+  });
+}
+
+void RemoteCamera::DoStop() {
+  link_.SetFrameHandler(camera_, {});
+  running_ = false;
+  if (watchdog_.joinable()) watchdog_.join();
+}
+
+void RemoteCamera::DoClose() {}
+
+void RemoteCamera::DoSetControls(const CameraControls&) {
+  Fail("controls of a remote camera are set on its capture node");
+}
+
+void RemoteCamera::OnFrame(const RemoteViewFrame& f) {
+  if (!running_.load()) return;
+  last_frame_ns_ = MonotonicNowNs();
+  FramePtr frame = pool().TryAcquire();
+  if (!frame) {
+    CountDrop();
+    return;
+  }
+  frame->image = cv::Mat();  // the pixels stay on the capture node
+  frame->meta = f.meta;
+  Deliver(std::move(frame));
+}
+
+}  // namespace stagecap
