@@ -135,6 +135,7 @@ void ReplayCamera::Run() {
           std::this_thread::sleep_for(
               std::chrono::nanoseconds(std::min<TimestampNs>(wait, 20'000'000)));
         }
+        if (options_.skip_late && MonotonicNowNs() - due > 2 * period_ns) continue;
       }
       if (stop_.load()) break;
       if (e.status == FrameStatus::kMissing) continue;

@@ -52,6 +52,11 @@ struct ReplayOptions {
   // session stay in step however long each takes to open. Null: own timeline.
   std::shared_ptr<std::atomic<TimestampNs>> epoch;
   double epoch_delay_s = 0.2;
+  // kRecorded: a frame more than two periods past its due time is skipped, as
+  // a live camera has no past frames to give (a capture node that joins a
+  // timeline that started before it, docs/service.md "Scale-out"). Off: late
+  // frames are delivered at once, catching up.
+  bool skip_late = false;
   std::shared_ptr<ReplayStartGate> gate;  // null: start at once
   bool loop = false;
   double speed = 1.0;  // > 0, kRecorded only

@@ -36,7 +36,8 @@ struct CaptureNode::Impl {
   std::vector<int> mine;           // studio index of each group camera
   Actor actor;
   std::int64_t replay_frames = 0;
-  std::unique_ptr<CameraGroup> group;
+  StudioConfig studio;                 // this node's cameras only
+  std::unique_ptr<CameraGroup> group;  // made by Run (a replay's epoch comes from the fusion node)
   std::vector<std::unique_ptr<JointDetector>> detectors;  // by group camera
   std::unique_ptr<ViewSegmenters> segmenters;
   std::unique_ptr<CaptureLink> link;
@@ -118,7 +119,8 @@ CaptureNode::CaptureNode(ServiceConfig config) : impl_(std::make_unique<Impl>())
   // As the fusion node's tracker holds it: the same prior from the same DOFs.
   RefineActorSogForTracking(&m.actor, m.config.pipeline.tracker);
   // Only this node's cameras.
-  StudioConfig studio = m.config.studio;
+  StudioConfig& studio = m.studio;
+  studio = m.config.studio;
   studio.cameras.clear();
   for (const std::string& name : m.node.cameras) {
     for (size_t c = 0; c < m.config.studio.cameras.size(); ++c) {
@@ -138,7 +140,6 @@ CaptureNode::CaptureNode(ServiceConfig config) : impl_(std::make_unique<Impl>())
                                                   m.config.pipeline.tracker.segmenter);
   studio.group.sync.queue_capacity =
       std::max(studio.group.sync.queue_capacity, m.node.frame_buffer + 2);
-  m.group = std::make_unique<CameraGroup>(MakeGroupCameras(studio), studio.group);
   CaptureLink::Handlers h;
   h.segment = [&m](const SegmentationRequest& r,
                    const std::vector<std::pair<int, std::int64_t>>& views,
@@ -175,24 +176,50 @@ nlohmann::json CaptureNode::status() const {
     j["frames_expired"] = m.expired;
   }
   nlohmann::json cams = nlohmann::json::array();
-  for (const GroupCameraState& s : m.group->status())
-    cams.push_back({{"name", s.name},
-                    {"status", GroupCameraStatusName(s.status)},
-                    {"reconnects", s.reconnects},
-                    {"delivered", s.stats.delivered}});
+  if (m.group) {
+    for (const GroupCameraState& s : m.group->status())
+      cams.push_back({{"name", s.name},
+                      {"status", GroupCameraStatusName(s.status)},
+                      {"reconnects", s.reconnects},
+                      {"delivered", s.stats.delivered}});
+  }
   j["cameras"] = cams;
   return j;
 }
 
 int CaptureNode::Run(std::atomic<bool>& stop) {
   Impl& m = *impl_;
-  const TimestampNs start = MonotonicNowNs();
-  if (m.config.replay_session && m.config.replay_start_delay_s > 0) {
-    // The fusion node accepts us first, so no frame goes out before.
-    const TimestampNs until = start + SecondsToNs(std::max(m.config.replay_start_delay_s, 0.0));
-    while (!stop.load() && (MonotonicNowNs() < until || !m.link->accepted()))
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  // The fusion node first: frames before it accepts this node would be
+  // dropped, and a replay at its recorded rate starts on the fusion node's
+  // timeline (its epoch, on this node's clock), so that every node's views
+  // of a frame arrive together.
+  bool recorded = false;
+  for (const CameraConfig& c : m.studio.cameras)
+    recorded |= c.backend == "replay" && c.replay.pacing == ReplayPacing::kRecorded;
+  TimestampNs waiting_since = MonotonicNowNs(), last_wait_log = waiting_since;
+  std::optional<TimestampNs> epoch;
+  while (!stop.load()) {
+    epoch = m.link->replay_epoch_ns();
+    if (m.link->accepted() && (!recorded || epoch)) break;
+    const TimestampNs now = MonotonicNowNs();
+    if (now - last_wait_log > SecondsToNs(5.0)) {
+      last_wait_log = now;
+      const std::string refused = m.link->refused();
+      Log()->warn("capture node '{}': {} for {:.0f} s", m.node.name,
+                  refused.empty() ? "waiting for the fusion node at " + m.config.nodes->endpoint
+                                  : "refused by the fusion node (" + refused + ")",
+                  NsToSeconds(now - waiting_since));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+  if (stop.load()) return 0;
+  if (recorded) {
+    for (CameraConfig& c : m.studio.cameras) {
+      c.replay.epoch = std::make_shared<std::atomic<TimestampNs>>(*epoch);
+      c.replay.skip_late = true;  // a node that joins late starts where the others are
+    }
+  }
+  m.group = std::make_unique<CameraGroup>(MakeGroupCameras(m.studio), m.studio.group);
   for (const std::string& e : m.group->Start()) Log()->error("{}", e);
   std::vector<ReplayCamera*> replays;
   for (int c = 0; c < m.group->num_cameras(); ++c) {

@@ -378,7 +378,10 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
   if (m.config.role == NodeRole::kFusion) {
     std::vector<std::string> names;
     for (const Camera& c : m.cameras) names.push_back(c.name);
-    m.link = std::make_unique<FusionLink>(*m.config.nodes, names);
+    bool recorded_replay = false;
+    for (const CameraConfig& c : m.config.studio.cameras)
+      recorded_replay |= c.backend == "replay" && c.replay.pacing == ReplayPacing::kRecorded;
+    m.link = std::make_unique<FusionLink>(*m.config.nodes, names, recorded_replay);
     FusionLink* link = m.link.get();
     m.config.pipeline.given_detections = [link](int view, const FrameMetadata& meta) {
       return link->Detections(view, meta.frame_id);
@@ -438,7 +441,10 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
       g.config.width = g.config.height = 16;  // pooled buffers hold no image
       g.config.fps = m.config.studio.group.sync.fps;
       g.config.num_buffers = 64;
-      g.config.loss_timeout_s = m.config.nodes->node_timeout_s;
+      // Lost after 10 frame periods without a frame (at least 0.3 s): the
+      // synchronizer then stops waiting for its views (a frameset waits for a
+      // missing view until its deadline: latency, while it is not lost).
+      g.config.loss_timeout_s = std::max(0.3, 10.0 / g.config.fps);
       remote.push_back(std::move(g));
     }
     CameraGroupOptions go = m.config.studio.group;
@@ -668,11 +674,12 @@ int CaptureService::Run(std::atomic<bool>& stop) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   if (m.link) {
-    // The capture nodes first (at most 10 s; the watchdog takes any later).
+    // The capture nodes' cameras first (at most 10 s; the watchdog takes any
+    // later).
     const TimestampNs until = MonotonicNowNs() + SecondsToNs(10.0);
     auto all = [&] {
       for (int c = 0; c < static_cast<int>(m.cameras.size()); ++c) {
-        if (!m.link->Connected(c)) return false;
+        if (!m.link->Streaming(c, RemoteCamera::kStreamingWithinS)) return false;
       }
       return true;
     };

@@ -193,6 +193,7 @@ nlohmann::json NodeLinkStatus::ToJson() const {
           {"frame_bytes", frame_bytes},
           {"segments", segments},
           {"segment_bytes", segment_bytes},
+          {"bytes_to_node", bytes_to_node},
           {"segments_late", segments_late},
           {"segments_missing", segments_missing},
           {"dropped", dropped},
@@ -223,6 +224,7 @@ struct FusionLink::Impl {
   std::vector<Node> nodes;
   std::vector<int> owner;  // camera -> node index
   std::vector<FrameHandler> handlers;
+  std::vector<TimestampNs> last_frame_ns;  // per camera, its last ViewFrame (-1: none)
   std::vector<std::deque<std::pair<std::int64_t, std::optional<ViewDetections>>>> detections;
   static constexpr size_t kDetectionsKept = 64;
   std::deque<std::pair<std::string, std::string>> outbox;  // routing id, bytes
@@ -239,6 +241,8 @@ struct FusionLink::Impl {
   std::optional<Round> round;
   std::condition_variable round_done;
   std::uint64_t next_request = 1;
+  bool offer_epoch = false;
+  TimestampNs replay_epoch_ns = 0;  // fusion clock; 0 until the first node is accepted
 
   TimestampNs Now() const { return clock(); }
 
@@ -257,6 +261,9 @@ struct FusionLink::Impl {
 
   void QueueLocked(const std::string& to, const pb::NodeMessage& m) {
     outbox.emplace_back(to, m.SerializeAsString());
+    const int n = NodeIndex(to);
+    if (n >= 0)
+      nodes[n].status.bytes_to_node += static_cast<std::int64_t>(outbox.back().second.size());
     wake.Signal();
   }
 
@@ -373,9 +380,11 @@ struct FusionLink::Impl {
                       cam);
       }
     }
+    if (offer_epoch && replay_epoch_ns == 0) replay_epoch_ns = Now() + SecondsToNs(1.0);
     pb::NodeMessage r = Envelope("fusion");
     r.mutable_hello_reply()->set_accepted(true);
     r.mutable_hello_reply()->set_protocol_version(kNodeProtocolVersion);
+    r.mutable_hello_reply()->set_replay_epoch_ns(replay_epoch_ns);
     QueueLocked(name, r);
   }
 
@@ -436,6 +445,7 @@ struct FusionLink::Impl {
       r.detections = d;
       r.detection_age = f.detection_age();
     }
+    last_frame_ns[c] = received_ns;
     auto& kept = detections[c];
     kept.emplace_back(f.frame_id(), r.detections);
     while (kept.size() > kDetectionsKept) kept.pop_front();
@@ -539,14 +549,17 @@ struct FusionLink::Impl {
   }
 };
 
-FusionLink::FusionLink(const NodesConfig& nodes, std::vector<std::string> cameras, Clock clock)
+FusionLink::FusionLink(const NodesConfig& nodes, std::vector<std::string> cameras,
+                       bool replay_epoch, Clock clock)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
+  m.offer_epoch = replay_epoch;
   m.config = nodes;
   m.cameras = std::move(cameras);
   m.clock = clock ? std::move(clock) : Clock(DefaultNow);
   m.owner.assign(m.cameras.size(), -1);
   m.handlers.resize(m.cameras.size());
+  m.last_frame_ns.assign(m.cameras.size(), -1);
   m.detections.resize(m.cameras.size());
   for (const CaptureNodeConfig& n : nodes.capture) {
     Impl::Node node;
@@ -604,6 +617,18 @@ void FusionLink::SetFrameHandler(int camera, FrameHandler handler) {
 bool FusionLink::Connected(int camera) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->nodes[impl_->owner.at(camera)].accepted;
+}
+
+bool FusionLink::Streaming(int camera, double within_s) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  const TimestampNs last = impl_->last_frame_ns.at(camera);
+  return impl_->nodes[impl_->owner.at(camera)].accepted && last >= 0 &&
+         impl_->Now() - last <= SecondsToNs(within_s);
+}
+
+TimestampNs FusionLink::LastFrameNs(int camera) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->last_frame_ns.at(camera);
 }
 
 const std::string& FusionLink::OwnerOf(int camera) const {
@@ -730,6 +755,7 @@ struct CaptureLink::Impl {
   ClockOffsetEstimator clock_offset;
   bool accepted = false, replay_finished = false;
   std::string refused;
+  TimestampNs replay_epoch_ns = 0;  // fusion clock
   std::atomic<std::int64_t> bytes_sent{0};
 
   // SegmentRequests for the worker thread, in order.
@@ -794,6 +820,7 @@ struct CaptureLink::Impl {
       std::lock_guard<std::mutex> lock(mutex);
       const bool was = accepted;
       accepted = m.hello_reply().accepted();
+      replay_epoch_ns = m.hello_reply().replay_epoch_ns();
       if (!accepted && refused != m.hello_reply().reason()) {
         refused = m.hello_reply().reason();
         Log()->error("capture node '{}': the fusion node refused it: {}", node.name, refused);
@@ -1057,6 +1084,13 @@ bool CaptureLink::accepted() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->accepted;
 }
+std::optional<TimestampNs> CaptureLink::replay_epoch_ns() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  if (!impl_->accepted || impl_->replay_epoch_ns == 0 || !impl_->clock_offset.valid())
+    return std::nullopt;
+  return impl_->replay_epoch_ns - impl_->clock_offset.offset_ns();
+}
+
 std::string CaptureLink::refused() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->refused;

@@ -97,6 +97,7 @@ struct NodeLinkStatus {
   bool clock_synchronised = false;
   std::int64_t frames = 0, frame_bytes = 0;      // ViewFrames accepted, their bytes
   std::int64_t segments = 0, segment_bytes = 0;  // ViewSegments accepted in time, their bytes
+  std::int64_t bytes_to_node = 0;                // what the fusion node sent it (requests, poses)
   std::int64_t segments_late = 0;                // ViewSegments after their round gave up
   std::int64_t segments_missing = 0;             // views a round went on without
   std::int64_t dropped = 0;                      // messages refused (logged)
@@ -108,9 +109,12 @@ class FusionLink {
  public:
   using Clock = std::function<TimestampNs()>;
   using FrameHandler = std::function<void(const RemoteViewFrame&)>;
-  // cameras: the studio's camera names, by index. Throws std::runtime_error
-  // naming the endpoint when it cannot bind.
-  FusionLink(const NodesConfig& nodes, std::vector<std::string> cameras, Clock clock = {});
+  // cameras: the studio's camera names, by index. replay_epoch: offer the
+  // nodes a common start for a replay paced at its recorded rate (1 s after
+  // the first node is accepted; HelloReply.replay_epoch_ns). Throws
+  // std::runtime_error naming the endpoint when it cannot bind.
+  FusionLink(const NodesConfig& nodes, std::vector<std::string> cameras, bool replay_epoch = false,
+             Clock clock = {});
   ~FusionLink();
   FusionLink(const FusionLink&) = delete;
   FusionLink& operator=(const FusionLink&) = delete;
@@ -119,8 +123,12 @@ class FusionLink {
   // The handler of camera `camera`'s frames (RemoteCamera while streaming;
   // empty: its frames are dropped). Called on the link's thread.
   void SetFrameHandler(int camera, FrameHandler handler);
-  // Whether the node hosting `camera` is connected; its name.
+  // Whether the node hosting `camera` is connected; whether frames of it
+  // arrived within the last `within_s` too; the node's name.
   bool Connected(int camera) const;
+  bool Streaming(int camera, double within_s) const;
+  // When the last frame of `camera` arrived (link clock), -1: never.
+  TimestampNs LastFrameNs(int camera) const;
   const std::string& OwnerOf(int camera) const;
   // The detections that came with camera's frame `frame_id` (nullopt: none,
   // or forgotten: the last 64 frames per camera are kept).
@@ -172,6 +180,9 @@ class CaptureLink {
   // A replay node that has delivered its last frame says so in its Hellos.
   void SetReplayFinished();
   bool accepted() const;        // the fusion node accepted the last Hello
+  // The fusion node's replay epoch on this node's clock, once it offered one
+  // and the clock offset is known; nullopt before.
+  std::optional<TimestampNs> replay_epoch_ns() const;
   std::string refused() const;  // why it refused, if it did
   TimestampNs clock_offset_ns() const;
   bool clock_synchronised() const;

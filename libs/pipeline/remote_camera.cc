@@ -16,8 +16,13 @@ RemoteCamera::~RemoteCamera() {
 }
 
 void RemoteCamera::DoOpen() {
+  // Open only once its node streams it: a node that has just (re)joined may
+  // still be opening its cameras, and a started camera is waited for.
   if (!link_.Connected(camera_))
     Fail(fmt::format("capture node '{}' is not connected", link_.OwnerOf(camera_)));
+  if (!link_.Streaming(camera_, kStreamingWithinS) ||
+      link_.LastFrameNs(camera_) <= lost_at_ns_.load())
+    Fail(fmt::format("capture node '{}' sends no frames of it", link_.OwnerOf(camera_)));
   info_.backend = "remote";
   info_.id = name();
   info_.protocol = "stagecap node link";
@@ -37,10 +42,12 @@ void RemoteCamera::DoStart() {
       if (!running_.load()) break;
       const double quiet_s = NsToSeconds(MonotonicNowNs() - last_frame_ns_.load());
       if (!link_.Connected(camera_)) {
+        lost_at_ns_ = MonotonicNowNs();
         ReportLoss(fmt::format("capture node '{}' lost", link_.OwnerOf(camera_)));
         break;
       }
       if (quiet_s > config_.loss_timeout_s) {
+        lost_at_ns_ = MonotonicNowNs();
         ReportLoss(fmt::format("no frame from capture node '{}' for {:.1f} s",
                                link_.OwnerOf(camera_), quiet_s));
         break;
