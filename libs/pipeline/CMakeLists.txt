@@ -38,3 +38,9 @@ stagecap_add_test(NAME pipeline_live
   SRCS service_live_test.cc
   DEPS pipeline
   LABELS integration RESOURCE_LOCK fake_gige_gvcp)
+
+# The node link (capture nodes <-> fusion node) in-process over loopback TCP.
+stagecap_add_test(NAME pipeline_node_link
+  SRCS node_link_test.cc
+  DEPS pipeline
+  LINK stagecap_node_proto cppzmq)
