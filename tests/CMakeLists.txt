@@ -295,3 +295,11 @@ set_tests_properties("cli: calibrate report reprojects the rendered boards with 
 
 # Sanitizer builds: every TIMEOUT above times STAGECAP_TEST_TIMEOUT_SCALE.
 stagecap_scale_test_timeouts()
+
+# Scale-out on loopback: 2 capture nodes + a fusion node against single-process
+# (the same poses), a capture node killed and restarted, bad node configs.
+add_test(NAME "service: scale-out over capture nodes and a fusion node"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scaleout_e2e.sh ${PROJECT_BINARY_DIR}/bin
+    ${PROJECT_BINARY_DIR}/test_tmp/scaleout 28110)
+set_tests_properties("service: scale-out over capture nodes and a fusion node"
+  PROPERTIES LABELS e2e PASS_REGULAR_EXPRESSION "scaleout e2e: PASSED" TIMEOUT 300)

@@ -145,9 +145,18 @@ CaptureNode::CaptureNode(ServiceConfig config) : impl_(std::make_unique<Impl>())
                    const std::vector<std::pair<int, std::int64_t>>& views,
                    std::uint64_t id) { m.Segment(r, views, id); };
   h.pose = [&m](std::int64_t,
-                const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& p) {
-    std::lock_guard<std::mutex> lock(m.pose_mutex);
-    m.pose = p;
+                const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& p,
+                const std::vector<std::pair<int, std::int64_t>>& done) {
+    {
+      std::lock_guard<std::mutex> lock(m.pose_mutex);
+      m.pose = p;
+    }
+    // Those frames (and older ones) will not be asked for again.
+    std::lock_guard<std::mutex> lock(m.held_mutex);
+    for (const auto& [c, frame_id] : done) {
+      auto& q = m.held[c];
+      while (!q.empty() && q.front()->meta.frame_id <= frame_id) q.pop_front();
+    }
   };
   m.link = std::make_unique<CaptureLink>(*m.config.nodes, m.node, m.names, std::move(h));
   Log()->info("capture node '{}': cameras {}, fusion node at {}", m.node.name,

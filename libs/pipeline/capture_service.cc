@@ -287,7 +287,9 @@ struct CaptureService::Impl {
     if (link) {
       std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>> pose;
       if (out.dofs) pose = out.canonical;
-      link->SendPose(out.frame, pose);
+      std::vector<std::int64_t> ids;
+      for (const PipelineViewOutput& v : out.views) ids.push_back(v.frame_id);
+      link->SendPose(out.frame, pose, ids);
     }
     if (monitor) {
       frame.set_latency_ms(latency_ms);  // what the publisher stamped on its copy
@@ -444,7 +446,16 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
       // Lost after 10 frame periods without a frame (at least 0.3 s): the
       // synchronizer then stops waiting for its views (a frameset waits for a
       // missing view until its deadline: latency, while it is not lost).
-      g.config.loss_timeout_s = std::max(0.3, 10.0 / g.config.fps);
+      // (A replay's frames come at fps x speed; a consumer-paced one's when the
+      // fusion node takes them: then only its node's loss counts.)
+      double speed = 1;
+      bool consumer = false;
+      for (const CameraConfig& cc : m.config.studio.cameras) {
+        if (cc.name != m.cameras[c].name || cc.backend != "replay") continue;
+        speed = cc.replay.speed;
+        consumer = cc.replay.pacing == ReplayPacing::kConsumer;
+      }
+      g.config.loss_timeout_s = consumer ? 1e9 : std::max(0.3, 10.0 / (g.config.fps * speed));
       remote.push_back(std::move(g));
     }
     CameraGroupOptions go = m.config.studio.group;
@@ -679,7 +690,7 @@ int CaptureService::Run(std::atomic<bool>& stop) {
     const TimestampNs until = MonotonicNowNs() + SecondsToNs(10.0);
     auto all = [&] {
       for (int c = 0; c < static_cast<int>(m.cameras.size()); ++c) {
-        if (!m.link->Streaming(c, RemoteCamera::kStreamingWithinS)) return false;
+        if (m.link->LastFrameNs(c) < 0) return false;
       }
       return true;
     };
@@ -687,6 +698,7 @@ int CaptureService::Run(std::atomic<bool>& stop) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   const std::vector<std::string> errors = m.group->Start();
+  if (m.link) m.link->StartDelivery();  // the frames that came meanwhile, together
   m.cpu_at_streaming_s = CpuSeconds();
   m.streaming_after_s = NsToSeconds(MonotonicNowNs() - m.start_ns);
   for (const std::string& e : errors) m.log->error("{}", e);

@@ -134,6 +134,7 @@ pb::CaptureStatus ToProto(CaptureStatus s) {
 void ToProto(const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& c,
              std::int64_t frame, pb::TrackedPose* p) {
   p->set_frame(frame);
+  // (frame ids: FusionLink::SendPose)
   if (!c) return;
   for (const Eigen::Vector3d& x : *c) {
     pb::Vec3* v = p->add_canonical();
@@ -225,6 +226,13 @@ struct FusionLink::Impl {
   std::vector<int> owner;  // camera -> node index
   std::vector<FrameHandler> handlers;
   std::vector<TimestampNs> last_frame_ns;  // per camera, its last ViewFrame (-1: none)
+  // Before StartDelivery every frame waits here (in arrival order, at most
+  // kPendingKept per camera), so that the cameras' first frames reach the
+  // synchronizer together once they have all started: a consumer-paced
+  // replay sends each frame once.
+  bool delivering = false;
+  std::deque<RemoteViewFrame> pending;
+  static constexpr size_t kPendingKept = 64;
   std::vector<std::deque<std::pair<std::int64_t, std::optional<ViewDetections>>>> detections;
   static constexpr size_t kDetectionsKept = 64;
   std::deque<std::pair<std::string, std::string>> outbox;  // routing id, bytes
@@ -451,9 +459,14 @@ struct FusionLink::Impl {
     while (kept.size() > kDetectionsKept) kept.pop_front();
     ++node.status.frames;
     node.status.frame_bytes += static_cast<std::int64_t>(bytes);
+    if (!delivering) {
+      pending.push_back(r);
+      if (pending.size() > kPendingKept * cameras.size()) pending.pop_front();
+      return;
+    }
     const FrameHandler handler = handlers[c];
     lock.unlock();  // the handler pushes into the synchronizer
-    if (handler) handler(r);
+    if (handler) handler(r);  // none: the camera is stopped (lost), as a live one drops it
   }
 
   void HandleSegment(int n, const pb::ViewSegment& s, size_t bytes) {
@@ -614,6 +627,24 @@ void FusionLink::SetFrameHandler(int camera, FrameHandler handler) {
   impl_->handlers.at(camera) = std::move(handler);
 }
 
+void FusionLink::StartDelivery() {
+  Impl& m = *impl_;
+  std::unique_lock<std::mutex> lock(m.mutex);
+  // What came meanwhile joins the queue until it is empty; then the link
+  // thread delivers.
+  while (!m.pending.empty()) {
+    std::deque<RemoteViewFrame> waiting;
+    waiting.swap(m.pending);
+    std::vector<FrameHandler> handlers = m.handlers;
+    lock.unlock();
+    for (const RemoteViewFrame& f : waiting) {
+      if (handlers[f.camera]) handlers[f.camera](f);
+    }
+    lock.lock();
+  }
+  m.delivering = true;
+}
+
 bool FusionLink::Connected(int camera) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->nodes[impl_->owner.at(camera)].accepted;
@@ -707,12 +738,22 @@ void FusionLink::Segment(const SegmentationRequest& request,
 
 void FusionLink::SendPose(
     std::int64_t frame,
-    const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& canonical) {
-  pb::NodeMessage msg = Envelope("fusion");
-  ToProto(canonical, frame, msg.mutable_tracked_pose());
+    const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& canonical,
+    const std::vector<std::int64_t>& frame_ids) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  for (const Impl::Node& n : impl_->nodes) {
-    if (n.accepted) impl_->QueueLocked(n.config.name, msg);
+  for (size_t n = 0; n < impl_->nodes.size(); ++n) {
+    const Impl::Node& node = impl_->nodes[n];
+    if (!node.accepted) continue;
+    pb::NodeMessage msg = Envelope("fusion");
+    pb::TrackedPose* p = msg.mutable_tracked_pose();
+    ToProto(canonical, frame, p);
+    for (size_t c = 0; c < frame_ids.size() && c < impl_->cameras.size(); ++c) {
+      if (frame_ids[c] < 0 || impl_->owner[c] != static_cast<int>(n)) continue;
+      pb::ViewRef* v = p->add_done();
+      v->set_camera(impl_->cameras[c]);
+      v->set_frame_id(frame_ids[c]);
+    }
+    impl_->QueueLocked(node.config.name, msg);
   }
 }
 
@@ -886,7 +927,12 @@ struct CaptureLink::Impl {
         for (int k = 0; k < kNumCanonicalJoints; ++k)
           (*c)[k] = Eigen::Vector3d(p.canonical(k).x(), p.canonical(k).y(), p.canonical(k).z());
       }
-      if (handlers.pose) handlers.pose(p.frame(), c);
+      std::vector<std::pair<int, std::int64_t>> done;
+      for (const pb::ViewRef& v : p.done()) {
+        const int k = CameraIndex(v.camera());
+        if (k >= 0) done.emplace_back(k, v.frame_id());
+      }
+      if (handlers.pose) handlers.pose(p.frame(), c, done);
     }
   }
 

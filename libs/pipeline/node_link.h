@@ -121,8 +121,13 @@ class FusionLink {
 
   std::string bound_endpoint() const;
   // The handler of camera `camera`'s frames (RemoteCamera while streaming;
-  // empty: its frames are dropped). Called on the link's thread.
+  // none: its frames are dropped), called on the link's thread.
   void SetFrameHandler(int camera, FrameHandler handler);
+  // Until this is called every frame waits (at most 64 per camera); then
+  // the waiting ones go to their handlers in arrival order (on the caller's
+  // thread) and later ones as they come. Called once the fusion node's
+  // cameras have all started, so that their first frames land together.
+  void StartDelivery();
   // Whether the node hosting `camera` is connected; whether frames of it
   // arrived within the last `within_s` too; the node's name.
   bool Connected(int camera) const;
@@ -137,9 +142,12 @@ class FusionLink {
   // frameset's view (-1: none). out: one ViewSegment per camera.
   void Segment(const SegmentationRequest& request, const std::vector<std::int64_t>& frame_ids,
                std::vector<ViewSegment>* out);
-  // The published pose (for the detectors' crops), to every node.
+  // The published pose (for the detectors' crops), to every node, with the
+  // frame ids of its frameset's views (-1: none; the node lets go of those
+  // frames and older ones).
   void SendPose(std::int64_t frame,
-                const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& canonical);
+                const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>& canonical,
+                const std::vector<std::int64_t>& frame_ids);
   // Every configured node has said its replay is finished.
   bool AllReplaysFinished() const;
   std::vector<NodeLinkStatus> status() const;
@@ -159,8 +167,11 @@ class CaptureLink {
                        const std::vector<std::pair<int, std::int64_t>>& views,
                        std::uint64_t request_id)>
         segment;
+    // The published pose and the frames (studio camera, frame id) of its
+    // frameset: this node's views of it, which will not be asked for again.
     std::function<void(std::int64_t frame,
-                       const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>&)>
+                       const std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>>&,
+                       const std::vector<std::pair<int, std::int64_t>>& done)>
         pose;
   };
   // node: this node's entry of `nodes`; cameras: the studio's names by index

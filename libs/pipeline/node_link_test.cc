@@ -133,6 +133,7 @@ TEST_CASE("node link: frames with detections on the fusion clock, and a segmenta
     std::lock_guard<std::mutex> lock(mutex);
     got.push_back(f);
   });
+  fusion.StartDelivery();
   // Node a answers requests with a label map (a block of label 3 in its ROI),
   // except those of round 1, which it leaves unanswered (then late).
   CaptureLink* a_link = nullptr;
@@ -252,6 +253,7 @@ TEST_CASE("node link: bad nodes and bad messages are refused, named and counted"
   const std::string endpoint = fusion.bound_endpoint();
   std::atomic<int> frames{0};
   for (int c = 0; c < 3; ++c) fusion.SetFrameHandler(c, [&](const RemoteViewFrame&) { ++frames; });
+  fusion.StartDelivery();
 
   SECTION("another protocol version") {
     RawNode a("a", endpoint);

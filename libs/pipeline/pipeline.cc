@@ -324,6 +324,7 @@ void CapturePipeline::TrackJob(Job& job) {
   in.detections = job.detections;
   for (int v = 0; v < nv; ++v) {
     out.views[v].status = job.frameset.status[v];
+    if (job.frameset.views[v]) out.views[v].frame_id = job.frameset.views[v]->meta.frame_id;
     if (job.frameset.views[v]) in.images[v] = job.frameset.views[v]->image;
     for (int k = 0; k < kNumCanonicalJoints; ++k)
       out.views[v].detected_joints += job.detections[v].confidence[k] > 0;

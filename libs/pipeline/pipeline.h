@@ -112,6 +112,7 @@ const char* TrackStateName(TrackState s);
 
 struct PipelineViewOutput {
   ViewStatus status = ViewStatus::kMissing;
+  std::int64_t frame_id = -1;  // the camera's frame counter of the view, -1: none
   ActorVisibility actor = ActorVisibility::kNoImage;  // the tracker's view of the actor
   double w_s = 0, w_d = 0, reliability = 0, prior_iou = 0, area_change = 0;
   int detected_joints = 0;

@@ -16,12 +16,12 @@ RemoteCamera::~RemoteCamera() {
 }
 
 void RemoteCamera::DoOpen() {
-  // Open only once its node streams it: a node that has just (re)joined may
-  // still be opening its cameras, and a started camera is waited for.
+  // Open only once its node streams it (a frame since it was lost, or
+  // ever): a node that has just (re)joined may still be opening its cameras,
+  // and a started camera is waited for.
   if (!link_.Connected(camera_))
     Fail(fmt::format("capture node '{}' is not connected", link_.OwnerOf(camera_)));
-  if (!link_.Streaming(camera_, kStreamingWithinS) ||
-      link_.LastFrameNs(camera_) <= lost_at_ns_.load())
+  if (link_.LastFrameNs(camera_) <= lost_at_ns_.load())
     Fail(fmt::format("capture node '{}' sends no frames of it", link_.OwnerOf(camera_)));
   info_.backend = "remote";
   info_.id = name();

@@ -21,8 +21,6 @@ namespace stagecap {
 
 class RemoteCamera : public CameraDevice {
  public:
-  // Open needs a frame of it within this long (the node streams it).
-  static constexpr double kStreamingWithinS = 0.5;
   // `link` must outlive the camera; camera: the studio's index of it.
   RemoteCamera(std::string name, FusionLink& link, int camera);
   ~RemoteCamera() override;
@@ -42,7 +40,7 @@ class RemoteCamera : public CameraDevice {
   const int camera_;
   std::atomic<TimestampNs> last_frame_ns_{0};
   // When it was last lost (link clock): Open then needs a frame after it.
-  std::atomic<TimestampNs> lost_at_ns_{-1};
+  std::atomic<TimestampNs> lost_at_ns_{-2};
   std::atomic<bool> running_{false};
   std::thread watchdog_;
 };
