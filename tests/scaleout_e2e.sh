@@ -10,7 +10,7 @@
 #     marks its cameras lost and keeps publishing from "left", no published
 #     frame is skipped (the stream's frame numbers run on), "right" rejoins
 #     (the time from its restart to its cameras streaming again is printed);
-#  3. bad configs: a camera on two nodes, an unknown node, the fusion role
+#  3. stagecap cameras --config lists the nodes; bad configs: a camera on two nodes, an unknown node, the fusion role
 #     with a colour method: exit 1 with a message naming them.
 #
 #   scaleout_e2e.sh BIN_DIR WORK_DIR PORT_BASE
@@ -122,6 +122,12 @@ if skips:
 PY
 grep "status:" lfusion.log | tail -1 | cut -c1-160
 grep "node right:" lfusion.log | tail -1
+
+# stagecap cameras --config lists the nodes; --node checks one node's cameras.
+"$bin/stagecap" cameras --config consumer.yaml --node right > cameras.log 2>&1
+grep -q "capture node left *cam_01, cam_02" cameras.log || { echo "FAIL: cameras --config lists no nodes"; cat cameras.log; exit 1; }
+grep -q "cam_03 *ok" cameras.log && ! grep -q "cam_01 *ok" cameras.log || { echo "FAIL: cameras --node right"; cat cameras.log; exit 1; }
+echo "scale-out: stagecap cameras --config lists the nodes, --node right checks cam_03 and cam_04"
 
 # 3. Bad configs name what is wrong.
 bad() {  # bad NAME EXPECTED ARGS...
