@@ -127,9 +127,15 @@ void ReplayCamera::Run() {
       const FrameIndexEntry& e = index[k];
       const TimestampNs recorded_ns = e.timestamp_ns - t0 + loop * duration_ns;
       if (options_.pacing == ReplayPacing::kRecorded) {
-        const TimestampNs due =
+        TimestampNs due =
             start_ns + static_cast<TimestampNs>(static_cast<double>(recorded_ns) / options_.speed);
         while (!stop_.load()) {
+          if (options_.epoch && options_.epoch->load() != start_ns) {
+            // The epoch was moved (a capture node told the fusion node's).
+            start_ns = options_.epoch->load();
+            due = start_ns +
+                  static_cast<TimestampNs>(static_cast<double>(recorded_ns) / options_.speed);
+          }
           const TimestampNs wait = due - MonotonicNowNs();
           if (wait <= 0) break;
           std::this_thread::sleep_for(

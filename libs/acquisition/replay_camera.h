@@ -50,6 +50,9 @@ struct ReplayOptions {
   // kRecorded: cameras sharing an epoch replay on one timeline (the first to
   // start sets it to its start time + epoch_delay_s), so the cameras of a
   // session stay in step however long each takes to open. Null: own timeline.
+  // Set by its owner (non-zero), it may be moved later: a camera waiting for
+  // a frame follows it (a capture node holds its replay with an epoch far
+  // ahead until the fusion node gives the common one).
   std::shared_ptr<std::atomic<TimestampNs>> epoch;
   double epoch_delay_s = 0.2;
   // kRecorded: a frame more than two periods past its due time is skipped, as

@@ -205,31 +205,44 @@ int CaptureNode::Run(std::atomic<bool>& stop) {
   bool recorded = false;
   for (const CameraConfig& c : m.studio.cameras)
     recorded |= c.backend == "replay" && c.replay.pacing == ReplayPacing::kRecorded;
-  TimestampNs waiting_since = MonotonicNowNs(), last_wait_log = waiting_since;
-  std::optional<TimestampNs> epoch;
-  while (!stop.load()) {
-    epoch = m.link->replay_epoch_ns();
-    if (m.link->accepted() && (!recorded || epoch)) break;
-    const TimestampNs now = MonotonicNowNs();
-    if (now - last_wait_log > SecondsToNs(5.0)) {
-      last_wait_log = now;
-      const std::string refused = m.link->refused();
-      Log()->warn("capture node '{}': {} for {:.0f} s", m.node.name,
-                  refused.empty() ? "waiting for the fusion node at " + m.config.nodes->endpoint
-                                  : "refused by the fusion node (" + refused + ")",
-                  NsToSeconds(now - waiting_since));
+  auto wait_for = [&](auto done, const char* what) {
+    const TimestampNs since = MonotonicNowNs();
+    TimestampNs last_log = since;
+    while (!stop.load() && !done()) {
+      const TimestampNs now = MonotonicNowNs();
+      if (now - last_log > SecondsToNs(5.0)) {
+        last_log = now;
+        const std::string refused = m.link->refused();
+        Log()->warn(
+            "capture node '{}': {} for {:.0f} s", m.node.name,
+            refused.empty() ? std::string(what) : "refused by the fusion node (" + refused + ")",
+            NsToSeconds(now - since));
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (stop.load()) return 0;
+    return !stop.load();
+  };
+  if (!wait_for([&] { return m.link->accepted(); }, "waiting for the fusion node")) return 0;
+  // A recorded-rate replay waits, opened (preloaded), with an epoch far
+  // ahead until the fusion node gives the common one.
+  std::shared_ptr<std::atomic<TimestampNs>> epoch;
   if (recorded) {
+    epoch = std::make_shared<std::atomic<TimestampNs>>(MonotonicNowNs() +
+                                                       SecondsToNs(365.0 * 24 * 3600));
     for (CameraConfig& c : m.studio.cameras) {
-      c.replay.epoch = std::make_shared<std::atomic<TimestampNs>>(*epoch);
+      c.replay.epoch = epoch;
       c.replay.skip_late = true;  // a node that joins late starts where the others are
     }
   }
   m.group = std::make_unique<CameraGroup>(MakeGroupCameras(m.studio), m.studio.group);
   for (const std::string& e : m.group->Start()) Log()->error("{}", e);
+  m.link->SetReady();
+  if (recorded) {
+    if (!wait_for([&] { return m.link->replay_epoch_ns().has_value(); },
+                  "waiting for the fusion node's replay timeline"))
+      return 0;
+    epoch->store(*m.link->replay_epoch_ns());
+  }
   std::vector<ReplayCamera*> replays;
   for (int c = 0; c < m.group->num_cameras(); ++c) {
     if (auto* r = dynamic_cast<ReplayCamera*>(&m.group->camera(c))) replays.push_back(r);

@@ -656,11 +656,11 @@ void CaptureService::Impl::LogStatus(double interval_s, std::vector<GroupCameraS
   for (const NodeLinkStatus& n : s.nodes) {
     log->info(
         "node {}: {}, {} frames ({:.0f} B each), {} segments ({:.0f} B each; {} late, {} "
-        "missing), {} messages dropped, {} rejoins, clock offset {:.3f} ms{}",
+        "missing), {:.2f} MB to it, {} messages dropped, {} rejoins, clock offset {:.3f} ms{}",
         n.name, n.connected ? "connected" : "NOT CONNECTED", n.frames,
         n.frames > 0 ? static_cast<double>(n.frame_bytes) / n.frames : 0.0, n.segments,
         n.segments > 0 ? static_cast<double>(n.segment_bytes) / n.segments : 0.0, n.segments_late,
-        n.segments_missing, n.dropped, n.rejoins, n.clock_offset_ns * 1e-6,
+        n.segments_missing, n.bytes_to_node * 1e-6, n.dropped, n.rejoins, n.clock_offset_ns * 1e-6,
         n.clock_synchronised ? "" : " (not synchronised)");
   }
   if (s.mean_tracker_ms > frame_ms && s.published > 0)

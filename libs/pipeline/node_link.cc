@@ -217,7 +217,7 @@ struct FusionLink::Impl {
 
   struct Node {
     CaptureNodeConfig config;
-    bool accepted = false, lost = false;
+    bool accepted = false, lost = false, ready = false;
     TimestampNs last_seen_ns = -1;
     NodeLinkStatus status;
   };
@@ -250,7 +250,9 @@ struct FusionLink::Impl {
   std::condition_variable round_done;
   std::uint64_t next_request = 1;
   bool offer_epoch = false;
-  TimestampNs replay_epoch_ns = 0;  // fusion clock; 0 until the first node is accepted
+  TimestampNs replay_epoch_ns = 0;  // fusion clock; 0 until the nodes are ready
+  TimestampNs first_ready_ns = 0;
+  static constexpr double kEpochWaitS = 10;
 
   TimestampNs Now() const { return clock(); }
 
@@ -388,7 +390,18 @@ struct FusionLink::Impl {
                       cam);
       }
     }
-    if (offer_epoch && replay_epoch_ns == 0) replay_epoch_ns = Now() + SecondsToNs(1.0);
+    node.ready = h.ready();
+    if (offer_epoch && replay_epoch_ns == 0 && node.ready) {
+      const TimestampNs now = Now();
+      if (first_ready_ns == 0) first_ready_ns = now;
+      const bool all = std::all_of(nodes.begin(), nodes.end(),
+                                   [](const Node& x) { return x.accepted && x.ready; });
+      if (all || now - first_ready_ns > SecondsToNs(kEpochWaitS)) {
+        replay_epoch_ns = now + SecondsToNs(0.5);
+        Log()->info("replay timeline: frame 0 due in 0.5 s on every node{}",
+                    all ? "" : " (not every node is ready)");
+      }
+    }
     pb::NodeMessage r = Envelope("fusion");
     r.mutable_hello_reply()->set_accepted(true);
     r.mutable_hello_reply()->set_protocol_version(kNodeProtocolVersion);
@@ -794,7 +807,7 @@ struct CaptureLink::Impl {
   mutable std::mutex mutex;
   std::deque<std::string> outbox;
   ClockOffsetEstimator clock_offset;
-  bool accepted = false, replay_finished = false;
+  bool accepted = false, replay_finished = false, ready = false;
   std::string refused;
   TimestampNs replay_epoch_ns = 0;  // fusion clock
   std::atomic<std::int64_t> bytes_sent{0};
@@ -837,6 +850,7 @@ struct CaptureLink::Impl {
     {
       std::lock_guard<std::mutex> lock(mutex);
       h->set_replay_finished(replay_finished);
+      h->set_ready(ready);
     }
     Queue(m);
   }
@@ -1116,6 +1130,14 @@ void CaptureLink::SendSegment(std::uint64_t request_id, int camera, std::int64_t
     v->set_segmentation_ms(s.ms);
   }
   m.Queue(msg);
+}
+
+void CaptureLink::SetReady() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->ready = true;
+  }
+  impl_->SendHello();
 }
 
 void CaptureLink::SetReplayFinished() {

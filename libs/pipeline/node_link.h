@@ -188,6 +188,9 @@ class CaptureLink {
                  int detection_age, int width, int height, std::int64_t session_frame);
   void SendSegment(std::uint64_t request_id, int camera, std::int64_t frame_id,
                    const ViewSegment& segment);
+  // Its cameras are open (a recorded-rate replay: the fusion node gives the
+  // epoch once every node is ready). Said in its Hellos from then on.
+  void SetReady();
   // A replay node that has delivered its last frame says so in its Hellos.
   void SetReplayFinished();
   bool accepted() const;        // the fusion node accepted the last Hello
