@@ -115,5 +115,77 @@ TEST_CASE("service config: VMC output and smoothing", "[config]") {
   CHECK(defaults.vmc->port == kVmcDefaultPort);
 }
 
+TEST_CASE("service config: capture nodes and a fusion node, and what is wrong with them",
+          "[config]") {
+  const std::string cams =
+      "cameras:\n"
+      "  - {name: cam_01, backend: aravis, id: Fake_1}\n"
+      "  - {name: cam_02, backend: aravis, id: Fake_2}\n"
+      "  - {name: cam_03, backend: aravis, id: Fake_3}\n";
+  const std::string nodes =
+      "nodes:\n"
+      "  fusion: {endpoint: 'tcp://127.0.0.1:7000', segment_timeout_ms: 80}\n"
+      "  capture:\n"
+      "    - {name: left, cameras: [cam_01, cam_02], frame_buffer: 4}\n"
+      "    - {name: right, cameras: [cam_03]}\n";
+  ServiceConfig c =
+      ParseServiceConfig(cams + nodes + "role: capture\nnode: right\n", "mem.yaml", ".");
+  CHECK(c.role == NodeRole::kCapture);
+  CHECK(c.node == "right");
+  REQUIRE(c.nodes);
+  CHECK(c.nodes->endpoint == "tcp://127.0.0.1:7000");
+  CHECK(c.nodes->segment_timeout_ms == 80);
+  CHECK(c.nodes->capture[0].frame_buffer == 4);
+  CHECK(c.nodes->capture[1].frame_buffer == 8);
+  REQUIRE(c.nodes->OwnerOf("cam_02"));
+  CHECK(c.nodes->OwnerOf("cam_02")->name == "left");
+  CHECK_FALSE(c.nodes->OwnerOf("cam_09"));
+  // --role / --node override the file.
+  SetNodeRole(c, "fusion", "", "mem.yaml");
+  CHECK(c.role == NodeRole::kFusion);
+  CHECK_THROWS_WITH(SetNodeRole(c, "capture", "middle", "mem.yaml"),
+                    Catch::Contains("no capture node 'middle'"));
+  CHECK_THROWS_WITH(SetNodeRole(c, "boss", "", "mem.yaml"), Catch::Contains("unknown role 'boss'"));
+  // Without nodes: only the single role.
+  ServiceConfig single = ParseServiceConfig(cams, "mem.yaml", ".");
+  CHECK(single.role == NodeRole::kSingle);
+  CHECK_THROWS_WITH(SetNodeRole(single, "fusion", "", "mem.yaml"),
+                    Catch::Contains("role fusion needs a `nodes` section"));
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {cams + "nodes:\n  capture:\n    - {name: a, cameras: [cam_01, cam_09]}\n",
+       "unknown camera 'cam_09'"},
+      {cams + "nodes:\n  capture:\n    - {name: a, cameras: [cam_01]}\n"
+              "    - {name: b, cameras: [cam_01]}\n",
+       "camera 'cam_01' is already on node 'a'"},
+      {cams + "nodes:\n  capture:\n    - {name: a, cameras: [cam_01]}\n"
+              "    - {name: a, cameras: [cam_02]}\n",
+       "a second capture node 'a'"},
+      {cams + "nodes:\n  capture:\n    - {name: fusion, cameras: [cam_01]}\n",
+       "'fusion' cannot name a capture node"},
+      {cams + "nodes:\n  capture:\n    - {name: a, cameras: [cam_01], frame_buffer: 1}\n",
+       "frame_buffer"},
+      {cams + "nodes:\n  capture:\n    - {name: a, camera: [cam_01]}\n", "nodes.capture"},
+      {cams + "nodes:\n  fusion: {endpoint: 'tcp://0.0.0.0:7000'}\n"
+              "  capture:\n    - {name: a, cameras: [cam_01, cam_02, cam_03]}\n",
+       "requires CURVE"},
+      {cams + "nodes:\n  fusion: {segment_timeout_ms: 0}\n  capture:\n    - {name: a, cameras: "
+              "[cam_01, cam_02, cam_03]}\n",
+       "segment_timeout_ms"},
+      {cams + "nodes:\n  capture:\n    - {name: a, cameras: [cam_01, cam_02]}\nrole: fusion\n",
+       "camera 'cam_03' is on no capture node"},
+      {cams + "nodes:\n  capture:\n    - {name: a, cameras: [cam_01, cam_02, cam_03]}\n"
+              "pipeline: {method: bt}\nrole: fusion\n",
+       "role fusion runs the full method only"},
+      {cams + "nodes:\n  capture:\n    - {name: a, cameras: [cam_01, cam_02, cam_03]}\n"
+              "role: capture\n",
+       "role capture needs the node's name"},
+  };
+  for (const auto& [yaml, expected] : bad) {
+    INFO(yaml);
+    CHECK_THROWS_WITH(ParseServiceConfig(yaml, "mem.yaml", "."),
+                      Catch::Contains("mem.yaml") && Catch::Contains(expected));
+  }
+}
+
 }  // namespace
 }  // namespace stagecap
