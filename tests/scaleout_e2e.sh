@@ -16,20 +16,20 @@
 #   scaleout_e2e.sh BIN_DIR WORK_DIR PORT_BASE
 set -euo pipefail
 bin="$1"; work="$2"; port="$3"
-pub=$port; link=$((port + 1))
+pub=$port; link=$((port + 1)); ctl=$((port + 2))
 rm -rf "$work"; mkdir -p "$work"; cd "$work"
 pids=()
 trap 'for p in "${pids[@]}"; do kill -9 $p 2>/dev/null || true; done' EXIT
 
 "$bin/stagecap" simulate --scenario stage_lights --frames 120 --out session > simulate.log 2>&1
 
-config() {  # config PACING SPEED LOOP BEHIND
+config() {  # config PACING SPEED LOOP BEHIND [CONTROL]
   cat <<YAML
 studio: {name: scaleout_e2e}
 replay: {session: $work/session, pacing: $1, speed: $2, loop: $3}
 pipeline: {method: full, detections: session, when_behind: $4, iterations: 15}
 publish: {endpoint: 'tcp://127.0.0.1:$pub'}
-control: {endpoint: ''}
+control: {endpoint: '${5:-}'}
 status_interval_s: 1
 nodes:
   fusion: {endpoint: 'tcp://127.0.0.1:$link'}
@@ -71,7 +71,7 @@ PY
 grep "node left:" fusion.log | tail -1
 
 # 2. A capture node killed and restarted.
-config recorded 0.25 true wait > live.yaml
+config recorded 0.25 true wait tcp://127.0.0.1:$ctl > live.yaml
 "$bin/stagecap" sub --endpoint tcp://127.0.0.1:$pub --jsonl live.jsonl --idle-timeout 20 --quiet \
   > sub_live.log 2>&1 & s=$!; pids+=($s)
 "$bin/stagecapd" --config live.yaml --role fusion > lfusion.log 2>&1 & f=$!; pids+=($f)
@@ -81,6 +81,19 @@ config recorded 0.25 true wait > live.yaml
 for _ in $(seq 300); do [ -s live.jsonl ] && break; sleep 0.1; done
 [ -s live.jsonl ] || { echo "FAIL: no pose published"; tail -5 lfusion.log; exit 1; }
 sleep 3
+# The control socket's status shows every node.
+"$bin/stagecap" ctl --endpoint tcp://127.0.0.1:$ctl status > ctl_status.json
+/usr/bin/python3 - <<'PY'
+import json, sys
+s = json.load(open("ctl_status.json"))
+s = s.get("status", s)
+nodes = {n["name"]: n for n in s.get("nodes", [])}
+if set(nodes) != {"left", "right"} or not all(n["connected"] for n in nodes.values()):
+    sys.exit(f"FAIL: the control status shows nodes {nodes}")
+print("scale-out: control status: role", s["role"], "; nodes",
+      ", ".join(f'{k} ({v["frames"]} frames, clock offset {v["clock_offset_ms"]:.3f} ms)'
+                for k, v in sorted(nodes.items())))
+PY
 kill -9 $r; wait $r 2>/dev/null || true
 echo "killed right at $(date +%H:%M:%S.%3N)"
 sleep 3

@@ -9,6 +9,7 @@
 #include <catch2/catch.hpp>
 #include <zmq.hpp>
 
+#include "pipeline/subscriber.h"
 #include "stagecap_node.pb.h"
 
 namespace stagecap {
@@ -357,6 +358,32 @@ TEST_CASE("node link: a capture node whose clock jumps estimates its offset agai
   CHECK(std::llabs(a.clock_offset_ns()) < 2'000'000);
   jump = 3'000'000'000;  // the node's clock steps 3 s ahead
   CHECK(WaitFor([&] { return std::llabs(a.clock_offset_ns() + 3'000'000'000) < 2'000'000; }));
+}
+
+TEST_CASE(
+    "node link: CURVE: a node with the fusion node's public key is accepted, one with "
+    "another key is not") {
+  const CurveKeyPair server = GenerateCurveKeyPair(), other = GenerateCurveKeyPair();
+  NodesConfig config = TwoNodes();
+  config.curve_secret_key = server.secret_key;
+  FusionLink fusion(config, kCameras);
+  NodesConfig at = config;
+  at.endpoint = fusion.bound_endpoint();
+  at.curve_secret_key.clear();
+  at.curve_public_key = other.public_key;
+  {
+    CaptureLink wrong(at, config.capture[1], kCameras, {});
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    CHECK_FALSE(wrong.accepted());
+    CHECK_FALSE(fusion.Connected(2));
+  }
+  at.curve_public_key = server.public_key;
+  CaptureLink right(at, config.capture[1], kCameras, {});
+  CHECK(WaitFor([&] { return right.accepted() && fusion.Connected(2); }));
+  // Off loopback without keys: refused before anything is sent.
+  NodesConfig open = TwoNodes();
+  open.endpoint = "tcp://0.0.0.0:*";
+  CHECK_THROWS_WITH(FusionLink(open, kCameras), Catch::Contains("CURVE"));
 }
 
 }  // namespace
