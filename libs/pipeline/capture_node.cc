@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <deque>
 #include <mutex>
 #include <thread>
@@ -16,6 +17,7 @@
 #include "core/check.h"
 #include "core/logging.h"
 #include "detection/blazepose.h"
+#include "detection/schedule.h"
 #include "io/session.h"
 #include "pipeline/capture_service.h"
 #include "pipeline/node_link.h"
@@ -39,6 +41,14 @@ struct CaptureNode::Impl {
   StudioConfig studio;                 // this node's cameras only
   std::unique_ptr<CameraGroup> group;  // made by Run (a replay's epoch comes from the fusion node)
   std::vector<std::unique_ptr<JointDetector>> detectors;  // by group camera
+  // pipeline.detection_budget_ms > 0: per group camera when to detect, and
+  // the last detection the frames in between reuse (as in one process).
+  struct Schedule {
+    explicit Schedule(const DetectionScheduleOptions& o) : schedule(o) {}
+    DetectionSchedule schedule;
+    std::optional<ViewDetections> last;
+  };
+  std::vector<std::unique_ptr<Schedule>> schedules;
   std::unique_ptr<ViewSegmenters> segmenters;
   std::unique_ptr<CaptureLink> link;
 
@@ -135,7 +145,17 @@ CaptureNode::CaptureNode(ServiceConfig config) : impl_(std::make_unique<Impl>())
   }
   STAGECAP_CHECK(m.mine.size() == m.node.cameras.size());
   m.held.resize(m.cameras.size());
-  for (int c : m.mine) m.detectors.push_back(MakeConfiguredDetector(m.config, m.cameras, c));
+  for (int c : m.mine) {
+    m.detectors.push_back(MakeConfiguredDetector(m.config, m.cameras, c));
+    if (m.config.pipeline.detection_budget_ms > 0) {
+      DetectionScheduleOptions so;
+      so.frame_budget_ms = m.config.pipeline.detection_budget_ms;
+      so.max_stride = m.config.pipeline.detection_max_stride;
+      m.schedules.push_back(std::make_unique<Impl::Schedule>(so));
+    } else {
+      m.schedules.push_back(nullptr);
+    }
+  }
   m.segmenters = std::make_unique<ViewSegmenters>(m.actor, m.cameras, m.mine,
                                                   m.config.pipeline.tracker.segmenter);
   studio.group.sync.queue_capacity =
@@ -270,10 +290,21 @@ int CaptureNode::Run(std::atomic<bool>& stop) {
         pose = m.pose;
       }
       std::vector<std::optional<ViewDetections>> det(n);
+      std::vector<int> age(n, 0);
       std::vector<double> det_ms(n, 0);
+      const std::int64_t seq = fs->sequence;  // increasing, for the schedules
       tbb::parallel_for(0, n, [&](int i) {
         const FramePtr& view = fs->views[i];
         if (!view || !m.detectors[i]) return;
+        Impl::Schedule* sched = m.schedules[i].get();
+        if (sched && sched->last && !sched->schedule.ShouldRun(seq)) {
+          // Over budget: the last detection, trusted less with its age.
+          age[i] = static_cast<int>(sched->schedule.Age(seq));
+          det[i] = sched->last;
+          const double scale = std::pow(m.config.pipeline.stale_confidence, age[i]);
+          for (double& c : det[i]->confidence) c *= scale;
+          return;
+        }
         const auto t0 = std::chrono::steady_clock::now();
         DetectionRequest req;
         req.camera = m.mine[i];
@@ -288,6 +319,10 @@ int CaptureNode::Run(std::atomic<bool>& stop) {
         }
         det_ms[i] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                         .count();
+        if (sched) {
+          sched->schedule.Report(seq, det_ms[i]);
+          sched->last = det[i];
+        }
       });
       for (int i = 0; i < n; ++i) {
         const FramePtr& view = fs->views[i];
@@ -301,7 +336,7 @@ int CaptureNode::Run(std::atomic<bool>& stop) {
             ++m.expired;
           }
         }
-        m.link->SendFrame(c, view->meta, det[i] ? &*det[i] : nullptr, 0, view->image.cols,
+        m.link->SendFrame(c, view->meta, det[i] ? &*det[i] : nullptr, age[i], view->image.cols,
                           view->image.rows, m.config.replay_session ? frame : -1);
         ++m.frames_sent;
       }

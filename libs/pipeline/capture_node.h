@@ -20,7 +20,9 @@
 //
 // Run() returns when *stop becomes true, or after a replay without loop has
 // delivered its last frame and the fusion node has asked for nothing for
-// kIdleAfterReplayS (exit_at_end). Errors: the constructor throws naming the
+// kIdleAfterReplayS (exit_at_end). Detection follows
+// pipeline.detection_budget_ms as in one process (a view over budget reuses
+// its last detection, trusted less with its age). Errors: the constructor throws naming the
 // file, camera or endpoint; a camera that fails is logged and retried.
 
 #include <atomic>
