@@ -71,6 +71,23 @@ struct CaptureNode::Impl {
                const std::vector<std::pair<int, std::int64_t>>& views, std::uint64_t id) {
     last_request_ns = MonotonicNowNs();
     ++requests;
+    // The samples must be poses of this node's skeleton (the nodes and the
+    // fusion node share the actor): anything else is refused, every view
+    // answered without an image so the fusion node does not wait.
+    const int dofs = actor.skeleton.num_dofs();
+    const bool valid =
+        !request.sample_dofs.empty() &&
+        std::all_of(request.sample_dofs.begin(), request.sample_dofs.end(),
+                    [&](const Eigen::VectorXd& q) { return q.size() == dofs && q.allFinite(); });
+    if (!valid) {
+      Log()->error(
+          "capture node '{}': a segmentation request with {} samples of {} DOFs, this "
+          "node's actor has {} (do the nodes share the actor?): refused",
+          node.name, request.sample_dofs.size(),
+          request.sample_dofs.empty() ? 0 : request.sample_dofs[0].size(), dofs);
+      for (const auto& [c, frame_id] : views) link->SendSegment(id, c, frame_id, ViewSegment{});
+      return;
+    }
     std::vector<cv::Mat> images(cameras.size());
     std::vector<FramePtr> keep;  // alive while segmenting
     {
@@ -184,6 +201,9 @@ CaptureNode::CaptureNode(ServiceConfig config) : impl_(std::make_unique<Impl>())
 }
 
 CaptureNode::~CaptureNode() {
+  // The link's threads first: a segmentation in progress finishes and sends
+  // through the link, which must still be there.
+  impl_->link->Stop();
   if (impl_->group) impl_->group->Stop();
   impl_->link.reset();
 }
@@ -330,6 +350,9 @@ int CaptureNode::Run(std::atomic<bool>& stop) {
         const int c = m.mine[i];
         {
           std::lock_guard<std::mutex> lock(m.held_mutex);
+          // Frame ids restart with the camera: the old frames go.
+          if (!m.held[c].empty() && view->meta.frame_id <= m.held[c].back()->meta.frame_id)
+            m.held[c].clear();
           m.held[c].push_back(view);
           while (static_cast<int>(m.held[c].size()) > m.node.frame_buffer) {
             m.held[c].pop_front();
@@ -345,6 +368,18 @@ int CaptureNode::Run(std::atomic<bool>& stop) {
         if (det_ms[i] > 0) {
           m.detect_ms_sum += det_ms[i];
           ++m.detect_count;
+        }
+      }
+    }
+    {
+      // A frame nobody asked for in kHeldMaxAgeS: the fusion node lost it (or
+      // this node): let it go, or a consumer-paced replay, held back by its
+      // buffers, would wait for it for good.
+      std::lock_guard<std::mutex> lock(m.held_mutex);
+      for (auto& q : m.held) {
+        while (!q.empty() && now - q.front()->meta.host_timestamp_ns > SecondsToNs(kHeldMaxAgeS)) {
+          q.pop_front();
+          ++m.expired;
         }
       }
     }

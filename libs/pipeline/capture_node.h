@@ -14,9 +14,10 @@
 //        own segmentation) -> a ViewSegment per view (ROI labels as PNG)
 //
 // Held frames are released when the fusion node asks for a later frame of
-// the camera or, beyond frame_buffer, oldest first (counted as expired; a
-// consumer-paced replay is instead held back by its buffer pool, so nothing
-// expires and every frame is segmented).
+// the camera or has published its frameset, beyond frame_buffer oldest first,
+// and after kHeldMaxAgeS (counted as expired). A consumer-paced replay is held
+// back by its buffer pool (frame_buffer buffers), so nothing expires while the
+// fusion node keeps asking, and every frame is segmented.
 //
 // Run() returns when *stop becomes true, or after a replay without loop has
 // delivered its last frame and the fusion node has asked for nothing for
@@ -37,6 +38,8 @@ namespace stagecap {
 class CaptureNode {
  public:
   static constexpr double kIdleAfterReplayS = 3.0;
+  // A held frame the fusion node has not asked for in this long is let go.
+  static constexpr double kHeldMaxAgeS = 2.0;
   // config.role must be NodeRole::kCapture (SetNodeRole checked it).
   explicit CaptureNode(ServiceConfig config);
   ~CaptureNode();

@@ -156,7 +156,8 @@ ClockOffsetEstimator::ClockOffsetEstimator(int window, TimestampNs jump_ns)
 bool ClockOffsetEstimator::AddSample(TimestampNs t0, TimestampNs t1, TimestampNs t2,
                                      TimestampNs t3) {
   const TimestampNs offset = ((t1 - t0) + (t2 - t3)) / 2;
-  const TimestampNs delay = std::max<TimestampNs>(0, (t3 - t0) - (t2 - t1));
+  const TimestampNs delay = (t3 - t0) - (t2 - t1);
+  if (delay < 0) return false;  // inconsistent (a reply to another request): no sample
   bool jumped = false;
   if (valid() && std::llabs(offset - offset_ns()) > jump_ns_ && delay / 2 < jump_ns_) {
     samples_.clear();  // the old samples describe the clock before the jump
@@ -218,6 +219,7 @@ struct FusionLink::Impl {
   struct Node {
     CaptureNodeConfig config;
     bool accepted = false, lost = false, ready = false;
+    std::vector<bool> hosts;  // per studio camera: its last Hello listed it
     TimestampNs last_seen_ns = -1;
     NodeLinkStatus status;
   };
@@ -225,6 +227,9 @@ struct FusionLink::Impl {
   std::vector<Node> nodes;
   std::vector<int> owner;  // camera -> node index
   std::vector<FrameHandler> handlers;
+  // Held while a camera's handler runs: SetFrameHandler returns only when no
+  // call is in flight (a camera stopping must not get a frame meanwhile).
+  std::vector<std::unique_ptr<std::mutex>> delivering_to;
   std::vector<TimestampNs> last_frame_ns;  // per camera, its last ViewFrame (-1: none)
   // Before StartDelivery every frame waits here (in arrival order, at most
   // kPendingKept per camera), so that the cameras' first frames reach the
@@ -325,6 +330,9 @@ struct FusionLink::Impl {
                  fmt::format("capture node '{}': a message before it was accepted (Hello): "
                              "dropped",
                              from));
+      // It thinks it is accepted (this fusion node restarted, or lost it):
+      // it says Hello again.
+      Refuse(from, "not accepted (yet): say Hello");
       return;
     }
     node.last_seen_ns = received_ns;
@@ -372,6 +380,8 @@ struct FusionLink::Impl {
     }
     const bool first = !node.accepted;
     node.accepted = true;
+    node.hosts.assign(cameras.size(), false);
+    for (const std::string& cam : h.cameras()) node.hosts[CameraIndex(cam)] = true;
     node.last_seen_ns = received_ns;
     node.status.replay_finished = h.replay_finished();
     if (first) {
@@ -435,6 +445,15 @@ struct FusionLink::Impl {
     r.message_bytes = bytes;
     node.status.clock_offset_ns = f.clock_offset_ns();
     node.status.clock_synchronised = f.clock_synchronised();
+    constexpr TimestampNs kMaxTime = TimestampNs{1} << 60;  // 36 years of ns
+    if (std::llabs(f.host_timestamp_ns()) > kMaxTime ||
+        std::llabs(f.clock_offset_ns()) > kMaxTime ||
+        std::llabs(f.device_timestamp_ns()) > kMaxTime) {
+      return DropLocked(n, "time:" + name,
+                        fmt::format("capture node '{}': camera '{}' frame {}: timestamps out of "
+                                    "range: dropped",
+                                    name, f.camera(), f.frame_id()));
+    }
     if (f.clock_synchronised()) {
       r.meta.host_timestamp_ns = f.host_timestamp_ns() + f.clock_offset_ns();
       const double error_ms = (r.meta.host_timestamp_ns - received_ns) * 1e-6;
@@ -468,6 +487,9 @@ struct FusionLink::Impl {
     }
     last_frame_ns[c] = received_ns;
     auto& kept = detections[c];
+    // Frame ids restart with the camera (a node or camera restarted): the
+    // old ones' detections would answer for the new frames.
+    if (!kept.empty() && f.frame_id() <= kept.back().first) kept.clear();
     kept.emplace_back(f.frame_id(), r.detections);
     while (kept.size() > kDetectionsKept) kept.pop_front();
     ++node.status.frames;
@@ -477,14 +499,21 @@ struct FusionLink::Impl {
       if (pending.size() > kPendingKept * cameras.size()) pending.pop_front();
       return;
     }
-    const FrameHandler handler = handlers[c];
     lock.unlock();  // the handler pushes into the synchronizer
-    if (handler) handler(r);  // none: the camera is stopped (lost), as a live one drops it
+    std::lock_guard<std::mutex> deliver(*delivering_to[c]);
+    // None: the camera is stopped (lost), as a live one it drops the frame.
+    if (handlers[c]) handlers[c](r);
   }
 
   void HandleSegment(int n, const pb::ViewSegment& s, size_t bytes) {
     Node& node = nodes[n];
     const int c = CameraIndex(s.camera());
+    if (c >= 0 && owner[c] != n) {
+      return DropLocked(n, "segown:" + node.config.name,
+                        fmt::format("capture node '{}': a segmentation of camera '{}', which "
+                                    "belongs to node '{}': dropped",
+                                    node.config.name, s.camera(), nodes[owner[c]].config.name));
+    }
     if (!round || round->id != s.request() || c < 0 || !round->expected[c] || round->answered[c] ||
         round->frame_ids[c] != s.frame_id()) {
       ++node.status.segments_late;
@@ -567,7 +596,11 @@ struct FusionLink::Impl {
           if (!router.recv(extra, zmq::recv_flags::dontwait)) break;
           body.rebuild(0);
         }
-        Handle(id.to_string(), body, received);
+        try {
+          Handle(id.to_string(), body, received);
+        } catch (const std::exception& e) {
+          Log()->error("node link: a message from '{}' failed: {}", id.to_string(), e.what());
+        }
       }
       std::lock_guard<std::mutex> lock(mutex);
       CheckLivenessLocked(Now());
@@ -585,6 +618,8 @@ FusionLink::FusionLink(const NodesConfig& nodes, std::vector<std::string> camera
   m.clock = clock ? std::move(clock) : Clock(DefaultNow);
   m.owner.assign(m.cameras.size(), -1);
   m.handlers.resize(m.cameras.size());
+  for (size_t c = 0; c < m.cameras.size(); ++c)
+    m.delivering_to.push_back(std::make_unique<std::mutex>());
   m.last_frame_ns.assign(m.cameras.size(), -1);
   m.detections.resize(m.cameras.size());
   for (const CaptureNodeConfig& n : nodes.capture) {
@@ -607,6 +642,7 @@ FusionLink::FusionLink(const NodesConfig& nodes, std::vector<std::string> camera
     m.router.set(zmq::sockopt::router_handover, 1);  // a restarted node takes its name back
     m.router.set(zmq::sockopt::sndhwm, 1000);
     m.router.set(zmq::sockopt::rcvhwm, 1000);
+    m.router.set(zmq::sockopt::maxmsgsize, kMaxMessageBytes);  // a larger one drops its peer
     if (!nodes.curve_secret_key.empty()) {
       if (!zmq_has("curve")) throw std::runtime_error("this libzmq was built without CURVE");
       m.router.set(zmq::sockopt::curve_server, 1);
@@ -636,6 +672,7 @@ FusionLink::~FusionLink() {
 std::string FusionLink::bound_endpoint() const { return impl_->endpoint; }
 
 void FusionLink::SetFrameHandler(int camera, FrameHandler handler) {
+  std::lock_guard<std::mutex> deliver(*impl_->delivering_to.at(camera));
   std::lock_guard<std::mutex> lock(impl_->mutex);
   impl_->handlers.at(camera) = std::move(handler);
 }
@@ -648,10 +685,15 @@ void FusionLink::StartDelivery() {
   while (!m.pending.empty()) {
     std::deque<RemoteViewFrame> waiting;
     waiting.swap(m.pending);
-    std::vector<FrameHandler> handlers = m.handlers;
     lock.unlock();
     for (const RemoteViewFrame& f : waiting) {
-      if (handlers[f.camera]) handlers[f.camera](f);
+      std::lock_guard<std::mutex> deliver(*m.delivering_to[f.camera]);
+      FrameHandler h;
+      {
+        std::lock_guard<std::mutex> l(m.mutex);
+        h = m.handlers[f.camera];
+      }
+      if (h) h(f);
     }
     lock.lock();
   }
@@ -660,14 +702,17 @@ void FusionLink::StartDelivery() {
 
 bool FusionLink::Connected(int camera) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->nodes[impl_->owner.at(camera)].accepted;
+  const Impl::Node& n = impl_->nodes[impl_->owner.at(camera)];
+  return n.accepted && n.hosts[camera];
 }
+
+TimestampNs FusionLink::Now() const { return impl_->Now(); }
 
 bool FusionLink::Streaming(int camera, double within_s) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   const TimestampNs last = impl_->last_frame_ns.at(camera);
-  return impl_->nodes[impl_->owner.at(camera)].accepted && last >= 0 &&
-         impl_->Now() - last <= SecondsToNs(within_s);
+  const Impl::Node& n = impl_->nodes[impl_->owner.at(camera)];
+  return n.accepted && n.hosts[camera] && last >= 0 && impl_->Now() - last <= SecondsToNs(within_s);
 }
 
 TimestampNs FusionLink::LastFrameNs(int camera) const {
@@ -681,8 +726,9 @@ const std::string& FusionLink::OwnerOf(int camera) const {
 
 std::optional<ViewDetections> FusionLink::Detections(int camera, std::int64_t frame_id) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  for (const auto& [id, d] : impl_->detections.at(camera)) {
-    if (id == frame_id) return d;
+  const auto& kept = impl_->detections.at(camera);
+  for (auto it = kept.rbegin(); it != kept.rend(); ++it) {
+    if (it->first == frame_id) return it->second;
   }
   return std::nullopt;
 }
@@ -704,7 +750,7 @@ void FusionLink::Segment(const SegmentationRequest& request,
   std::vector<pb::NodeMessage> requests(m.nodes.size());
   for (int c = 0; c < V; ++c) {
     const int n = m.owner[c];
-    if (frame_ids[c] < 0 || !m.nodes[n].accepted) continue;
+    if (frame_ids[c] < 0 || !m.nodes[n].accepted || !m.nodes[n].hosts[c]) continue;
     pb::SegmentRequest* q = requests[n].mutable_segment_request();
     pb::ViewRef* v = q->add_views();
     v->set_camera(m.cameras[c]);
@@ -821,6 +867,7 @@ struct CaptureLink::Impl {
   std::mutex jobs_mutex;
   std::condition_variable jobs_ready;
   std::deque<Job> jobs;
+  std::int64_t stale_jobs = 0;  // requests skipped for a newer one
 
   TimestampNs Now() const { return clock(); }
   int CameraIndex(const std::string& name) const {
@@ -940,6 +987,11 @@ struct CaptureLink::Impl {
         c.emplace();
         for (int k = 0; k < kNumCanonicalJoints; ++k)
           (*c)[k] = Eigen::Vector3d(p.canonical(k).x(), p.canonical(k).y(), p.canonical(k).z());
+        if (!c->front().allFinite() ||
+            !std::all_of(c->begin(), c->end(), [](const Eigen::Vector3d& x) {
+              return x.allFinite() && x.cwiseAbs().maxCoeff() < 1e4;
+            }))
+          c.reset();  // no crop from a pose that is not one
       }
       std::vector<std::pair<int, std::int64_t>> done;
       for (const pb::ViewRef& v : p.done()) {
@@ -997,7 +1049,12 @@ struct CaptureLink::Impl {
       while (true) {
         zmq::message_t body;
         if (!dealer.recv(body, zmq::recv_flags::dontwait)) break;
-        Handle(body);
+        try {
+          Handle(body);
+        } catch (const std::exception& e) {
+          Log()->error("capture node '{}': a message from the fusion node failed: {}", node.name,
+                       e.what());
+        }
       }
     }
   }
@@ -1009,8 +1066,11 @@ struct CaptureLink::Impl {
         std::unique_lock<std::mutex> lock(jobs_mutex);
         jobs_ready.wait(lock, [&] { return stopping.load() || !jobs.empty(); });
         if (stopping.load()) return;
-        job = std::move(jobs.front());
-        jobs.pop_front();
+        // The fusion node has one round outstanding: older requests have
+        // timed out there, answering them would only delay this one.
+        job = std::move(jobs.back());
+        stale_jobs += static_cast<std::int64_t>(jobs.size()) - 1;
+        jobs.clear();
       }
       try {
         if (handlers.segment) handlers.segment(job.request, job.views, job.id);
@@ -1037,6 +1097,7 @@ CaptureLink::CaptureLink(const NodesConfig& nodes, const CaptureNodeConfig& node
     m.dealer.set(zmq::sockopt::immediate, 1);  // queue nothing for a fusion node not there
     m.dealer.set(zmq::sockopt::sndhwm, 1000);
     m.dealer.set(zmq::sockopt::reconnect_ivl, 100);
+    m.dealer.set(zmq::sockopt::maxmsgsize, kMaxMessageBytes);
     if (!nodes.curve_public_key.empty()) {
       const CurveKeyPair mine = GenerateCurveKeyPair();
       m.dealer.set(zmq::sockopt::curve_serverkey, nodes.curve_public_key);
@@ -1057,8 +1118,13 @@ CaptureLink::CaptureLink(const NodesConfig& nodes, const CaptureNodeConfig& node
   m.worker = std::thread([&m] { m.Work(); });
 }
 
-CaptureLink::~CaptureLink() {
-  impl_->stopping = true;
+CaptureLink::~CaptureLink() { Stop(); }
+
+void CaptureLink::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->jobs_mutex);
+    impl_->stopping = true;
+  }
   impl_->wake.Signal();
   impl_->jobs_ready.notify_all();
   if (impl_->thread.joinable()) impl_->thread.join();

@@ -19,8 +19,10 @@
 //
 // CaptureLink (a capture node): Hello every second (and at once after the
 // fusion node restarts), a ClockRequest every 250 ms (ClockOffsetEstimator),
-// ViewFrames and ViewSegments out; SegmentRequests and TrackedPoses in,
-// handed to callbacks on the link's worker thread (one at a time, in order).
+// ViewFrames and ViewSegments out; SegmentRequests in, handed to a callback
+// on the link's worker thread (one at a time; only the newest waiting one:
+// the fusion node has one round outstanding), TrackedPoses to a callback on
+// the link's thread.
 //
 // Clocks: CLOCK_MONOTONIC on each host (an injectable Clock for tests).
 
@@ -48,6 +50,9 @@ inline constexpr std::uint32_t kNodeProtocolVersion = 1;
 // by more than this, or earlier by more than kMaxFrameAgeMs, is dropped.
 inline constexpr double kMaxClockErrorMs = 50;
 inline constexpr double kMaxFrameAgeMs = 5000;
+// A larger message drops its sender's connection (ZMQ_MAXMSGSIZE): the
+// largest real one, a 4K view's labels, is far below.
+inline constexpr std::int64_t kMaxMessageBytes = 16 << 20;
 
 // Fusion clock minus node clock from request/response samples (NTP): the
 // offset of the least-delay sample of the last `window` (delay only adds, so
@@ -132,6 +137,7 @@ class FusionLink {
   // arrived within the last `within_s` too; the node's name.
   bool Connected(int camera) const;
   bool Streaming(int camera, double within_s) const;
+  TimestampNs Now() const;  // the link's clock
   // When the last frame of `camera` arrived (link clock), -1: never.
   TimestampNs LastFrameNs(int camera) const;
   const std::string& OwnerOf(int camera) const;
@@ -179,10 +185,13 @@ class CaptureLink {
   // until the fusion node is there).
   CaptureLink(const NodesConfig& nodes, const CaptureNodeConfig& node,
               std::vector<std::string> cameras, Handlers handlers, Clock clock = {});
-  ~CaptureLink();
+  ~CaptureLink();  // Stop()
   CaptureLink(const CaptureLink&) = delete;
   CaptureLink& operator=(const CaptureLink&) = delete;
 
+  // Joins the link's threads (a segment handler in progress finishes first);
+  // nothing is sent or handled after. Idempotent.
+  void Stop();
   // A frame of studio camera `camera` (meta on this node's clock).
   void SendFrame(int camera, const FrameMetadata& meta, const ViewDetections* detections,
                  int detection_age, int width, int height, std::int64_t session_frame);

@@ -42,18 +42,26 @@ void RemoteCamera::DoStart() {
       if (!running_.load()) break;
       const double quiet_s = NsToSeconds(MonotonicNowNs() - last_frame_ns_.load());
       if (!link_.Connected(camera_)) {
-        lost_at_ns_ = MonotonicNowNs();
+        Lost();
         ReportLoss(fmt::format("capture node '{}' lost", link_.OwnerOf(camera_)));
         break;
       }
       if (quiet_s > config_.loss_timeout_s) {
-        lost_at_ns_ = MonotonicNowNs();
+        Lost();
         ReportLoss(fmt::format("no frame from capture node '{}' for {:.1f} s",
                                link_.OwnerOf(camera_), quiet_s));
         break;
       }
     }
   });
+}
+
+void RemoteCamera::Lost() {
+  // No more frames until the group restarts it (a frame would reactivate it
+  // in the synchronizer right after the loss deactivated it).
+  lost_at_ns_ = link_.Now();
+  running_ = false;
+  link_.SetFrameHandler(camera_, {});
 }
 
 void RemoteCamera::DoStop() {

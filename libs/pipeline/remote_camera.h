@@ -35,6 +35,7 @@ class RemoteCamera : public CameraDevice {
 
  private:
   void OnFrame(const RemoteViewFrame& frame);
+  void Lost();  // on the watchdog thread, before ReportLoss
 
   FusionLink& link_;
   const int camera_;

@@ -108,12 +108,21 @@ std::vector<unsigned char> EncodeRoiLabels(const cv::Mat& labels, const cv::Rect
 
 bool DecodeRoiLabels(const std::vector<unsigned char>& bytes, const cv::Size& size,
                      const cv::Rect& roi, cv::Mat* labels) {
-  if (size.width <= 0 || size.height <= 0 || size.width > 16384 || size.height > 16384)
-    return false;
+  if (size.width <= 0 || size.height <= 0 || size.width > 8192 || size.height > 8192) return false;
   *labels = cv::Mat::zeros(size, CV_8U);
   if (roi.area() == 0) return bytes.empty();
   if ((roi & cv::Rect(0, 0, size.width, size.height)) != roi) return false;
-  if (bytes.empty()) return false;
+  // The PNG's own size (IHDR) before decoding: a small buffer may claim a
+  // huge image.
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (bytes.size() < 33 || !std::equal(kSignature, kSignature + 8, bytes.begin())) return false;
+  auto be32 = [&](size_t at) {
+    return (std::uint32_t(bytes[at]) << 24) | (std::uint32_t(bytes[at + 1]) << 16) |
+           (std::uint32_t(bytes[at + 2]) << 8) | std::uint32_t(bytes[at + 3]);
+  };
+  if (be32(16) != static_cast<std::uint32_t>(roi.width) ||
+      be32(20) != static_cast<std::uint32_t>(roi.height))
+    return false;
   cv::Mat crop;
   try {
     crop = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
