@@ -95,7 +95,13 @@ def main():
         imgs = driver.find_elements(By.CSS_SELECTOR, ".cam img.photo")
         if len(imgs) != a.cameras:
             fail(f"{len(imgs)} camera panels, expected {a.cameras}")
-        widths = [driver.execute_script("return arguments[0].naturalWidth", i) for i in imgs]
+        # Every panel's first image (a loaded machine fetches them slowly).
+        t0 = time.time()
+        while True:
+            widths = [driver.execute_script("return arguments[0].naturalWidth", i) for i in imgs]
+            if min(widths) > 0 or time.time() - t0 > 10:
+                break
+            time.sleep(0.2)
         if min(widths) <= 0:
             fail(f"a camera panel shows no image: natural widths {widths}")
         print(f"monitor page: {len(imgs)} camera panels with images {widths} px wide", flush=True)

@@ -295,15 +295,7 @@ int CaptureNode::Run(std::atomic<bool>& stop) {
     std::optional<SyncedFrameset> fs = m.group->sync().Pop(SecondsToNs(0.05));
     const TimestampNs now = MonotonicNowNs();
     if (fs) {
-      std::int64_t frame = fs->sequence;
-      if (m.config.replay_session && m.replay_frames > 0) {
-        for (const FramePtr& v : fs->views) {
-          if (v) {
-            frame = v->meta.frame_id % m.replay_frames;
-            break;
-          }
-        }
-      }
+      const std::int64_t frame = FramesetFrame(*fs, m.config.replay_session ? m.replay_frames : 0);
       std::optional<std::array<Eigen::Vector3d, kNumCanonicalJoints>> pose;
       {
         std::lock_guard<std::mutex> lock(m.pose_mutex);

@@ -139,6 +139,15 @@ std::unique_ptr<JointDetector> MakeConfiguredDetector(const ServiceConfig& confi
   return nullptr;
 }
 
+std::int64_t FramesetFrame(const SyncedFrameset& fs, std::int64_t replay_frames) {
+  if (replay_frames > 0) {
+    for (const FramePtr& v : fs.views) {
+      if (v) return v->meta.frame_id % replay_frames;
+    }
+  }
+  return fs.sequence;
+}
+
 struct CaptureService::Impl {
   ServiceConfig config;
   std::shared_ptr<spdlog::logger> log = GetLogger("service");
@@ -727,15 +736,7 @@ int CaptureService::Run(std::atomic<bool>& stop) {
         std::lock_guard<std::mutex> lock(m.recorder_mutex);
         if (m.recorder) m.recorder->Push(*fs);
       }
-      std::int64_t frame = fs->sequence;
-      if (m.config.replay_session && m.replay_frames > 0) {
-        for (const FramePtr& v : fs->views) {
-          if (v) {
-            frame = v->meta.frame_id % m.replay_frames;
-            break;
-          }
-        }
-      }
+      const std::int64_t frame = FramesetFrame(*fs, m.config.replay_session ? m.replay_frames : 0);
       if (!m.pipeline->Submit(std::move(*fs), frame)) {
         const std::int64_t dropped = m.pipeline->stats().dropped;
         if (now - last_drop_log > SecondsToNs(1.0)) {

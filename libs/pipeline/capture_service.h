@@ -76,6 +76,11 @@ struct ServiceStatus {
 std::unique_ptr<JointDetector> MakeConfiguredDetector(const ServiceConfig& config,
                                                       const std::vector<Camera>& cameras, int view);
 
+// The frame number a frameset is published with: a replay's session frame
+// (its first view's frame id modulo the session's replay_frames frames, > 0),
+// else the synchronizer's sequence.
+std::int64_t FramesetFrame(const SyncedFrameset& fs, std::int64_t replay_frames);
+
 class CaptureService {
  public:
   explicit CaptureService(ServiceConfig config);
