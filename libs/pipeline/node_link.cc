@@ -835,6 +835,15 @@ std::vector<NodeLinkStatus> FusionLink::status() const {
   return out;
 }
 
+void FusionLink::HandleMessage(const std::string& from, const void* data, size_t size) {
+  zmq::message_t body(data, size);
+  try {
+    impl_->Handle(from, body, impl_->Now());
+  } catch (const std::exception& e) {
+    Log()->error("node link: a message from '{}' failed: {}", from, e.what());
+  }
+}
+
 // ---------------------------------------------------------------------------
 // CaptureLink
 
@@ -1238,5 +1247,15 @@ bool CaptureLink::clock_synchronised() const {
   return impl_->clock_offset.valid();
 }
 std::int64_t CaptureLink::bytes_sent() const { return impl_->bytes_sent.load(); }
+
+void CaptureLink::HandleMessage(const void* data, size_t size) {
+  zmq::message_t body(data, size);
+  try {
+    impl_->Handle(body);
+  } catch (const std::exception& e) {
+    Log()->error("capture node '{}': a message from the fusion node failed: {}", impl_->node.name,
+                 e.what());
+  }
+}
 
 }  // namespace stagecap

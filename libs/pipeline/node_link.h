@@ -157,6 +157,9 @@ class FusionLink {
   // Every configured node has said its replay is finished.
   bool AllReplaysFinished() const;
   std::vector<NodeLinkStatus> status() const;
+  // What the link's thread does with one message from routing id `from`
+  // (tests and the fuzz harness; replies are queued as usual). Never throws.
+  void HandleMessage(const std::string& from, const void* data, size_t size);
 
   struct Impl;
 
@@ -210,6 +213,9 @@ class CaptureLink {
   TimestampNs clock_offset_ns() const;
   bool clock_synchronised() const;
   std::int64_t bytes_sent() const;
+  // What the link's thread does with one message from the fusion node
+  // (tests and the fuzz harness). Never throws.
+  void HandleMessage(const void* data, size_t size);
 
   struct Impl;
 

@@ -21,6 +21,7 @@ set(STAGECAP_FUZZ_HARNESSES
   trc:io
   stream_message:pipeline
   control_request:pipeline
+  node_message:pipeline
   external_detection:detection)
 set(STAGECAP_FUZZ_RUNS 3000 CACHE STRING "Fuzzer runs per harness in the CTest smoke (STAGECAP_FUZZ)")
 
@@ -42,6 +43,9 @@ foreach(entry IN LISTS STAGECAP_FUZZ_HARNESSES)
   add_executable(${target} ${name}_fuzz.cc)
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
   target_link_libraries(${target} PRIVATE stagecap_fuzz_support stagecap_${lib})
+  if(name STREQUAL "node_message")
+    target_link_libraries(${target} PRIVATE stagecap_node_proto)  # builds its seeds' kind of input
+  endif()
   set(inputs ${fuzz_dir}/seeds/${name})
   if(EXISTS ${fuzz_dir}/regressions/${name})
     list(APPEND inputs ${fuzz_dir}/regressions/${name})
