@@ -70,6 +70,9 @@ class RateLimitedLog {
   std::map<std::string, TimestampNs> last_;
 };
 
+// A string from the network as logs print it (at most 64 characters).
+std::string Clip(const std::string& s) { return s.size() <= 64 ? s : s.substr(0, 64) + "..."; }
+
 pb::NodeMessage Envelope(const std::string& node) {
   pb::NodeMessage m;
   m.set_protocol_version(kNodeProtocolVersion);
@@ -283,9 +286,11 @@ struct FusionLink::Impl {
   }
 
   // A refused message: counted for its node (if known), logged (rate-limited).
+  // `key` (what kind of drop) is combined with the sender's node index, never
+  // with a string from the network: the rate limiter's keys stay bounded.
   void DropLocked(int node, const std::string& key, const std::string& what) {
     if (node >= 0) ++nodes[node].status.dropped;
-    if (rate.Due(key, Now())) Log()->warn("{}", what);
+    if (rate.Due(fmt::format("{}:{}", key, node), Now())) Log()->warn("{}", what);
   }
 
   void Refuse(const std::string& to, const std::string& reason) {
@@ -302,31 +307,31 @@ struct FusionLink::Impl {
     std::unique_lock<std::mutex> lock(mutex);
     const int sender = NodeIndex(from);
     if (!m.ParseFromArray(body.data(), static_cast<int>(body.size()))) {
-      DropLocked(sender, "malformed:" + from,
+      DropLocked(sender, "malformed",
                  fmt::format("node link: a malformed message ({} bytes) from '{}': dropped",
-                             body.size(), from));
+                             body.size(), Clip(from)));
       return;
     }
     if (m.protocol_version() != kNodeProtocolVersion) {
       const std::string why =
           fmt::format("capture node '{}' speaks node protocol version {}, this fusion node {}",
-                      from, m.protocol_version(), kNodeProtocolVersion);
-      DropLocked(sender, "version:" + from, why + ": refused, its messages dropped");
+                      Clip(from), m.protocol_version(), kNodeProtocolVersion);
+      DropLocked(sender, "version", why + ": refused, its messages dropped");
       if (m.has_hello()) Refuse(from, why);
       return;
     }
     if (sender < 0 || m.node() != from) {
       const std::string why = fmt::format(
-          "unknown capture node '{}'{} (not in the studio config's nodes.capture)", from,
-          m.node() != from ? fmt::format(" (calling itself '{}')", m.node()) : "");
-      DropLocked(-1, "unknown:" + from, why + ": refused");
+          "unknown capture node '{}'{} (not in the studio config's nodes.capture)", Clip(from),
+          m.node() != from ? fmt::format(" (calling itself '{}')", Clip(m.node())) : "");
+      DropLocked(-1, "unknown", why + ": refused");
       if (m.has_hello()) Refuse(from, why);
       return;
     }
     Node& node = nodes[sender];
     if (m.has_hello()) return HandleHello(sender, m.hello(), received_ns);
     if (!node.accepted) {
-      DropLocked(sender, "unaccepted:" + from,
+      DropLocked(sender, "unaccepted",
                  fmt::format("capture node '{}': a message before it was accepted (Hello): "
                              "dropped",
                              from));
@@ -347,7 +352,7 @@ struct FusionLink::Impl {
     } else if (m.has_view_segment()) {
       HandleSegment(sender, m.view_segment(), body.size());
     } else {
-      DropLocked(sender, "unexpected:" + from,
+      DropLocked(sender, "unexpected",
                  fmt::format("capture node '{}': a message this fusion node does not take "
                              "(body {}): dropped",
                              from, static_cast<int>(m.body_case())));
@@ -372,7 +377,7 @@ struct FusionLink::Impl {
             name, cam, nodes[owner[c]].config.name);
       }
       if (!why.empty()) {
-        DropLocked(n, "claim:" + name + cam, why + ": refused");
+        DropLocked(n, "claim", why + ": refused");
         node.accepted = false;
         Refuse(name, why);
         return;
@@ -391,7 +396,7 @@ struct FusionLink::Impl {
                     fmt::join(node.config.cameras, ", "));
       } else {
         Log()->info("capture node '{}' connected (cameras {}, stagecap {})", name,
-                    fmt::join(h.cameras(), ", "), h.stagecap_version());
+                    fmt::join(node.config.cameras, ", "), Clip(h.stagecap_version()));
       }
       node.lost = false;
       for (const std::string& cam : node.config.cameras) {
@@ -425,15 +430,15 @@ struct FusionLink::Impl {
     const std::string& name = node.config.name;
     const int c = CameraIndex(f.camera());
     if (c < 0) {
-      return DropLocked(n, "cam:" + name + f.camera(),
+      return DropLocked(n, "camera",
                         fmt::format("capture node '{}': a frame of unknown camera '{}': dropped",
-                                    name, f.camera()));
+                                    name, Clip(f.camera())));
     }
     if (owner[c] != n) {
-      return DropLocked(n, "own:" + name + f.camera(),
+      return DropLocked(n, "foreign",
                         fmt::format("capture node '{}': a frame of camera '{}', which belongs to "
                                     "node '{}': dropped",
-                                    name, f.camera(), nodes[owner[c]].config.name));
+                                    name, Clip(f.camera()), nodes[owner[c]].config.name));
     }
     RemoteViewFrame r;
     r.camera = c;
@@ -449,10 +454,10 @@ struct FusionLink::Impl {
     if (std::llabs(f.host_timestamp_ns()) > kMaxTime ||
         std::llabs(f.clock_offset_ns()) > kMaxTime ||
         std::llabs(f.device_timestamp_ns()) > kMaxTime) {
-      return DropLocked(n, "time:" + name,
+      return DropLocked(n, "time",
                         fmt::format("capture node '{}': camera '{}' frame {}: timestamps out of "
                                     "range: dropped",
-                                    name, f.camera(), f.frame_id()));
+                                    name, Clip(f.camera()), f.frame_id()));
     }
     if (f.clock_synchronised()) {
       r.meta.host_timestamp_ns = f.host_timestamp_ns() + f.clock_offset_ns();
@@ -462,7 +467,7 @@ struct FusionLink::Impl {
             n, "clock:" + name,
             fmt::format("capture node '{}': camera '{}' frame {} is stamped {:.0f} ms {} the "
                         "fusion clock (its clock jumped, or the offset is stale): dropped",
-                        name, f.camera(), f.frame_id(), std::abs(error_ms),
+                        name, Clip(f.camera()), f.frame_id(), std::abs(error_ms),
                         error_ms > 0 ? "ahead of" : "behind"));
       }
     } else {
@@ -473,11 +478,11 @@ struct FusionLink::Impl {
       for (const pb::Joint2D& j : f.detections()) {
         if (j.joint() >= static_cast<unsigned>(kNumCanonicalJoints) || !std::isfinite(j.u()) ||
             !std::isfinite(j.v()) || !(j.confidence() > 0 && j.confidence() <= 1)) {
-          return DropLocked(
-              n, "det:" + name,
-              fmt::format("capture node '{}': camera '{}' frame {}: a detection "
-                          "with joint {} at ({}, {}) confidence {}: dropped",
-                          name, f.camera(), f.frame_id(), j.joint(), j.u(), j.v(), j.confidence()));
+          return DropLocked(n, "det:" + name,
+                            fmt::format("capture node '{}': camera '{}' frame {}: a detection "
+                                        "with joint {} at ({}, {}) confidence {}: dropped",
+                                        name, Clip(f.camera()), f.frame_id(), j.joint(), j.u(),
+                                        j.v(), j.confidence()));
         }
         d.uv[j.joint()] = Eigen::Vector2d(j.u(), j.v());
         d.confidence[j.joint()] = j.confidence();
@@ -509,10 +514,11 @@ struct FusionLink::Impl {
     Node& node = nodes[n];
     const int c = CameraIndex(s.camera());
     if (c >= 0 && owner[c] != n) {
-      return DropLocked(n, "segown:" + node.config.name,
-                        fmt::format("capture node '{}': a segmentation of camera '{}', which "
-                                    "belongs to node '{}': dropped",
-                                    node.config.name, s.camera(), nodes[owner[c]].config.name));
+      return DropLocked(
+          n, "segment owner",
+          fmt::format("capture node '{}': a segmentation of camera '{}', which "
+                      "belongs to node '{}': dropped",
+                      node.config.name, Clip(s.camera()), nodes[owner[c]].config.name));
     }
     if (!round || round->id != s.request() || c < 0 || !round->expected[c] || round->answered[c] ||
         round->frame_ids[c] != s.frame_id()) {
@@ -531,7 +537,7 @@ struct FusionLink::Impl {
             n, "labels:" + node.config.name,
             fmt::format("capture node '{}': camera '{}' frame {}: malformed labels ({} x "
                         "{}, roi {} x {} at {}, {}): the view is missing this round",
-                        node.config.name, s.camera(), s.frame_id(), s.labels_width(),
+                        node.config.name, Clip(s.camera()), s.frame_id(), s.labels_width(),
                         s.labels_height(), s.roi_width(), s.roi_height(), s.roi_x(), s.roi_y()));
       } else {
         out.quality.area.assign(s.area().begin(), s.area().end());
@@ -974,12 +980,12 @@ struct CaptureLink::Impl {
       }
       for (const pb::ViewRef& v : q.views()) {
         const int c = CameraIndex(v.camera());
-        if (c < 0 ||
-            std::find(node.cameras.begin(), node.cameras.end(), v.camera()) == node.cameras.end()) {
+        if (c < 0 || std::find(node.cameras.begin(), node.cameras.end(), Clip(v.camera())) ==
+                         node.cameras.end()) {
           Log()->warn(
               "capture node '{}': asked to segment camera '{}', which it does not host: "
               "ignored",
-              node.name, v.camera());
+              node.name, Clip(v.camera()));
           continue;
         }
         job.views.emplace_back(c, v.frame_id());
