@@ -2,7 +2,9 @@
 # End-to-end: detections from another process (tools/python/push_detections.py,
 # standing in for a studio's own detector) arrive over ZeroMQ at stagecapd,
 # which replays the session's images and tracks with them. The stream must
-# equal offline tracking with the same detections read from the session.
+# equal offline tracking with the same detections read from the session
+# (each view waits up to 5 s for its detection: a loaded machine may connect
+# the pusher late, and a frame without its detection would track otherwise).
 #
 #   external_detections_e2e.sh BIN_DIR SESSION WORK_DIR SOURCE_DIR PORT_BASE
 set -euo pipefail
@@ -18,7 +20,7 @@ cat > daemon.yaml <<YAML
 studio: {name: external}
 replay: {session: $session, pacing: consumer}
 pipeline: {method: bt_det, detections: external, external_endpoint: 'tcp://127.0.0.1:$det',
-           when_behind: wait}
+           external_timeout_ms: 5000, when_behind: wait}
 publish: {endpoint: 'tcp://127.0.0.1:$port'}
 control: {endpoint: ''}
 YAML

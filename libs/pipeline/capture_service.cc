@@ -408,6 +408,7 @@ CaptureService::CaptureService(ServiceConfig config) : impl_(std::make_unique<Im
   if (m.config.detections == DetectionSource::kExternal) {
     ExternalDetectorOptions eo;
     eo.endpoint = m.config.external_endpoint;
+    eo.timeout_ms = m.config.external_timeout_ms;
     for (const Camera& c : m.cameras) eo.camera_names.push_back(c.name);
     external = std::make_shared<ExternalDetector>(eo);
     external_mutex = std::make_shared<std::mutex>();

@@ -118,6 +118,8 @@ ServiceConfig ParseServiceConfig(const std::string& yaml, const std::string& sou
   if (p.Has("model_dir")) c.blazepose_model_dir = base_dir / p.Get<std::string>("model_dir", "");
   p.Get<std::string>("model_dir", "");
   c.external_endpoint = p.Get<std::string>("external_endpoint", c.external_endpoint);
+  c.external_timeout_ms = p.Get("external_timeout_ms", c.external_timeout_ms);
+  if (c.external_timeout_ms < 0) p.Fail("external_timeout_ms", "must be >= 0");
   if (p.Has("detection_offsets")) {
     const std::filesystem::path f = base_dir / p.Get<std::string>("detection_offsets", "");
     try {

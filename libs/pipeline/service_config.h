@@ -13,6 +13,7 @@
 //                                     # else the generated default actor
 //   pipeline: {method: full, detections: session|blazepose|external|none,
 //              model: full, model_dir: DIR, external_endpoint: tcp://127.0.0.1:5557,
+//              external_timeout_ms: 50,  # how long a view waits for its external detection
 //              max_in_flight: 2, when_behind: drop|wait, drop_after_ms: 100, rounds: 2, iterations:
 //              25, detection_offsets: ../config/detection/blazepose_full_offsets.yaml,
 //              detection_budget_ms: <1 frame period for blazepose, else 0 = every frame>,
@@ -102,6 +103,9 @@ struct ServiceConfig {
   std::string blazepose_model = "full";
   std::filesystem::path blazepose_model_dir;  // empty: the build's models
   std::string external_endpoint = "tcp://127.0.0.1:5557";
+  // How long a view waits for its frame's external detection before it goes
+  // on without (ExternalDetectorOptions::timeout_ms), >= 0.
+  int external_timeout_ms = 50;
   PublisherOptions publish;
   std::string topic;  // empty: the actor's name
   std::optional<VmcOptions> vmc;  // publish.vmc; none when absent
