@@ -67,13 +67,18 @@ Camera ScaleCamera(const Camera& c, double k) {
 PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predicted,
                               const Eigen::VectorXd& velocity, const PosePriorOptions& o,
                               std::uint64_t frame_seed) {
+  return PriorSamplesFromPoses(actor, DrawPriorPoses(actor, predicted, velocity, o, frame_seed), o);
+}
+
+std::vector<Eigen::VectorXd> DrawPriorPoses(const Actor& actor, const Eigen::VectorXd& predicted,
+                                            const Eigen::VectorXd& velocity,
+                                            const PosePriorOptions& o, std::uint64_t frame_seed) {
   ThrowIfInvalid(o, "PosePriorOptions");
   const Skeleton& sk = actor.skeleton;
   std::mt19937_64 rng(o.seed * 1000003 + frame_seed);
   std::normal_distribution<double> n01(0, 1);
-  // The draws in sequence (the same poses whatever the threads), then the
-  // kinematics and the skinning of the samples in parallel: this runs once
-  // per frame and round before any view can start.
+  // The draws in sequence (the same poses whatever the threads); the
+  // kinematics and the skinning follow in parallel (PriorSamplesFromPoses).
   std::vector<Eigen::VectorXd> draws(o.samples, predicted);
   for (int s = 0; s < o.samples; ++s) {
     Eigen::VectorXd& q = draws[s];
@@ -90,7 +95,7 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
     }
   }
   for (Eigen::VectorXd& q : draws) q = sk.ClampToLimits(q);
-  return PriorSamplesFromPoses(actor, draws, o);
+  return draws;
 }
 
 PriorSamples PriorSamplesFromPoses(const Actor& actor, const std::vector<Eigen::VectorXd>& poses,

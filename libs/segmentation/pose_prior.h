@@ -90,6 +90,13 @@ PriorSamples SamplePriorPoses(const Actor& actor, const Eigen::VectorXd& predict
                               const Eigen::VectorXd& velocity, const PosePriorOptions& options,
                               std::uint64_t frame_seed = 0);
 
+// SamplePriorPoses' draws alone (clamped to the joint limits), for a caller
+// that renders elsewhere (a fusion node sends them to its capture nodes).
+std::vector<Eigen::VectorXd> DrawPriorPoses(const Actor& actor, const Eigen::VectorXd& predicted,
+                                            const Eigen::VectorXd& velocity,
+                                            const PosePriorOptions& options,
+                                            std::uint64_t frame_seed = 0);
+
 // The samples of given poses (already clamped to the joint limits): their
 // kinematics and skinned meshes, as SamplePriorPoses makes them from its draws
 // (a capture node rebuilds a fusion node's samples from their DOFs with it).

@@ -632,11 +632,13 @@ TrackerResult PoseTracker::Track(const TrackerInput& in) {
       po.rotation_sigma_deg = o.refined_prior_sigma_deg;
       po.motion_gain = 0;
     }
+    // The prior's poses; skinned only when the views are segmented here.
     PriorSamples samples;
     double ms_samples = 0;
     if (full) {
       const auto t0 = std::chrono::steady_clock::now();
-      samples = SamplePriorPoses(actor_, current, prior_velocity, po, frame_ * 7 + round);
+      samples.poses = DrawPriorPoses(actor_, current, prior_velocity, po, frame_ * 7 + round);
+      if (in.segmentation == nullptr) samples = PriorSamplesFromPoses(actor_, samples.poses, po);
       ms_samples = MsSince(t0);
     }
     // The views' segmentation (full): here from the images, or from where
