@@ -71,7 +71,8 @@ struct SogEnergyOptions {
   // -t log(exp(-x / t) + exp(-c / t)) with t = k c. The hard clamp (k = 0)
   // is flat wherever every Gaussian is saturated, so on clean labels its
   // optimum is a plateau a few cm wide; a soft one keeps rewarding deeper
-  // coverage, which peaks where model and image Gaussians line up.
+  // coverage, which peaks where model and image Gaussians line up. The
+  // tracker's energy is softer still (TrackerOptions::sog).
   double clamp_softness = 0.3;
   // The same for colour images (BT). Hard: a colour SoG has no background,
   // so a soft clamp keeps rewarding model Gaussians that sit on background

@@ -33,6 +33,19 @@ constexpr std::array<std::array<CanonicalJoint, 4>, 4> kLimbJoints = {{
     {CanonicalJoint::kRHip, CanonicalJoint::kRKnee, CanonicalJoint::kRAnkle, CanonicalJoint::kRToe},
 }};
 
+// The one view that detects the limb's end (limb[2]), or -1 (none or several).
+int SingleDetectingView(const std::vector<ViewDetections>& detections,
+                        const std::array<CanonicalJoint, 4>& limb) {
+  int view = -1, n = 0;
+  for (int v = 0; v < static_cast<int>(detections.size()); ++v) {
+    if (detections[v].confidence[static_cast<int>(limb[2])] > 0) {
+      view = v;
+      ++n;
+    }
+  }
+  return n == 1 ? view : -1;
+}
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -207,6 +220,41 @@ const char* TrackingMethodName(TrackingMethod m) {
   return "?";
 }
 
+std::vector<Eigen::VectorXd> LimbPosesAlongRay(const Skeleton& sk, const Camera& camera,
+                                               const Eigen::Vector2d& uv,
+                                               const std::array<CanonicalJoint, 4>& limb,
+                                               const Eigen::VectorXd& base,
+                                               const DetectorJointOffsets& offsets, double reach,
+                                               double hold_weight, int n) {
+  std::vector<Eigen::VectorXd> poses;
+  if (n <= 0) return poses;
+  const SkeletonState state = sk.ForwardKinematics(base);
+  const auto joints = sk.CanonicalPositions(state);
+  const int root = static_cast<int>(limb[0]), mid = static_cast<int>(limb[1]);
+  const int end = static_cast<int>(limb[2]);
+  const double radius =
+      reach * ((joints[mid] - joints[root]).norm() + (joints[end] - joints[mid]).norm());
+  const Ray3d ray = camera.CastRay(uv);
+  const Eigen::Vector3d d = ray.direction_world.normalized();
+  const Eigen::Vector3d origin =
+      ray.origin_world + joints[end] - DetectedPoint(sk, state, end, &offsets);
+  const double b = d.dot(joints[root] - origin);
+  const double c = (joints[root] - origin).squaredNorm() - radius * radius;
+  if (b * b - c <= 0) return poses;
+  const double half = std::sqrt(b * b - c);
+  const double t0 = std::max(0.0, b - half), t1 = b + half;
+  CanonicalTargets targets;
+  for (int k = 0; k < kNumCanonicalJoints; ++k) targets[k] = {joints[k], hold_weight};
+  for (CanonicalJoint k : limb) targets[static_cast<int>(k)] = PointTarget{};
+  targets[root] = {joints[root], hold_weight};
+  for (int i = 0; i < n; ++i) {
+    const double t = n == 1 ? 0.5 * (t0 + t1) : t0 + (t1 - t0) * i / (n - 1);
+    targets[end] = {origin + t * d, 1.0};
+    poses.push_back(FitSkeletonToTargets(sk, targets, base).dofs);
+  }
+  return poses;
+}
+
 bool AdaptiveWeightOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(drop_rate, 0.0);
   STAGECAP_CHECK_OPTION_LE(drop_rate, 1.0);
@@ -228,6 +276,9 @@ bool LimbHypothesisOptions::Check() const {
   STAGECAP_CHECK_OPTION_GT(distance_m, 0.0);
   STAGECAP_CHECK_OPTION_GE(min_inliers, 2);
   STAGECAP_CHECK_OPTION_GT(hold_weight, 0.0);
+  STAGECAP_CHECK_OPTION_GE(ray_samples, 0);
+  STAGECAP_CHECK_OPTION_GT(ray_reach, 0.0);
+  STAGECAP_CHECK_OPTION_LE(ray_reach, 1.0);
   return true;
 }
 
@@ -269,7 +320,11 @@ bool TrackerOptions::Check() const {
 bool RefineActorSogForTracking(Actor* actor, const TrackerOptions& options) {
   if (!options.refine_sog) return false;
   SogRefineOptions ro = options.sog_refine;
-  ro.energy = options.sog;  // refined for the energy it will be tracked with
+  ro.energy = options.sog;  // refined for the energy it will be tracked with,
+  // but with SogEnergyOptions' clamps: a softer clamp keeps rewarding deeper
+  // coverage, and fitted to its own mesh with it the body swells (at 0.8 the
+  // Gaussians grew by 15 % and moved 48 mm, against 1 % and 24 mm at 0.3).
+  ro.energy.clamp_softness = SogEnergyOptions{}.clamp_softness;
   return EnsureSogRefined(actor, ro);
 }
 
@@ -436,6 +491,26 @@ int PoseTracker::ReinitialiseLimbs(
       lost |= usable(k) &&
               (model[static_cast<int>(k)] - triangulated[static_cast<int>(k)]->p_world).norm() >
                   o.limbs.distance_m;
+    const int end_view = SingleDetectingView(detections, limb);
+    if (!lost && end_view >= 0 && !usable(limb[2]) && o.limbs.ray_samples > 0) {
+      // One view: hypotheses along its ray, within reach of the limb's root.
+      if (std::isnan(best_cost)) best_cost = cost(best);
+      bool improved = false;
+      const Eigen::VectorXd start = best;
+      for (const Eigen::VectorXd& q : LimbPosesAlongRay(
+               sk, cameras_[end_view], detections[end_view].uv[static_cast<int>(limb[2])], limb,
+               start, o.detection_offsets_m, o.limbs.ray_reach, o.limbs.hold_weight,
+               o.limbs.ray_samples)) {
+        const double f = cost(q);
+        if (f < best_cost) {
+          best_cost = f;
+          best = q;
+          improved = true;
+        }
+      }
+      resets += improved;
+      continue;
+    }
     if (!lost) continue;
     // IK targets: the limb's triangulated joints, everything else held
     // where it is (with any limb already re-initialised in its new place).

@@ -116,11 +116,21 @@ struct RecoveryOptions {
 // the current pose, and the frame's fit is redone from it. Unlike the
 // recovery (3 frames of disagreement, the whole body re-fitted), it acts in
 // the frame and only where the energy agrees. Needs detections.
+//
+// A limb whose end (wrist, ankle) only one view detects has no
+// triangulation, and one view fixes it only up to its depth along that
+// view's ray: its hypotheses are ray_samples points of the ray spaced
+// evenly over where it passes within reach of the limb's root (shoulder or
+// hip; ray_reach x the model's limb length), the end fitted there by the
+// same inverse kinematics (the rest held, the middle joint free) and scored
+// by the same F. 0 = none.
 struct LimbHypothesisOptions {
   bool enabled = true;
   double distance_m = 0.08;  // > 0
   int min_inliers = 2;       // >= 2
   double hold_weight = 4.0;  // > 0, against the triangulated joints' 1
+  int ray_samples = 9;       // >= 0
+  double ray_reach = 0.98;   // (0, 1]
   bool Check() const;
 };
 
@@ -161,7 +171,12 @@ struct TrackerOptions {
   double limit_weight = 100.0;
   int roi_margin_px = 40;  // image SoG region around the predicted projection
   ImageSogOptions image_sog;
-  SogEnergyOptions sog;
+  // The SoG terms, with label clamps softer than SogEnergyOptions' 0.3: full
+  // over all joints, harsh 2.49 -> 2.21 cm, harsh with BlazePose 3.41 ->
+  // 3.05 at 0.8 (0.5: 2.36 / -; 1.2: 2.12, but a wrist lost for 37 frames in
+  // a detector_dropout seed) (docs/tracking.md). The SoG body is refined with
+  // SogEnergyOptions' softness (RefineActorSogForTracking).
+  SogEnergyOptions sog = {.clamp_softness = 0.8};
   SegmenterOptions segmenter;
   // Round 1's prior (around the prediction): 12 poses in antithetic pairs
   // where the prediction was fitted to detections (guided). Against 16, all
@@ -283,6 +298,21 @@ Eigen::VectorXd FitPoseToViews(const Actor& actor, const std::vector<Camera>& ca
 // when options.refine_sog. Actor files written by `stagecap simulate` and
 // `stagecap actor build` are refined already.
 bool RefineActorSogForTracking(Actor* actor, const TrackerOptions& options = {});
+
+// Hypotheses for a limb (root, middle, end, tip: shoulder, elbow, wrist,
+// wrist or hip, knee, ankle, toe) whose end one view detects at uv (pixels,
+// distorted): the limb's end moved to n points of that pixel's ray, spaced
+// evenly over where the ray passes within reach x the limb's length (root to
+// middle to end at base) of the root, by inverse kinematics from base (the
+// rest of the body held with hold_weight, the middle joint free). The ray is
+// of the detector's point (offsets), moved onto the joint at base. Empty
+// when the ray misses that sphere or n <= 0.
+std::vector<Eigen::VectorXd> LimbPosesAlongRay(const Skeleton& skeleton, const Camera& camera,
+                                               const Eigen::Vector2d& uv,
+                                               const std::array<CanonicalJoint, 4>& limb,
+                                               const Eigen::VectorXd& base,
+                                               const DetectorJointOffsets& offsets, double reach,
+                                               double hold_weight, int n);
 
 class PoseTracker {
  public:

@@ -220,6 +220,64 @@ std::vector<ViewDetections> ExactDetections(const Skeleton& sk, const std::vecto
   return d;
 }
 
+TEST_CASE("hypotheses along one view's ray put the limb's end on the ray, within reach") {
+  const Actor& actor = TestActor();
+  const Skeleton& sk = actor.skeleton;
+  const auto cams = Ring();
+  const std::array<CanonicalJoint, 4> limb = {CanonicalJoint::kLShoulder, CanonicalJoint::kLElbow,
+                                              CanonicalJoint::kLWrist, CanonicalJoint::kLWrist};
+  const int shoulder = static_cast<int>(CanonicalJoint::kLShoulder);
+  const int elbow = static_cast<int>(CanonicalJoint::kLElbow);
+  const int wrist = static_cast<int>(CanonicalJoint::kLWrist);
+  // The truth has the left arm swung forward; the base pose has it at the side.
+  const Eigen::VectorXd base = TestPose(sk);
+  Eigen::VectorXd truth = base;
+  truth(sk.joint(sk.JointIndex("l_shoulder")).dofs[1]) += 0.8;
+  truth(sk.joint(sk.JointIndex("l_elbow")).dofs[0]) += 0.5;
+  truth = sk.ClampToLimits(truth);
+  const auto at_truth = sk.CanonicalPositions(sk.ForwardKinematics(truth));
+  const auto at_base = sk.CanonicalPositions(sk.ForwardKinematics(base));
+  const double length =
+      (at_base[elbow] - at_base[shoulder]).norm() + (at_base[wrist] - at_base[elbow]).norm();
+  REQUIRE((at_truth[wrist] - at_base[wrist]).norm() > 0.15);
+  const DetectorJointOffsets none = ZeroDetectorOffsets();
+  for (int v = 0; v < static_cast<int>(cams.size()); ++v) {
+    const auto uv = cams[v].Project(at_truth[wrist]);
+    REQUIRE(uv);
+    const auto poses = LimbPosesAlongRay(sk, cams[v], *uv, limb, base, none, 0.98, 4.0, 9);
+    REQUIRE(poses.size() == 9);
+    double nearest = 1e9, first_depth = 0, last_depth = 0;
+    for (size_t i = 0; i < poses.size(); ++i) {
+      const auto p = sk.CanonicalPositions(sk.ForwardKinematics(poses[i]));
+      // On the ray: it projects onto the detection; within reach of the shoulder.
+      const auto uv_i = cams[v].Project(p[wrist]);
+      REQUIRE(uv_i);
+      CHECK((*uv_i - *uv).norm() < 3.0);
+      CHECK((p[wrist] - p[shoulder]).norm() < length);
+      // The rest of the body held.
+      CHECK((p[static_cast<int>(CanonicalJoint::kRWrist)] -
+             at_base[static_cast<int>(CanonicalJoint::kRWrist)])
+                .norm() < 0.01);
+      nearest = std::min(nearest, (p[wrist] - at_truth[wrist]).norm());
+      const double depth = (p[wrist] - cams[v].CenterWorld()).norm();
+      if (i == 0) first_depth = depth;
+      last_depth = depth;
+    }
+    INFO("view " << v << ": nearest hypothesis " << nearest << " m from the true wrist");
+    // 9 points over the ray's chord through the reach sphere (up to 2 x 0.98
+    // x the arm's length): one lies within half a spacing of the truth.
+    CHECK(last_depth - first_depth > 0.3);
+    CHECK(nearest < 0.5 * 2 * length / 8 + 0.02);
+  }
+  // A pixel whose ray passes nowhere near the arm: no hypotheses.
+  const auto far = cams[0].Project(at_base[wrist] + Eigen::Vector3d(0, 0, 2.5));
+  REQUIRE(far);
+  CHECK(LimbPosesAlongRay(sk, cams[0], *far, limb, base, none, 0.98, 4.0, 9).empty());
+  CHECK(LimbPosesAlongRay(sk, cams[0], *cams[0].Project(at_truth[wrist]), limb, base, none, 0.98,
+                          4.0, 0)
+            .empty());
+}
+
 TEST_CASE("a limb only one view detects keeps part of its velocity, not all of it") {
   const Actor& actor = TestActor();
   const Skeleton& sk = actor.skeleton;

@@ -78,6 +78,7 @@ struct TrackArgs {
   int iterations = TrackerOptions{}.iterations;
   double next_round_min_shift_cm = 100 * TrackerOptions{}.next_round_min_shift_m;
   double sog_weight = -1;  // < 0: TrackerOptions' (colour and label SoG have their own)
+  double clamp_softness = TrackerOptions{}.sog.clamp_softness;
   double detection_weight = TrackerOptions{}.detection_weight;
   double prior_sigma_deg = TrackerOptions{}.prior.rotation_sigma_deg;
   double refined_prior_sigma_deg = TrackerOptions{}.refined_prior_sigma_deg;
@@ -97,6 +98,7 @@ struct TrackArgs {
   bool no_left_right = false;
   bool no_consensus = false;
   bool no_limb_hypotheses = false;
+  int limb_ray_samples = LimbHypothesisOptions{}.ray_samples;
   double unobserved_velocity_gain = TrackerOptions{}.unobserved_velocity_gain;
   double unobserved_motion_gain = TrackerOptions{}.unobserved_motion_gain;
   double penetration_weight = TrackerOptions{}.self_penetration.weight;
@@ -267,6 +269,7 @@ void RunTrack(const TrackArgs& a) {
   o.iterations = a.iterations;
   o.next_round_min_shift_m = a.next_round_min_shift_cm / 100;
   if (a.sog_weight >= 0) o.sog_weight = o.label_sog_weight = a.sog_weight;
+  o.sog.clamp_softness = a.clamp_softness;
   o.detection_weight = a.detection_weight;
   o.prior.rotation_sigma_deg = a.prior_sigma_deg;
   o.refined_prior_sigma_deg = a.refined_prior_sigma_deg;
@@ -286,6 +289,7 @@ void RunTrack(const TrackArgs& a) {
   o.left_right.enabled = !a.no_left_right;
   o.consensus.enabled = !a.no_consensus;
   o.limbs.enabled = !a.no_limb_hypotheses;
+  o.limbs.ray_samples = a.limb_ray_samples;
   o.unobserved_velocity_gain = a.unobserved_velocity_gain;
   o.unobserved_motion_gain = a.unobserved_motion_gain;
   o.self_penetration.weight = a.penetration_weight;
@@ -621,6 +625,12 @@ void RegisterTrackCommands(CLI::App& app) {
   track->add_flag("--no-limb-hypotheses", t->no_limb_hypotheses,
                   "keep each frame's fit (default: a limb far from its joints' robust "
                   "triangulation is re-fitted to them and kept where the full energy is lower)");
+  track
+      ->add_option("--limb-ray-samples", t->limb_ray_samples,
+                   "hypotheses along the ray of a wrist or ankle that only one view detects, "
+                   "scored by the full energy (0 = none)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   track->add_flag("--no-consensus", t->no_consensus,
                   "use each detection as given (default: detections that the frame's robust "
                   "triangulation confirms in other views pull with a wider kernel, those that "
@@ -651,6 +661,12 @@ void RegisterTrackCommands(CLI::App& app) {
                    fmt::format("global weight of the SoG term (default: {} for full's label SoG, "
                                "{} for bt and bt_det's colour SoG)",
                                TrackerOptions{}.label_sog_weight, TrackerOptions{}.sog_weight))
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--clamp-softness", t->clamp_softness,
+                   "softness of the label SoG's clamps, as a share of each Gaussian's "
+                   "self-overlap (0 = hard)")
+      ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   track
       ->add_option("--detection-weight", t->detection_weight,
