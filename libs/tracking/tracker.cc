@@ -277,6 +277,7 @@ bool LimbHypothesisOptions::Check() const {
   STAGECAP_CHECK_OPTION_GE(min_inliers, 2);
   STAGECAP_CHECK_OPTION_GT(hold_weight, 0.0);
   STAGECAP_CHECK_OPTION_GE(ray_samples, 0);
+  STAGECAP_CHECK_OPTION_GE(refine_iterations, 0);
   STAGECAP_CHECK_OPTION_GT(ray_reach, 0.0);
   STAGECAP_CHECK_OPTION_LE(ray_reach, 1.0);
   return true;
@@ -482,6 +483,19 @@ int PoseTracker::ReinitialiseLimbs(
     double f = 0;
     return energy->Evaluate(q.data(), &f, nullptr) ? f : std::numeric_limits<double>::infinity();
   };
+  // A hypothesis against the frame's fit (a minimum of F): compared after
+  // refine_iterations of the same fit, so that it is not judged before it
+  // has settled onto its own minimum.
+  TrackerOptions refine = o;
+  refine.iterations = o.limbs.refine_iterations;
+  const auto settle = [&](const Eigen::VectorXd& q, double* f) {
+    if (o.limbs.refine_iterations <= 0) {
+      *f = cost(q);
+      return q;
+    }
+    return FitPoseToViews(actor_, cameras_, refine, q, predicted, image_sog, similarity, detections,
+                          w_s, w_d, f);
+  };
   double best_cost = std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd best = *current;
   int resets = 0;
@@ -494,21 +508,28 @@ int PoseTracker::ReinitialiseLimbs(
     const int end_view = SingleDetectingView(detections, limb);
     if (!lost && end_view >= 0 && !usable(limb[2]) && o.limbs.ray_samples > 0) {
       // One view: hypotheses along its ray, within reach of the limb's root.
+      // The best of them by F, settled, against the fit.
       if (std::isnan(best_cost)) best_cost = cost(best);
-      bool improved = false;
-      const Eigen::VectorXd start = best;
+      double ray_cost = std::numeric_limits<double>::infinity();
+      Eigen::VectorXd ray_best;
       for (const Eigen::VectorXd& q : LimbPosesAlongRay(
                sk, cameras_[end_view], detections[end_view].uv[static_cast<int>(limb[2])], limb,
-               start, o.detection_offsets_m, o.limbs.ray_reach, o.limbs.hold_weight,
+               best, o.detection_offsets_m, o.limbs.ray_reach, o.limbs.hold_weight,
                o.limbs.ray_samples)) {
         const double f = cost(q);
-        if (f < best_cost) {
-          best_cost = f;
-          best = q;
-          improved = true;
+        if (f < ray_cost) {
+          ray_cost = f;
+          ray_best = q;
         }
       }
-      resets += improved;
+      if (ray_best.size() == 0) continue;
+      double f = 0;
+      const Eigen::VectorXd settled = settle(ray_best, &f);
+      if (f < best_cost) {
+        best_cost = f;
+        best = settled;
+        ++resets;
+      }
       continue;
     }
     if (!lost) continue;
@@ -533,10 +554,11 @@ int PoseTracker::ReinitialiseLimbs(
     bool improved = false;
     for (const Eigen::VectorXd* start : {&best, &rest}) {
       const SkeletonFitResult fit = FitSkeletonToTargets(sk, targets, *start);
-      const double c = cost(fit.dofs);
+      double c = 0;  // (best may change below: the fit has its copy)
+      const Eigen::VectorXd settled = settle(fit.dofs, &c);
       if (c < best_cost) {
         best_cost = c;
-        best = fit.dofs;
+        best = settled;
         improved = true;
       }
     }

@@ -131,6 +131,13 @@ struct LimbHypothesisOptions {
   double hold_weight = 4.0;  // > 0, against the triangulated joints' 1
   int ray_samples = 9;       // >= 0
   double ray_reach = 0.98;   // (0, 1]
+  // Iterations of the frame's fit a hypothesis gets before it is compared
+  // with the fit (for the ray, only the ray's best by F); 0: compared as
+  // inverse kinematics left it. 5 moved the tables both ways (BlazePose
+  // harsh 3.05 -> 3.10 cm, kicks 3.55 -> 3.51, fast_turns 2.17 -> 2.32;
+  // simulated detector_dropout 2.39 -> 2.49 with a 21-frame loss), at the
+  // cost of a fit per hypothesis (docs/tracking.md).
+  int refine_iterations = 0;  // >= 0
   bool Check() const;
 };
 

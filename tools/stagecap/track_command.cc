@@ -99,6 +99,7 @@ struct TrackArgs {
   bool no_consensus = false;
   bool no_limb_hypotheses = false;
   int limb_ray_samples = LimbHypothesisOptions{}.ray_samples;
+  int limb_refine_iterations = LimbHypothesisOptions{}.refine_iterations;
   double unobserved_velocity_gain = TrackerOptions{}.unobserved_velocity_gain;
   double unobserved_motion_gain = TrackerOptions{}.unobserved_motion_gain;
   double penetration_weight = TrackerOptions{}.self_penetration.weight;
@@ -290,6 +291,7 @@ void RunTrack(const TrackArgs& a) {
   o.consensus.enabled = !a.no_consensus;
   o.limbs.enabled = !a.no_limb_hypotheses;
   o.limbs.ray_samples = a.limb_ray_samples;
+  o.limbs.refine_iterations = a.limb_refine_iterations;
   o.unobserved_velocity_gain = a.unobserved_velocity_gain;
   o.unobserved_motion_gain = a.unobserved_motion_gain;
   o.self_penetration.weight = a.penetration_weight;
@@ -629,6 +631,12 @@ void RegisterTrackCommands(CLI::App& app) {
       ->add_option("--limb-ray-samples", t->limb_ray_samples,
                    "hypotheses along the ray of a wrist or ankle that only one view detects, "
                    "scored by the full energy (0 = none)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  track
+      ->add_option("--limb-refine-iterations", t->limb_refine_iterations,
+                   "fit iterations a limb hypothesis gets before it is compared with the frame's "
+                   "fit (0 = compared as inverse kinematics left it)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   track->add_flag("--no-consensus", t->no_consensus,
