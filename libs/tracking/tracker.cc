@@ -486,15 +486,19 @@ int PoseTracker::ReinitialiseLimbs(
   // A hypothesis against the frame's fit (a minimum of F): compared after
   // refine_iterations of the same fit, so that it is not judged before it
   // has settled onto its own minimum.
-  TrackerOptions refine = o;
-  refine.iterations = o.limbs.refine_iterations;
+  // *f holds q's F on return (0 iterations: q itself).
+  std::optional<TrackerOptions> refine;  // copied only when a hypothesis settles
   const auto settle = [&](const Eigen::VectorXd& q, double* f) {
     if (o.limbs.refine_iterations <= 0) {
       *f = cost(q);
       return q;
     }
-    return FitPoseToViews(actor_, cameras_, refine, q, predicted, image_sog, similarity, detections,
-                          w_s, w_d, f);
+    if (!refine) {
+      refine = o;
+      refine->iterations = o.limbs.refine_iterations;
+    }
+    return FitPoseToViews(actor_, cameras_, *refine, q, predicted, image_sog, similarity,
+                          detections, w_s, w_d, f);
   };
   double best_cost = std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd best = *current;
@@ -523,8 +527,9 @@ int PoseTracker::ReinitialiseLimbs(
         }
       }
       if (ray_best.size() == 0) continue;
-      double f = 0;
-      const Eigen::VectorXd settled = settle(ray_best, &f);
+      double f = ray_cost;  // its F, unless it settles
+      const Eigen::VectorXd settled =
+          o.limbs.refine_iterations > 0 ? settle(ray_best, &f) : ray_best;
       if (f < best_cost) {
         best_cost = f;
         best = settled;
@@ -554,7 +559,7 @@ int PoseTracker::ReinitialiseLimbs(
     bool improved = false;
     for (const Eigen::VectorXd* start : {&best, &rest}) {
       const SkeletonFitResult fit = FitSkeletonToTargets(sk, targets, *start);
-      double c = 0;  // (best may change below: the fit has its copy)
+      double c = 0;
       const Eigen::VectorXd settled = settle(fit.dofs, &c);
       if (c < best_cost) {
         best_cost = c;
